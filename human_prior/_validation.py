@@ -1,0 +1,56 @@
+"""Input checks shared by the public functions: every bad input becomes a ValueError that names
+the argument and what is wrong with it, so no NaN can leak out of the model."""
+
+from __future__ import annotations
+
+import numpy as np
+
+SYMMETRY_RTOL = 1e-6
+
+
+def as_finite(name: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float array, refusing NaN and infinities."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be numeric, got {value!r}") from error
+    if not np.all(np.isfinite(array)):
+        bad = array[~np.isfinite(array)].ravel()[0]
+        raise ValueError(f"{name} must be finite, found {bad}")
+    return array
+
+
+def as_vectors(name: str, value: object) -> np.ndarray:
+    """A batch of 3-vectors, shape ``(..., 3)``."""
+    array = as_finite(name, value)
+    if array.ndim == 0 or array.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (..., 3), got {array.shape}")
+    return array
+
+
+def as_matrices(name: str, value: object) -> np.ndarray:
+    """A batch of symmetric 3x3 matrices, shape ``(..., 3, 3)``."""
+    array = as_finite(name, value)
+    if array.ndim < 2 or array.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} must have shape (..., 3, 3), got {array.shape}")
+    asymmetry = np.abs(array - np.swapaxes(array, -1, -2)).max(initial=0.0)
+    scale = np.abs(array).max(initial=0.0)
+    if asymmetry > SYMMETRY_RTOL * max(scale, 1.0):
+        raise ValueError(f"{name} must be symmetric, asymmetry {asymmetry:.3g}")
+    return array
+
+
+def as_activation(name: str, value: object) -> np.ndarray:
+    """Muscle activation as a fraction of MVC, in [0, 1]."""
+    array = as_finite(name, value)
+    if array.size and (array.min() < 0.0 or array.max() > 1.0):
+        bad = array[(array < 0.0) | (array > 1.0)].ravel()[0]
+        raise ValueError(f"{name} must lie in [0, 1] (fraction of MVC), found {bad}")
+    return array
+
+
+def positive_scalar(name: str, value: object) -> float:
+    number = float(as_finite(name, value))
+    if number <= 0.0:
+        raise ValueError(f"{name} must be positive, got {number}")
+    return number
