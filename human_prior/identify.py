@@ -4,9 +4,9 @@ The objective ``sum_i ||log(V_i D_i V_i^T) - log K_i||_F`` is cheap once rewritt
 model frame: with ``G_i = V_i^T log(K_i) V_i`` it equals
 ``sum_i sqrt(sum_j (log lambda_ij - G_i,jj)^2 + offdiag(G_i)^2)``, and ``log lambda`` is linear
 in ``log A_cc``, ``log alpha1`` and ``log alpha2``. A smooth least-squares fit (several starts)
-gives the starting point; L-BFGS-B with the analytic gradient then minimises the paper's sum of norms. The
-bounds keep ``c1 >= 0`` and ``c2, alpha1, alpha2 > 0``, so every eigenvalue stays positive (the
-paper used MATLAB's fmincon with bounds for the same reason).
+gives the starting point; L-BFGS-B with the analytic gradient then minimises the paper's sum of
+norms. The bounds keep ``c1 >= 0`` and ``c2, alpha1, alpha2 > 0``, so every eigenvalue stays
+positive (the paper used MATLAB's fmincon with bounds for the same reason).
 """
 
 from __future__ import annotations
