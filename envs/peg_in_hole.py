@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -27,8 +28,7 @@ NOMINAL_HALF_GAP = 0.0105  # m, inner wall faces in the XML
 WALLS = {"wall_px": (1, 0), "wall_nx": (-1, 0), "wall_py": (0, 1), "wall_ny": (0, -1)}
 
 
-def _upper_triangle(matrix: np.ndarray) -> np.ndarray:
-    return matrix[np.triu_indices(3)]
+_TRIU = np.triu_indices(3)
 
 
 class PegInHoleEnv(MujocoEnv, EzPickle):
@@ -134,19 +134,39 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if not (0 < stiffness_range[0] < stiffness_range[1]):
-            raise ValueError(f"stiffness_range must be (low, high) with 0 < low < high, got "
-                             f"{stiffness_range}")
-        for name, value in (("beta", beta), ("max_rotation", max_rotation),
-                            ("damping_ratio", damping_ratio)):
+            raise ValueError(
+                f"stiffness_range must be (low, high) with 0 < low < high, got {stiffness_range}"
+            )
+        for name, value in (
+            ("beta", beta),
+            ("max_rotation", max_rotation),
+            ("damping_ratio", damping_ratio),
+        ):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be positive, got {value}")
         if int(frame_skip) < 1:
             raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        EzPickle.__init__(self, mode, residual_rotation, beta, max_rotation, stiffness_range,
-                          damping_ratio, frame_skip, task, progress_weight, success_bonus,
-                          force_weight, failure_penalty, prior_weight, render_mode, width, height)
+        EzPickle.__init__(
+            self,
+            mode,
+            residual_rotation,
+            beta,
+            max_rotation,
+            stiffness_range,
+            damping_ratio,
+            frame_skip,
+            task,
+            progress_weight,
+            success_bonus,
+            force_weight,
+            failure_penalty,
+            prior_weight,
+            render_mode,
+            width,
+            height,
+        )
         self.mode = mode
         self.residual_rotation = residual_rotation
         self.beta = beta
@@ -154,25 +174,41 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.eigen_range = LogEigenRange(*stiffness_range)
         self.damping_ratio = damping_ratio
         self.task = TaskConfig() if task is None else task
-        self.weights = dict(progress=progress_weight, success=success_bonus, force=force_weight,
-                            failure=failure_penalty, prior=prior_weight)
+        self.weights = dict(
+            progress=progress_weight,
+            success=success_bonus,
+            force=force_weight,
+            failure=failure_penalty,
+            prior=prior_weight,
+        )
         self.sees_prior = mode in ("residual", "prior")
         obs_size = 37 if self.sees_prior else 25
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / (0.002 * frame_skip)))}
-        MujocoEnv.__init__(self, str(ASSET), int(frame_skip), observation_space=observation_space,
-                           render_mode=render_mode, width=width, height=height)
+        MujocoEnv.__init__(
+            self,
+            str(ASSET),
+            int(frame_skip),
+            observation_space=observation_space,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+        )
         self.n_steps = int(round(self.task.episode_seconds / self.dt))
         self._lookup_ids()
         self.mass = float(self.model.body_subtreemass[self.handle_id])
+        self._damping_gain = 2.0 * self.damping_ratio * np.sqrt(self.mass)  # c = gain sqrt(lambda)
         self._renderer: mujoco.Renderer | None = None
         self.episode: Episode | None = None
         self._last_obs = np.zeros(obs_size)
 
     # -- set-up -----------------------------------------------------------------------------
     def _set_action_space(self) -> spaces.Box:
-        size = 3 if self.mode == "diagonal" or (
-            self.mode == "residual" and not self.residual_rotation) else 6
+        size = (
+            3
+            if self.mode == "diagonal" or (self.mode == "residual" and not self.residual_rotation)
+            else 6
+        )
         self.action_space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
         return self.action_space
 
@@ -185,18 +221,43 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.wall_ids = {w: name(self.model, obj.mjOBJ_GEOM, w) for w in WALLS}
         self.peg_geom_id = name(self.model, obj.mjOBJ_GEOM, "peg")
         self.peg_body_id = name(self.model, obj.mjOBJ_BODY, "peg")
-        self.slide_dofs = [self.model.jnt_dofadr[name(self.model, obj.mjOBJ_JOINT, j)]
-                           for j in "xyz"]
+        self.slide_dofs = [
+            self.model.jnt_dofadr[name(self.model, obj.mjOBJ_JOINT, j)] for j in "xyz"
+        ]
         self.ft_force_adr = self.model.sensor_adr[name(self.model, obj.mjOBJ_SENSOR, "ft_force")]
-        self.ft_torque_adr = self.model.sensor_adr[name(self.model, obj.mjOBJ_SENSOR, "ft_torque")]
         self.nominal_wall_pos = {w: self.model.geom_pos[i].copy() for w, i in self.wall_ids.items()}
+        # Views into MuJoCo's buffers, fetched once: the control loop touches them every step.
+        model, data = self.model, self.data
+        self._gear, self._gain, self._bias = (
+            model.actuator_gear,
+            model.actuator_gainprm,
+            model.actuator_biasprm,
+        )
+        self._ctrl, self._qpos, self._qvel = data.ctrl, data.qpos, data.qvel
+        self._tip = data.site_xpos[self.tcp_id]
+        self._peg_contact = data.cfrc_ext[self.peg_body_id, 3:]
+        self._hole_xpos, self._hole_xmat = data.xpos[self.hole_id], data.xmat[self.hole_id]
+        self._wrench_view = data.sensordata[self.ft_force_adr : self.ft_force_adr + 6]
+        self._warnings = [
+            data.warning[int(w)]
+            for w in (
+                mujoco.mjtWarning.mjWARN_BADQACC,
+                mujoco.mjtWarning.mjWARN_BADQVEL,
+                mujoco.mjtWarning.mjWARN_BADQPOS,
+            )
+        ]
 
     # -- the stiffness in use ----------------------------------------------------------------
     def action_to_stiffness(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         """Eigenvalues and task-frame axes that ``action`` commands at control step ``step``."""
         if self.mode == "residual":
-            return residual_stiffness(action, self.episode.prior_eigenvalues[step],
-                                      self.episode.prior_axes[step], self.beta, self.max_rotation)
+            return residual_stiffness(
+                action,
+                self.episode.prior_eigenvalues[step],
+                self.episode.prior_axes[step],
+                self.beta,
+                self.max_rotation,
+            )
         if self.mode == "diagonal":
             return diagonal_stiffness(action, self.eigen_range)
         return full_stiffness(action, self.eigen_range)
@@ -233,21 +294,30 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         return compose_spd(self.episode.expert_eigenvalues[k], self.episode.expert_axes[k])
 
     def _apply_impedance(self, eigenvalues: np.ndarray, axes: np.ndarray, step: int) -> None:
-        damping = 2.0 * self.damping_ratio * np.sqrt(eigenvalues * self.mass)
-        self.model.actuator_gear[:, :3] = axes.T
-        self.model.actuator_gainprm[:, 0] = eigenvalues
-        self.model.actuator_biasprm[:, 1] = -eigenvalues
-        self.model.actuator_biasprm[:, 2] = -damping
-        reference = self.episode.reference[step]
-        velocity = self.episode.reference_velocity[step]
+        damping = self._damping_gain * np.sqrt(eigenvalues)
+        self._gear[:, :3] = axes.T
+        self._gain[:, 0] = eigenvalues
+        self._bias[:, 1] = -eigenvalues
+        self._bias[:, 2] = -damping
         # lambda (ctrl - v.x) - c v.xdot with ctrl = v.x_ref + (c / lambda) v.xdot_ref
-        self.data.ctrl[:] = axes.T @ reference + damping / eigenvalues * (axes.T @ velocity)
+        projected = axes.T @ self._reference_pair[step]  # (3, 2): v.x_ref and v.xdot_ref
+        self._ctrl[:] = projected[:, 0] + damping / eigenvalues * projected[:, 1]
         self._eigenvalues, self._axes = eigenvalues, axes
 
     # -- Gymnasium API ------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
         self.episode = sample_episode(self.np_random, self.task, self.dt, self.n_steps)
         episode = self.episode
+        self._reference_pair = np.stack((episode.reference, episode.reference_velocity), axis=-1)
+        if self.sees_prior:
+            canonical = np.stack([canonical_axes(a) for a in episode.prior_axes])
+            self._prior_obs = np.concatenate(
+                (
+                    np.log(episode.prior_eigenvalues),
+                    np.swapaxes(canonical, 1, 2).reshape(len(canonical), 9),
+                ),
+                axis=1,
+            )
         self.model.body_pos[self.hole_id] = episode.hole_position
         quat = np.zeros(4)
         mujoco.mju_euler2Quat(quat, np.array([*episode.hole_tilt, 0.0]), "xyz")
@@ -262,22 +332,22 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         qpos = self.init_qpos.copy()
         qpos[:3] = episode.reference[0] - self.model.body_pos[self.handle_id]
         qpos[:2] += self.np_random.uniform(-5e-4, 5e-4, size=2)
-        self.set_state(qpos, np.zeros_like(self.init_qvel))
-        mujoco.mj_rnePostConstraint(self.model, self.data)
-        self._wrench_bias = 0.0
-        self._wrench_bias = self._wrench()
         self._step = 0
-        self._depth = self._insertion_depth()
+        # The step-0 impedance is in place before the state is set, so the sensor tare below
+        # depends on this episode only (not on the actuators left by the previous one).
         self._apply_impedance(*self.action_to_stiffness(np.zeros(self.action_space.shape), 0), 0)
+        self.set_state(qpos, np.zeros_like(self.init_qvel))
+        self._wrench_bias = self._wrench_view.copy()
+        self._depth = self._insertion_depth()
         self._last_obs = self._get_obs()
         return self._last_obs
 
     def _get_reset_info(self) -> dict:
-        return self._info(np.zeros(0), {})
+        return self._info({})
 
     def step(self, action):
         action = np.asarray(action, dtype=float).reshape(self.action_space.shape)
-        if not np.all(np.isfinite(action)):
+        if not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)
         eigenvalues, axes = self.action_to_stiffness(action, self._step)
@@ -286,24 +356,28 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         unstable = self._unstable()
         if unstable:
-            obs = self._last_obs.copy()
-            force = 0.0
+            obs, force, depth = self._last_obs.copy(), 0.0, self._depth
+            success = failed = False
         else:
             obs = self._get_obs()
             force = self._contact_force()
-        depth = self._insertion_depth() if not unstable else self._depth
-        success = (not unstable) and depth >= self.task.success_depth and self._inside_hole()
-        failed = (not unstable) and force > self.task.force_limit
+            depth = self._insertion_depth()
+            success = depth >= self.task.success_depth and self._inside_hole()
+            failed = force > self.task.force_limit
         reward, terms = self._get_rew(depth, force, success, failed, eigenvalues, axes)
         self._depth = depth
         self._last_obs = obs
         truncated = unstable or (self._step >= self.n_steps and not (success or failed))
-        info = self._info(obs, terms) | {
-            "is_success": bool(success), "failure": "force" if failed else None,
-            "timeout": bool(truncated and not unstable), "physics_unstable": bool(unstable),
-            "contact_force": force, "depth": depth,
-        }
-        return obs, reward, bool(success or failed), bool(truncated), info
+        info = self._info(terms)
+        info.update(
+            is_success=success,
+            failure="force" if failed else None,
+            timeout=truncated and not unstable,
+            physics_unstable=unstable,
+            contact_force=force,
+            depth=depth,
+        )
+        return obs, reward, success or failed, truncated, info
 
     def _get_rew(self, depth, force, success, failed, eigenvalues, axes):
         w = self.weights
@@ -317,63 +391,62 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         if self.mode == "prior":
             log_K = compose_spd(np.log(eigenvalues), axes)
             k = self._step_index() - 1
-            log_prior = compose_spd(np.log(self.episode.prior_eigenvalues[k]),
-                                    self.episode.prior_axes[k])
+            log_prior = compose_spd(
+                np.log(self.episode.prior_eigenvalues[k]), self.episode.prior_axes[k]
+            )
             terms["reward_prior"] = -w["prior"] * float(np.linalg.norm(log_K - log_prior))
         return float(sum(terms.values())), terms
 
-    def _info(self, obs, terms) -> dict:
-        return dict(terms) | {"stiffness": compose_spd(self._eigenvalues, self._axes),
-                              "subject": self.episode.subject, "step": self._step}
+    def _info(self, terms: dict) -> dict:
+        return dict(terms) | {
+            "stiffness": compose_spd(self._eigenvalues, self._axes),
+            "subject": self.episode.subject,
+            "step": self._step,
+        }
 
     def _get_obs(self) -> np.ndarray:
-        data = self.data
-        tip = data.site_xpos[self.tcp_id]
         k = self._step_index()
+        tip = self._tip
+        log_K = (self._axes * np.log(self._eigenvalues)) @ self._axes.T
         parts = [
             tip,
-            data.qvel[:3],
-            data.qpos[3:6],
+            self._qvel[:3],
+            self._qpos[3:6],
             self._wrench(),
             self.episode.reference[k] - tip,
-            [k / self.n_steps],
-            _upper_triangle(compose_spd(np.log(self._eigenvalues), self._axes)),
+            (k / self.n_steps,),
+            log_K[_TRIU],
         ]
         if self.sees_prior:
-            parts += [np.log(self.episode.prior_eigenvalues[k]),
-                      canonical_axes(self.episode.prior_axes[k]).ravel(order="F")]
+            parts.append(self._prior_obs[k])
         return np.concatenate(parts)
 
     def _contact_force(self) -> float:
         """Magnitude of the net contact force on the peg (N)."""
-        return float(np.linalg.norm(self.data.cfrc_ext[self.peg_body_id, 3:]))
+        fx, fy, fz = self._peg_contact
+        return math.sqrt(fx * fx + fy * fy + fz * fz)
 
     def _wrench(self) -> np.ndarray:
         """Wrist force/torque sensor reading, tared at reset like a real sensor (the peg's weight
         is removed)."""
-        adr_f, adr_t = self.ft_force_adr, self.ft_torque_adr
-        reading = np.concatenate((self.data.sensordata[adr_f:adr_f + 3],
-                                  self.data.sensordata[adr_t:adr_t + 3]))
-        return reading - self._wrench_bias
+        return self._wrench_view - self._wrench_bias
+
+    def _tip_in_hole_frame(self) -> np.ndarray:
+        return (self._tip - self._hole_xpos) @ self._hole_xmat.reshape(3, 3)
 
     def _insertion_depth(self) -> float:
         """Depth of the peg tip below the hole's top face, along the hole's axis (m, >= 0)."""
-        hole_axis = self.data.xmat[self.hole_id].reshape(3, 3)[:, 2]
-        below = -(self.data.site_xpos[self.tcp_id] - self.data.xpos[self.hole_id]) @ hole_axis
-        return max(float(below), 0.0)
+        return max(-float(self._tip_in_hole_frame()[2]), 0.0)
 
     def _inside_hole(self) -> bool:
-        frame = self.data.xmat[self.hole_id].reshape(3, 3)
-        local = frame.T @ (self.data.site_xpos[self.tcp_id] - self.data.xpos[self.hole_id])
-        return bool(np.all(np.abs(local[:2]) < PEG_HALF_WIDTH))
+        x, y, _ = self._tip_in_hole_frame()
+        return abs(x) < PEG_HALF_WIDTH and abs(y) < PEG_HALF_WIDTH
 
     def _unstable(self) -> bool:
-        warnings = self.data.warning
-        bad = any(warnings[int(w)].number > 0 for w in (
-            mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-            mujoco.mjtWarning.mjWARN_BADQPOS))
-        return bad or not (np.all(np.isfinite(self.data.qpos)) and
-                           np.all(np.isfinite(self.data.qvel)))
+        """A MuJoCo divergence warning (MuJoCo then resets the state) or a non-finite state."""
+        if any(warning.number for warning in self._warnings):
+            return True
+        return not (np.isfinite(self._qpos).all() and np.isfinite(self._qvel).all())
 
     # -- rendering ----------------------------------------------------------------------------
     def render(self):
@@ -387,9 +460,14 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             # The stiffness ellipsoid: semi-axes proportional to the eigenvalues (15 mm for the
             # largest), along the principal axes, at the peg tip.
             size = 0.015 * self._eigenvalues / self._eigenvalues.max()
-            mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-                                size, self.data.site_xpos[self.tcp_id],
-                                self._axes.ravel(), np.array([0.1, 0.5, 1.0, 0.35]))
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                size,
+                self.data.site_xpos[self.tcp_id],
+                self._axes.ravel(),
+                np.array([0.1, 0.5, 1.0, 0.35]),
+            )
             scene.ngeom += 1
         return self._renderer.render()
 

@@ -7,20 +7,30 @@ the impedance actuators take directly, so no eigen-decomposition runs in the con
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-from human_prior.expert import axis_angle_matrix
 
 MODES = ("residual", "prior", "scratch", "diagonal")
 
 
 def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
-    angle = float(np.sqrt(rotation_vector @ rotation_vector))
+    """Rodrigues' formula for one rotation vector (scalar math: this runs every control step)."""
+    x, y, z = (float(v) for v in rotation_vector)
+    angle = math.sqrt(x * x + y * y + z * z)
     if angle < 1e-12:
         return np.eye(3)
-    return axis_angle_matrix(rotation_vector / angle, np.array(angle))
+    x, y, z = x / angle, y / angle, z / angle
+    s, c = math.sin(angle), math.cos(angle)
+    t = 1.0 - c
+    return np.array(
+        [
+            [c + t * x * x, t * x * y - s * z, t * x * z + s * y],
+            [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
+            [t * x * z - s * y, t * y * z + s * x, c + t * z * z],
+        ]
+    )
 
 
 def residual_stiffness(
@@ -52,9 +62,7 @@ class LogEigenRange:
         return np.clip(unit, -1.0, 1.0)
 
 
-def full_stiffness(
-    action: np.ndarray, eigen_range: LogEigenRange
-) -> tuple[np.ndarray, np.ndarray]:
+def full_stiffness(action: np.ndarray, eigen_range: LogEigenRange) -> tuple[np.ndarray, np.ndarray]:
     """Any SPD stiffness in range: log-eigenvalues from ``a[:3]``, axes the rotation
     ``(pi/2) a[3:6]`` of the task frame. ``a = 0`` is isotropic at the geometric mean."""
     return eigen_range.to_stiffness(action[:3]), rotation_from_vector(0.5 * np.pi * action[3:6])
@@ -80,8 +88,9 @@ def full_stiffness_action(K: np.ndarray, eigen_range: LogEigenRange) -> np.ndarr
     rotation is used, which always fits the action box."""
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (K + K.T))
     candidates = [eigenvectors @ P for P in _AXIS_PERMUTATIONS]
-    proper = [(c, P) for c, P in zip(candidates, _AXIS_PERMUTATIONS, strict=True)
-              if np.linalg.det(c) > 0]
+    proper = [
+        (c, P) for c, P in zip(candidates, _AXIS_PERMUTATIONS, strict=True) if np.linalg.det(c) > 0
+    ]
     rotvecs = Rotation.from_matrix(np.stack([c for c, _ in proper])).as_rotvec()
     best = int(np.argmin(np.abs(rotvecs).max(axis=1)))
     order = np.abs(proper[best][1]).argmax(axis=0)

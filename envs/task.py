@@ -92,8 +92,11 @@ def sample_episode(
     eigenvalues, axes = demonstration.model_eig(SUBJECTS[subject])
     expert_eigenvalues, expert_axes = expert_stiffness_eig(eigenvalues, axes, rng, expert_config)
     # Axes are resampled by nearest sample (interpolating eigenvectors breaks orthonormality).
-    nearest = np.clip(np.round(query / (demonstration.time[1] - demonstration.time[0])), 0,
-                      len(demonstration.time) - 1).astype(int)
+    nearest = np.clip(
+        np.round(query / (demonstration.time[1] - demonstration.time[0])),
+        0,
+        len(demonstration.time) - 1,
+    ).astype(int)
     reference = _resample(demonstration.time, demonstration.peg_tip, query)
     velocity = np.gradient(demonstration.peg_tip, demonstration.time, axis=0)
     angle = rng.uniform(0.0, 2.0 * np.pi)

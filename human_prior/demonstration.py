@@ -115,16 +115,24 @@ class Demonstration:
         return R @ K_task @ R.T
 
     def save_npz(self, path: str | Path) -> None:
-        np.savez(path, **{name: getattr(self, name) for name in (*KEYS, "shoulder_rotation",
-                                                                    "grip_offset")})
+        np.savez(
+            path,
+            **{name: getattr(self, name) for name in (*KEYS, "shoulder_rotation", "grip_offset")},
+        )
 
     def save_csv(self, path: str | Path) -> None:
         header = ["time"] + [f"{p}_{a}" for p in POINTS for a in "xyz"] + ["activation"]
         header += [f"r{i}{j}" for i in range(3) for j in range(3)] + [f"grip_{a}" for a in "xyz"]
         extra = np.concatenate((self.shoulder_rotation.ravel(), self.grip_offset))
         rows = np.column_stack(
-            [self.time, self.shoulder, self.elbow, self.hand, self.activation,
-             np.broadcast_to(extra, (self.time.size, extra.size))]
+            [
+                self.time,
+                self.shoulder,
+                self.elbow,
+                self.hand,
+                self.activation,
+                np.broadcast_to(extra, (self.time.size, extra.size)),
+            ]
         )
         with open(path, "w", newline="") as handle:
             writer = csv.writer(handle)
@@ -214,8 +222,11 @@ def generate_demonstration(
     forearm = rng.uniform(*config.forearm)
     yaw = rng.uniform(*config.trunk_yaw)
     shoulder_point = _rotation_z(yaw) @ np.array(
-        [-rng.uniform(*config.shoulder_forward), rng.uniform(*config.shoulder_right),
-         rng.uniform(*config.shoulder_height)]
+        [
+            -rng.uniform(*config.shoulder_forward),
+            rng.uniform(*config.shoulder_right),
+            rng.uniform(*config.shoulder_height),
+        ]
     )
     # Peg tip: approach (min-jerk) to the entrance by 40% of the demo, insertion until 80%, hold.
     approach = _min_jerk(phase / 0.4)

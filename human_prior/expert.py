@@ -29,9 +29,9 @@ INSERTION_AXIS = np.array([0.0, 0.0, 1.0])
 @dataclass(frozen=True)
 class ExpertConfig:
     alignment: tuple[float, float] = (0.85, 1.0)  # fraction of the way to the insertion axis
-    twist_std: float = 0.65  # rad, about the insertion axis
-    log_scale_mean: tuple[float, float, float] = (1.0, 0.3, -0.1)  # major, median, minor
-    log_scale_std: tuple[float, float, float] = (0.5, 0.5, 0.4)
+    twist_std: float = 0.55  # rad, about the insertion axis
+    log_scale_mean: tuple[float, float, float] = (1.0, 0.35, 0.0)  # major, median, minor
+    log_scale_std: tuple[float, float, float] = (0.5, 0.35, 0.3)
 
 
 def axis_angle_matrix(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -80,11 +80,16 @@ def expert_stiffness_eig(
     stiffness, as the paper's small X-Y angle errors say."""
     alignment = rng.uniform(*config.alignment)
     twist_noise = rng.normal(0.0, config.twist_std)
-    expert_eigenvalues = eigenvalues * np.exp(rng.normal(config.log_scale_mean,
-                                                         config.log_scale_std))
+    expert_eigenvalues = eigenvalues * np.exp(
+        rng.normal(config.log_scale_mean, config.log_scale_std)
+    )
     turned = align_rotation(axes[..., :, 0], INSERTION_AXIS, alignment) @ axes
-    twist = (_xy_major_angle(eigenvalues, axes) - _xy_major_angle(expert_eigenvalues, turned)
-             + twist_noise)
-    expert_axes = axis_angle_matrix(np.broadcast_to(INSERTION_AXIS, twist.shape + (3,)),
-                                    twist) @ turned
+    twist = (
+        _xy_major_angle(eigenvalues, axes)
+        - _xy_major_angle(expert_eigenvalues, turned)
+        + twist_noise
+    )
+    expert_axes = (
+        axis_angle_matrix(np.broadcast_to(INSERTION_AXIS, twist.shape + (3,)), twist) @ turned
+    )
     return expert_eigenvalues, expert_axes

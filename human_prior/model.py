@@ -153,7 +153,7 @@ def model_eigenvalues(geometry: ArmGeometry, p: np.ndarray, params: ArmModelPara
 
 def compose_spd(eigenvalues: np.ndarray, axes: np.ndarray) -> np.ndarray:
     """``V diag(eigenvalues) V^T`` for batches (``(..., 3)`` and ``(..., 3, 3)``)."""
-    return np.einsum("...ij,...j,...kj->...ik", axes, eigenvalues, axes, optimize=True)
+    return (axes * eigenvalues[..., None, :]) @ np.swapaxes(axes, -1, -2)
 
 
 def endpoint_stiffness_eig(

@@ -1,0 +1,127 @@
+"""Demonstrations: generator, loader (NPZ/CSV schema, bad files) and the K_hat / K_star gap."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from human_prior import SUBJECTS, compare_stiffness, endpoint_stiffness
+from human_prior.demonstration import Demonstration, generate_demonstration, load_demonstration
+from human_prior.expert import expert_stiffness_eig
+from human_prior.model import compose_spd
+
+
+def test_generated_demonstration_is_realistic(rng):
+    demo = generate_demonstration(rng)
+    upper = np.linalg.norm(demo.elbow - demo.shoulder, axis=1)
+    forearm = np.linalg.norm(demo.hand - demo.elbow, axis=1)
+    np.testing.assert_allclose(upper, upper[0], atol=1e-9)  # rigid segments
+    np.testing.assert_allclose(forearm, forearm[0], atol=1e-9)
+    assert 0.25 < upper[0] < 0.36 and 0.29 < forearm[0] < 0.4
+    tip = demo.peg_tip
+    assert tip[0, 2] > 0.02 and tip[-1, 2] < -0.02  # from above the hole to inside it
+    # co-contraction rises at contact
+    assert demo.activation[-1] > demo.activation[0] + 0.03
+    # elbow below the shoulder-hand line's midpoint: a natural posture
+    assert np.all(demo.elbow[:, 2] < 0.5 * (demo.shoulder[:, 2] + demo.hand[:, 2]))
+
+
+def test_prior_is_model_in_task_frame(rng):
+    demo = generate_demonstration(rng)
+    K_task = demo.prior_stiffness(SUBJECTS["A"])
+    K_shoulder = endpoint_stiffness(demo.l, demo.r, demo.activation, SUBJECTS["A"])
+    np.testing.assert_allclose(demo.to_shoulder_frame(K_task), K_shoulder, rtol=1e-10, atol=1e-8)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv"])
+def test_save_load_round_trip(tmp_path, rng, suffix):
+    demo = generate_demonstration(rng)
+    path = tmp_path / f"demo{suffix}"
+    (demo.save_npz if suffix == ".npz" else demo.save_csv)(path)
+    loaded = load_demonstration(path)
+    for name in ("time", "shoulder", "elbow", "hand", "activation", "shoulder_rotation"):
+        np.testing.assert_allclose(getattr(loaded, name), getattr(demo, name), rtol=1e-12)
+
+
+def _write_npz(path, demo, **changes):
+    arrays = {k: getattr(demo, k) for k in ("time", "shoulder", "elbow", "hand", "activation")}
+    arrays.update(changes)
+    arrays = {k: v for k, v in arrays.items() if v is not None}
+    np.savez(path, **arrays)
+
+
+@pytest.mark.parametrize(
+    ("change", "fragment"),
+    [
+        ({"hand": None}, "missing key"),
+        ({"elbow": np.zeros((5, 3))}, "elbow must have shape"),
+        ({"activation": np.full(101, np.nan)}, "activation must be finite"),
+        ({"time": np.r_[0.0, 0.1, 0.05, np.arange(3, 101) * 0.02]}, "strictly increasing"),
+        ({"activation": np.full(101, 1.5)}, r"activation must lie in \[0, 1\]"),
+    ],
+)
+def test_loader_rejects_bad_files(tmp_path, rng, change, fragment):
+    demo = generate_demonstration(rng)
+    path = tmp_path / "bad.npz"
+    _write_npz(path, demo, **change)
+    with pytest.raises(ValueError, match=fragment):
+        load_demonstration(path)
+
+
+def test_loader_refuses_pickles_and_unknown_files(tmp_path, rng):
+    path = tmp_path / "pickled.npz"
+    demo = generate_demonstration(rng)
+    _write_npz(path, demo, hand=np.array([{"a": 1}] * 101, dtype=object))
+    with pytest.raises(ValueError):
+        load_demonstration(path)
+    with pytest.raises(ValueError, match="no demonstration file"):
+        load_demonstration(tmp_path / "absent.npz")
+    (tmp_path / "x.txt").write_text("1")
+    with pytest.raises(ValueError, match=".npz or .csv"):
+        load_demonstration(tmp_path / "x.txt")
+    csv = tmp_path / "short.csv"
+    csv.write_text("time,activation\n0,0.1\n0.1,0.1\n")
+    with pytest.raises(ValueError, match="missing column"):
+        load_demonstration(csv)
+
+
+def test_gap_between_prior_and_expert_matches_the_paper():
+    """K_hat vs K_star over many demonstrations and the four subjects, measured with the package's
+    own metrics in the shoulder frame: the paper reports E_K ~20% (13-31%), axis errors ~0.42 rad
+    (X-Y) and ~0.66 rad (X-Z), area errors ~0.5."""
+    rng = np.random.default_rng(2024)
+    prior, expert = [], []
+    for subject in "ABCD":
+        for _ in range(40):
+            demo = generate_demonstration(rng)
+            eigenvalues, axes = demo.model_eig(SUBJECTS[subject])
+            expert_eig, expert_axes = expert_stiffness_eig(eigenvalues, axes, rng)
+            prior.append(demo.to_shoulder_frame(compose_spd(eigenvalues, axes))[::10])
+            expert.append(demo.to_shoulder_frame(compose_spd(expert_eig, expert_axes))[::10])
+    gap = compare_stiffness(np.concatenate(prior), np.concatenate(expert))
+    assert 0.13 <= gap.model_error <= 0.31
+    assert 0.30 <= gap.angle_error_xy <= 0.55
+    assert 0.50 <= gap.angle_error_xz <= 0.80
+    assert 0.30 <= gap.area_error_xy <= 0.75
+    assert 0.30 <= gap.area_error_xz <= 0.75
+
+
+def test_expert_turns_stiff_axis_towards_insertion(rng):
+    demo = generate_demonstration(rng)
+    eigenvalues, axes = demo.model_eig(SUBJECTS["AVG"])
+    _, expert_axes = expert_stiffness_eig(eigenvalues, axes, rng)
+    prior_tilt = np.arccos(np.abs(axes[:, 2, 0]))
+    expert_tilt = np.arccos(np.abs(expert_axes[:, 2, 0]))
+    assert np.all(expert_tilt <= 0.15 * prior_tilt + 1e-9)
+    np.testing.assert_allclose(
+        np.swapaxes(expert_axes, 1, 2) @ expert_axes,
+        np.broadcast_to(np.eye(3), expert_axes.shape),
+        atol=1e-12,
+    )
+
+
+def test_demonstration_validates_directly():
+    t = np.linspace(0, 1, 5)
+    points = np.zeros((5, 3))
+    with pytest.raises(ValueError, match="shoulder_rotation"):
+        Demonstration(t, points, points, points, np.zeros(5), shoulder_rotation=np.ones((3, 3)))
