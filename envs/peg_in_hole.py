@@ -277,6 +277,22 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         action[:3] = np.clip(unit, -1.0, 1.0)
         return action.astype(np.float32)
 
+    def reference_action(self, kind: str, stiffness: np.ndarray | None = None) -> np.ndarray:
+        """The action that commands a reference stiffness now: ``"prior"`` (``K_hat``; zero in
+        residual mode), ``"expert"`` (``K_star``) or ``"constant"`` (``stiffness``). Used by the
+        non-learned baselines in ``agents``."""
+        if kind == "prior":
+            if self.mode == "residual":
+                return np.zeros(self.action_space.shape, dtype=np.float32)
+            return self.stiffness_to_action(self.prior_stiffness)
+        if kind == "expert":
+            return self.stiffness_to_action(self.expert_stiffness)
+        if kind == "constant":
+            if stiffness is None:
+                raise ValueError("stiffness is required for kind='constant'")
+            return self.stiffness_to_action(stiffness)
+        raise ValueError(f"kind must be 'prior', 'expert' or 'constant', got {kind!r}")
+
     def _step_index(self) -> int:
         return min(self._step, self.n_steps)
 

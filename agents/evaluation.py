@@ -1,0 +1,187 @@
+"""Evaluation on fixed episodes: success with a confidence interval, time to insert, peak contact
+force, and E_K (equation 13) of the stiffness used against the expert's ``K_star``.
+
+Evaluation episodes are ``reset(seed=s)`` for ``s`` in :data:`EVAL_SEEDS`-style lists that never
+overlap the training seeds, and every policy sees the very same episodes (the episode draws do not
+depend on the action mode).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the ids)
+from human_prior.metrics import model_error
+
+EVAL_SEED_OFFSET = 1_000_000
+"""Evaluation episode ``i`` is ``reset(seed=EVAL_SEED_OFFSET + i)``; training uses seeds below."""
+
+
+def evaluation_seeds(n_episodes: int) -> list[int]:
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    return [EVAL_SEED_OFFSET + i for i in range(n_episodes)]
+
+
+class Predictor(Protocol):
+    def predict(self, observation, state=None, episode_start=None, deterministic=True): ...
+
+
+@dataclass
+class EpisodeRecord:
+    seed: int
+    success: bool
+    outcome: str  # "success", "force", "timeout" or "unstable"
+    time_to_insert: float | None  # s, successful episodes only
+    peak_force: float  # N
+    final_depth: float  # m
+    episode_return: float
+    stiffness_error: float  # E_K of the stiffness used vs K_star over the episode's steps
+    stiffness: list = field(default_factory=list, repr=False)  # per step, N/m (for plots)
+    expert: list = field(default_factory=list, repr=False)
+    prior: list = field(default_factory=list, repr=False)
+    force: list = field(default_factory=list, repr=False)
+    depth: list = field(default_factory=list, repr=False)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95% Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass
+class EvaluationSummary:
+    policy: str
+    episodes: int
+    success_rate: float
+    success_ci_low: float
+    success_ci_high: float
+    time_to_insert: float | None  # mean over successes, s
+    peak_force: float  # mean over episodes, N
+    stiffness_error: float  # mean E_K vs K_star
+    mean_return: float
+    outcomes: dict
+
+    @classmethod
+    def from_records(cls, policy: str, records: list[EpisodeRecord]) -> EvaluationSummary:
+        n = len(records)
+        successes = sum(r.success for r in records)
+        low, high = wilson_interval(successes, n)
+        times = [r.time_to_insert for r in records if r.time_to_insert is not None]
+        outcomes: dict[str, int] = {}
+        for record in records:
+            outcomes[record.outcome] = outcomes.get(record.outcome, 0) + 1
+        return cls(
+            policy=policy,
+            episodes=n,
+            success_rate=successes / n,
+            success_ci_low=low,
+            success_ci_high=high,
+            time_to_insert=float(np.mean(times)) if times else None,
+            peak_force=float(np.mean([r.peak_force for r in records])),
+            stiffness_error=float(np.mean([r.stiffness_error for r in records])),
+            mean_return=float(np.mean([r.episode_return for r in records])),
+            outcomes=outcomes,
+        )
+
+
+def run_episode(
+    env: gym.Env, policy: Predictor, seed: int, keep_traces: bool = False
+) -> EpisodeRecord:
+    obs, info = env.reset(seed=seed)
+    unwrapped = env.unwrapped
+    used, expert, prior, forces, depths = [], [], [], [], []
+    total, peak = 0.0, 0.0
+    while True:
+        expert.append(unwrapped.expert_stiffness)
+        prior.append(unwrapped.prior_stiffness)
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        used.append(info["stiffness"])
+        total += reward
+        peak = max(peak, info["contact_force"])
+        forces.append(info["contact_force"])
+        depths.append(info["depth"])
+        if terminated or truncated:
+            break
+    if info["is_success"]:
+        outcome = "success"
+    elif info["physics_unstable"]:
+        outcome = "unstable"
+    else:
+        outcome = "force" if info["failure"] == "force" else "timeout"
+    record = EpisodeRecord(
+        seed=seed,
+        success=bool(info["is_success"]),
+        outcome=outcome,
+        time_to_insert=len(used) * unwrapped.dt if info["is_success"] else None,
+        peak_force=peak,
+        final_depth=info["depth"],
+        episode_return=total,
+        stiffness_error=model_error(np.array(used), np.array(expert)),
+    )
+    if keep_traces:
+        record.stiffness, record.expert, record.prior = used, expert, prior
+        record.force, record.depth = forces, depths
+    return record
+
+
+def evaluate(
+    policy_factory,
+    env_kwargs: dict[str, Any],
+    seeds: list[int],
+    name: str,
+    keep_traces: bool = False,
+) -> tuple[EvaluationSummary, list[EpisodeRecord]]:
+    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v0", **env_kwargs)`` for each seed."""
+    env = gym.make("PegInHole-v0", **env_kwargs)
+    try:
+        policy = policy_factory(env)
+        records = [run_episode(env, policy, seed, keep_traces) for seed in seeds]
+    finally:
+        env.close()
+    return EvaluationSummary.from_records(name, records), records
+
+
+def results_table(summaries: list[EvaluationSummary]) -> str:
+    """Markdown table of evaluation summaries."""
+    lines = [
+        "| policy | success (95% CI) | time to insert [s] | peak force [N] | E_K vs K_star | outcomes |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        time = f"{s.time_to_insert:.2f}" if s.time_to_insert is not None else "-"
+        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(s.outcomes.items()))
+        lines.append(
+            f"| {s.policy} | {100 * s.success_rate:.0f}% ({100 * s.success_ci_low:.0f}-"
+            f"{100 * s.success_ci_high:.0f}) | {time} | {s.peak_force:.1f} | "
+            f"{100 * s.stiffness_error:.1f}% | {outcomes} |"
+        )
+    return "\n".join(lines)
+
+
+def write_results(
+    summaries: list[EvaluationSummary], out: Path, stem: str = "results", extra: dict | None = None
+) -> None:
+    """``<stem>.json``, ``<stem>.md`` and ``<stem>.csv`` under ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    payload = {"summaries": [asdict(s) for s in summaries]} | (extra or {})
+    (out / f"{stem}.json").write_text(json.dumps(payload, indent=2))
+    (out / f"{stem}.md").write_text(results_table(summaries) + "\n")
+    header = [k for k in asdict(summaries[0]) if k != "outcomes"]
+    rows = [",".join(header)] + [
+        ",".join("" if (v := asdict(s)[k]) is None else str(v) for k in header) for s in summaries
+    ]
+    (out / f"{stem}.csv").write_text("\n".join(rows) + "\n")

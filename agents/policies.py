@@ -1,0 +1,85 @@
+"""Policies with SB3's ``predict`` interface, so evaluation code treats them all like a PPO model.
+
+The non-learned ones command a stiffness and let the env translate it into its action space
+(``PegInHoleEnv.reference_action``): the pure model (``K_hat``, in residual mode simply ``a = 0``),
+expert replay (``K_star``, privileged: the demonstrator's real stiffness) and constant stiffness.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+
+class StiffnessPolicy:
+    """Base of the non-learned policies: ``predict`` asks each env for the action that commands
+    this policy's stiffness at its current step."""
+
+    kind: str = ""
+
+    def __init__(self, env: Any):
+        self.env = env
+
+    def stiffness_argument(self) -> np.ndarray | None:
+        return None
+
+    def _actions(self) -> np.ndarray:
+        argument = self.stiffness_argument()
+        if isinstance(self.env, VecEnv):
+            return np.stack(self.env.env_method("reference_action", self.kind, argument))
+        return self.env.unwrapped.reference_action(self.kind, argument)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        return self._actions(), state
+
+
+class PureModelPolicy(StiffnessPolicy):
+    """The human model's prior ``K_hat(t)`` as it is: zero residual."""
+
+    kind = "prior"
+
+
+class ExpertReplayPolicy(StiffnessPolicy):
+    """Replays ``K_star(t)``, the stiffness the skilled demonstrator really used."""
+
+    kind = "expert"
+
+
+class ConstantStiffnessPolicy(StiffnessPolicy):
+    """One fixed task-frame stiffness ``K`` (N/m) for the whole episode."""
+
+    kind = "constant"
+
+    def __init__(self, env: Any, stiffness: np.ndarray):
+        super().__init__(env)
+        stiffness = np.asarray(stiffness, dtype=float)
+        if stiffness.shape != (3, 3) or not np.all(np.isfinite(stiffness)):
+            raise ValueError(f"stiffness must be a finite 3x3 matrix, got shape {stiffness.shape}")
+        if np.linalg.eigvalsh(0.5 * (stiffness + stiffness.T)).min() <= 0:
+            raise ValueError("stiffness must be symmetric positive definite")
+        self.stiffness = stiffness
+
+    def stiffness_argument(self) -> np.ndarray:
+        return self.stiffness
+
+
+class LearnedPolicy:
+    """A trained SB3 model with the observation normalisation it was trained with."""
+
+    def __init__(self, model: BaseAlgorithm, normalizer: VecNormalize | None = None):
+        self.model = model
+        self.normalizer = normalizer
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        if self.normalizer is not None:
+            observation = self.normalizer.normalize_obs(observation)
+        return self.model.predict(observation, state, episode_start, deterministic)

@@ -1,0 +1,86 @@
+"""PPO set-up for the peg-in-hole env (stable-baselines3).
+
+Residual PPO starts exactly at the prior: the action layer's weights and bias are zeroed, so the
+initial mean action is ``a = 0`` (the pure model) for every observation, and the exploration noise
+starts small (``exp(log_std_init)``, 0.3 by default: eigenvalue factors of ``e^{+-0.3}`` and axis
+turns of about 0.18 rad at one standard deviation). The same initialisation is used in every mode
+so that the comparison between modes changes one thing only: what ``a = 0`` means.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+import envs  # noqa: F401  (registers the ids)
+
+DEFAULT_LOG_STD = float(np.log(0.3))
+
+PPO_DEFAULTS: dict[str, Any] = dict(
+    learning_rate=3e-4,
+    n_steps=512,
+    batch_size=256,
+    n_epochs=10,
+    gamma=0.98,
+    gae_lambda=0.95,
+    clip_range=0.2,
+    ent_coef=0.0,
+    max_grad_norm=0.5,
+)
+
+
+def make_training_env(
+    env_kwargs: dict[str, Any], n_envs: int, seed: int, subprocess: bool = False
+) -> VecNormalize:
+    """Vectorised, normalised training envs. ``subprocess=True`` runs one process per env."""
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    vec_cls = SubprocVecEnv if subprocess else DummyVecEnv
+    venv = make_vec_env(
+        "envs:PegInHole-v0", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=vec_cls
+    )
+    return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.98)
+
+
+def zero_initial_action(model: PPO) -> None:
+    """Make the policy's mean action exactly zero at initialisation."""
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
+
+
+def make_ppo(
+    venv: VecEnv,
+    seed: int,
+    log_std_init: float = DEFAULT_LOG_STD,
+    tensorboard_log: str | Path | None = None,
+    **overrides: Any,
+) -> PPO:
+    unknown = set(overrides) - set(PPO_DEFAULTS)
+    if unknown:
+        raise ValueError(f"unknown PPO option(s) {sorted(unknown)}; known: {sorted(PPO_DEFAULTS)}")
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=None if tensorboard_log is None else str(tensorboard_log),
+        policy_kwargs=dict(log_std_init=log_std_init, net_arch=dict(pi=[64, 64], vf=[64, 64])),
+        **(PPO_DEFAULTS | overrides),
+    )
+    zero_initial_action(model)
+    return model
+
+
+def observation_signature(env: gym.Env | VecEnv) -> dict[str, Any]:
+    """What a checkpoint must match to be resumed or evaluated on an env."""
+    space = env.observation_space
+    return {"observation_shape": list(space.shape), "action_shape": list(env.action_space.shape)}
