@@ -158,7 +158,8 @@ def evaluate(
 def results_table(summaries: list[EvaluationSummary]) -> str:
     """Markdown table of evaluation summaries."""
     lines = [
-        "| policy | success (95% CI) | time to insert [s] | peak force [N] | E_K vs K_star | outcomes |",
+        "| policy | success (95% CI) | time to insert [s] | peak force [N] | E_K vs K_star "
+        "| outcomes |",
         "|---|---|---|---|---|---|",
     ]
     for s in summaries:

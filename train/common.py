@@ -155,8 +155,8 @@ def train_with_checkpoints(args: Any, out: Path, resume: dict[str, Any] | None):
         venv = VecNormalize.load(str(normalizer_path(resume["path"])), raw.venv)
         if venv.observation_space.shape != tuple(resume["meta"]["observation_shape"]):
             raise RunError(
-                f"checkpoint {resume['path']} has observations {resume['meta']['observation_shape']}"
-                f", the env has {list(venv.observation_space.shape)}"
+                f"checkpoint {resume['path']} has observations "
+                f"{resume['meta']['observation_shape']}, the env has {list(venv.observation_space.shape)}"
             )
         model = resume["model"]
         model.set_env(venv)

@@ -4,8 +4,8 @@
     python train/ppo.py --mode scratch --total-timesteps 300000 --seed 3
     python train/ppo.py --resume runs/ppo-residual-s0/checkpoints/latest.zip
 
-The run writes under ``--out``: ``config.json``, ``model.zip`` with ``model.vecnormalize.pkl`` and ``model.json``,
-``checkpoints/`` (periodic and on Ctrl-C), ``evaluations.json`` (periodic evaluation on the fixed
+The run writes under ``--out``: ``config.json``, ``model.zip`` with ``model.vecnormalize.pkl`` and
+``model.json``, ``checkpoints/`` (periodic and on Ctrl-C), ``evaluations.json`` (periodic evaluation on the fixed
 evaluation episodes), TensorBoard logs in ``tb/``, and the final ``results.{json,md,csv}``: the
 learned policy against the pure model and the expert replay on the same evaluation episodes.
 """
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 from dataclasses import dataclass

@@ -1,0 +1,45 @@
+"""Publish the stiffness map: constant stiffnesses and the reference policies (pure model K_hat,
+expert replay K_star, a stiff default) on the same evaluation episodes.
+
+    python train/stiffness_map.py --episodes 200 --workers 2 --out results/stiffness_map
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from agents.evaluation import results_table, write_results  # noqa: E402
+from agents.stiffness_map import stiffness_map  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--episodes", type=int, default=200, help="evaluation episodes per entry")
+    parser.add_argument("--workers", type=int, default=2, help="processes")
+    parser.add_argument("--out", default="results/stiffness_map", help="output folder")
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.workers < 1:
+        print("error: --episodes and --workers must be positive", file=sys.stderr)
+        return 2
+    started = time.time()
+    summaries = stiffness_map(args.episodes, args.workers)
+    write_results(
+        summaries,
+        Path(args.out),
+        stem="stiffness_map",
+        extra={"episodes": args.episodes, "wall_time_s": time.time() - started},
+    )
+    print(results_table(summaries))
+    print(f"\n{args.episodes} episodes each, {time.time() - started:.0f} s; written to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
