@@ -152,12 +152,14 @@ def train_with_checkpoints(args: Any, out: Path, resume: dict[str, Any] | None):
         # Fresh episodes after resuming: the training seed moves on by the steps already done.
         done = int(resume["meta"]["num_timesteps"])
         raw = make_training_env(env_kwargs, args.n_envs, args.seed + done, args.subprocess)
-        venv = VecNormalize.load(str(normalizer_path(resume["path"])), raw.venv)
-        if venv.observation_space.shape != tuple(resume["meta"]["observation_shape"]):
+        expected = list(resume["meta"]["observation_shape"])
+        if list(raw.observation_space.shape) != expected:
+            raw.close()
             raise RunError(
-                f"checkpoint {resume['path']} has observations "
-                f"{resume['meta']['observation_shape']}, the env has {list(venv.observation_space.shape)}"
+                f"checkpoint {resume['path']} has observations of shape {expected}, the env's "
+                f"are {list(raw.observation_space.shape)}"
             )
+        venv = VecNormalize.load(str(normalizer_path(resume["path"])), raw.venv)
         model = resume["model"]
         model.set_env(venv)
         model.tensorboard_log = str(out / "tb")

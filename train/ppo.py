@@ -5,9 +5,10 @@
     python train/ppo.py --resume runs/ppo-residual-s0/checkpoints/latest.zip
 
 The run writes under ``--out``: ``config.json``, ``model.zip`` with ``model.vecnormalize.pkl`` and
-``model.json``, ``checkpoints/`` (periodic and on Ctrl-C), ``evaluations.json`` (periodic evaluation on the fixed
-evaluation episodes), TensorBoard logs in ``tb/``, and the final ``results.{json,md,csv}``: the
-learned policy against the pure model and the expert replay on the same evaluation episodes.
+``model.json``, ``checkpoints/`` (periodic and on Ctrl-C), ``evaluations.json`` (periodic
+evaluation on the fixed evaluation episodes), TensorBoard logs in ``tb/``, and the final
+``results.{json,md,csv}``: the learned policy against the pure model and the expert replay on the
+same evaluation episodes.
 """
 
 from __future__ import annotations
