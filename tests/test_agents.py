@@ -1,0 +1,103 @@
+"""Baselines, evaluation and the PPO set-up."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+from agents.evaluation import evaluate, evaluation_seeds, results_table, wilson_interval
+from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy, PureModelPolicy
+from agents.ppo import make_ppo, make_training_env
+from agents.stiffness_map import stiffness_map
+
+
+def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
+    env = gym.make("PegInHole-v0")
+    obs, _ = env.reset(seed=0)
+    action, _ = PureModelPolicy(env).predict(obs)
+    np.testing.assert_array_equal(action, np.zeros(6))
+    scratch = gym.make("PegInHoleScratch-v0")
+    obs, _ = scratch.reset(seed=0)
+    prior = scratch.unwrapped.prior_stiffness
+    _, _, _, _, info = scratch.step(PureModelPolicy(scratch).predict(obs)[0])
+    np.testing.assert_allclose(info["stiffness"], prior, rtol=1e-5)
+
+
+def test_expert_replay_commands_k_star_exactly():
+    env = gym.make("PegInHoleScratch-v0")
+    obs, _ = env.reset(seed=1)
+    policy = ExpertReplayPolicy(env)
+    for _ in range(10):
+        expected = env.unwrapped.expert_stiffness
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        np.testing.assert_allclose(info["stiffness"], expected, rtol=1e-5)
+        if terminated or truncated:
+            break
+
+
+def test_constant_policy_checks_its_matrix():
+    env = gym.make("PegInHoleScratch-v0")
+    with pytest.raises(ValueError, match="positive definite"):
+        ConstantStiffnessPolicy(env, np.diag([1.0, -1.0, 1.0]))
+    with pytest.raises(ValueError, match="3x3"):
+        ConstantStiffnessPolicy(env, np.eye(2))
+
+
+def test_policies_work_with_sb3_evaluate_policy_on_vec_envs():
+    venv = make_vec_env("envs:PegInHoleScratch-v0", n_envs=2, seed=0)
+    mean, _ = evaluate_policy(
+        ConstantStiffnessPolicy(venv, np.diag([300.0, 300.0, 3000.0])), venv, n_eval_episodes=4
+    )
+    assert np.isfinite(mean)
+    mean_expert, _ = evaluate_policy(ExpertReplayPolicy(venv), venv, n_eval_episodes=4)
+    assert np.isfinite(mean_expert)
+
+
+def test_residual_ppo_starts_exactly_at_the_prior():
+    venv = make_training_env({"mode": "residual"}, n_envs=1, seed=0)
+    model = make_ppo(venv, seed=0)
+    obs = venv.reset()
+    action, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(action, np.zeros((1, 6)))
+    std = model.policy.log_std.exp().detach().numpy()
+    np.testing.assert_allclose(std, 0.3, rtol=1e-6)
+    with pytest.raises(ValueError, match="unknown PPO option"):
+        make_ppo(venv, seed=0, learning_rat=1e-3)
+
+
+def test_evaluation_is_on_fixed_episodes_and_reports_everything():
+    seeds = evaluation_seeds(5)
+    assert seeds == evaluation_seeds(5) and min(seeds) >= 1_000_000
+    first, records = evaluate(PureModelPolicy, {"mode": "residual"}, seeds, "pure")
+    again, _ = evaluate(PureModelPolicy, {"mode": "residual"}, seeds, "pure")
+    assert first == again
+    assert first.episodes == 5 and sum(first.outcomes.values()) == 5
+    assert first.success_ci_low <= first.success_rate <= first.success_ci_high
+    assert all(r.peak_force >= 0 and r.stiffness_error > 0 for r in records)
+    assert "| pure |" in results_table([first])
+    with pytest.raises(ValueError, match="n_episodes"):
+        evaluation_seeds(0)
+
+
+def test_wilson_interval():
+    low, high = wilson_interval(50, 100)
+    assert low == pytest.approx(0.404, abs=1e-3) and high == pytest.approx(0.596, abs=1e-3)
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+
+
+@pytest.mark.slow
+def test_stiffness_map_calibration():
+    """The published calibration: soft fails by time-out, stiff by force, the expert succeeds in
+    at least 85% of episodes and the pure model stays at least 20 points below."""
+    summaries = {s.policy: s for s in stiffness_map(n_episodes=100, workers=2)}
+    soft = summaries["isotropic soft (100 N/m)"]
+    stiff = summaries["stiff default (8000 N/m)"]
+    expert = summaries["expert replay K_star"]
+    pure = summaries["pure model K_hat"]
+    assert soft.success_rate < 0.1 and soft.outcomes.get("timeout", 0) > 80
+    assert stiff.success_rate < 0.3 and stiff.outcomes.get("force", 0) > 70
+    assert expert.success_rate >= 0.85
+    assert pure.success_rate <= expert.success_rate - 0.20
