@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -51,9 +52,10 @@ def naive_identify(l, r, p, K_measured):
 
 
 def main() -> None:
+    warnings.filterwarnings("ignore", message="logm result may be inaccurate")
     rng = np.random.default_rng(0)
     n = 1_000_000
-    hands = rng.uniform([0.2, -0.3, -0.35], [0.45, 0.1, 0.05], size=(n, 3))
+    hands = rng.uniform([0.2, -0.25, -0.3], [0.4, 0.05, 0.0], size=(n, 3))  # within reach
     elbows = elbow_position(hands, 0.30, 0.34, rng.uniform(-1.0, 0.0, n))
     p = rng.uniform(0.0, 1.0, n)
     params = SUBJECTS["AVG"]
