@@ -124,8 +124,9 @@ class FixedEpisodeEvaluation(BaseCallback):
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.time()} | asdict(summary)
         self.history.append(entry)
         self.path.write_text(json.dumps(self.history, indent=2))
-        for key in ("success_rate", "peak_force", "stiffness_error", "mean_return"):
-            self.logger.record(f"eval/{key}", entry[key])
+        if hasattr(self.model, "_logger"):  # not before learn() has set the logger up
+            for key in ("success_rate", "peak_force", "stiffness_error", "mean_return"):
+                self.logger.record(f"eval/{key}", entry[key])
         return entry
 
     def _on_step(self) -> bool:
