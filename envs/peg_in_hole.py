@@ -26,6 +26,8 @@ from human_prior.model import compose_spd
 ASSET = Path(__file__).parent / "assets" / "peg_in_hole.xml"
 NOMINAL_HALF_GAP = 0.0105  # m, inner wall faces in the XML
 WALLS = {"wall_px": (1, 0), "wall_nx": (-1, 0), "wall_py": (0, 1), "wall_ny": (0, -1)}
+SEALS = {"seal_px": (1, 0), "seal_nx": (-1, 0), "seal_py": (0, 1), "seal_ny": (0, -1)}
+SEAL_RADIUS = 0.001  # m, the capsules in the XML
 
 
 _TRIU = np.triu_indices(3)
@@ -35,7 +37,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     r"""
     ## Description
     A floating square peg (20 x 20 mm) held by a Cartesian impedance controller is inserted into a
-    chamfered hole whose pose differs from the one the reference was planned on. The reference
+    chamfered hole with a seal ring 10 mm down (its squeeze needs an axial push against friction),
+    whose pose differs from the one the reference was planned on. The reference
     path and the prior stiffness come from a human demonstration: the arm endpoint stiffness model
     of Wu et al. turns the demonstrator's posture and EMG into ``K_hat(t)`` (``human_prior``). The
     policy fine-tunes (``residual``), replaces while being pulled towards (``prior``), or chooses
@@ -90,8 +93,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     Decided by the physics state alone, identically in every mode:
     - success (terminated, ``info["is_success"]``): the peg tip at least ``success_depth`` inside
       the hole along its axis;
-    - failure (terminated, ``info["failure"] == "force"``): the net contact force on the peg above
-      ``force_limit`` at a control step;
+    - failure (terminated, ``info["failure"] == "force"``): at a control step, the net contact
+      force on the peg above ``force_limit`` or its side load (the part across the hole's axis,
+      ``info["lateral_force"]``) above ``lateral_force_limit``;
     - truncation: the time limit (``episode_seconds``), or a physics blow-up (non-finite state or a
       MuJoCo warning; ``info["physics_unstable"]``).
 
@@ -219,6 +223,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.hole_id = name(self.model, obj.mjOBJ_BODY, "hole")
         self.tcp_id = name(self.model, obj.mjOBJ_SITE, "tcp")
         self.wall_ids = {w: name(self.model, obj.mjOBJ_GEOM, w) for w in WALLS}
+        self.seal_ids = {w: name(self.model, obj.mjOBJ_GEOM, w) for w in SEALS}
         self.peg_geom_id = name(self.model, obj.mjOBJ_GEOM, "peg")
         self.peg_body_id = name(self.model, obj.mjOBJ_BODY, "peg")
         self.slide_dofs = [
@@ -343,6 +348,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         for wall, geom_id in self.wall_ids.items():
             direction = np.array([*WALLS[wall], 0.0])
             self.model.geom_pos[geom_id] = self.nominal_wall_pos[wall] + shift * direction
+        seal_axis = PEG_HALF_WIDTH + SEAL_RADIUS - episode.seal_interference
+        for seal, geom_id in self.seal_ids.items():
+            self.model.geom_pos[geom_id][:2] = seal_axis * np.array(SEALS[seal])
         self.model.geom_friction[self.peg_geom_id, 0] = episode.friction
         self.model.dof_frictionloss[self.slide_dofs] = episode.joint_friction
         qpos = self.init_qpos.copy()
@@ -372,14 +380,14 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         unstable = self._unstable()
         if unstable:
-            obs, force, depth = self._last_obs.copy(), 0.0, self._depth
+            obs, force, lateral, depth = self._last_obs.copy(), 0.0, 0.0, self._depth
             success = failed = False
         else:
             obs = self._get_obs()
-            force = self._contact_force()
+            force, lateral = self._contact_force()
             depth = self._insertion_depth()
             success = depth >= self.task.success_depth and self._inside_hole()
-            failed = force > self.task.force_limit
+            failed = force > self.task.force_limit or lateral > self.task.lateral_force_limit
         reward, terms = self._get_rew(depth, force, success, failed, eigenvalues, axes)
         self._depth = depth
         self._last_obs = obs
@@ -391,6 +399,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             timeout=truncated and not unstable,
             physics_unstable=unstable,
             contact_force=force,
+            lateral_force=lateral,
             depth=depth,
         )
         return obs, reward, success or failed, truncated, info
@@ -437,10 +446,14 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             parts.append(self._prior_obs[k])
         return np.concatenate(parts)
 
-    def _contact_force(self) -> float:
-        """Magnitude of the net contact force on the peg (N)."""
+    def _contact_force(self) -> tuple[float, float]:
+        """Magnitude of the net contact force on the peg and of its component across the hole's
+        axis, the side load (N)."""
         fx, fy, fz = self._peg_contact
-        return math.sqrt(fx * fx + fy * fy + fz * fz)
+        axis = self._hole_xmat[2::3]  # the hole frame's z axis in world coordinates
+        along = fx * axis[0] + fy * axis[1] + fz * axis[2]
+        total_sq = fx * fx + fy * fy + fz * fz
+        return math.sqrt(total_sq), math.sqrt(max(total_sq - along * along, 0.0))
 
     def _wrench(self) -> np.ndarray:
         """Wrist force/torque sensor reading, tared at reset like a real sensor (the peg's weight

@@ -2,8 +2,10 @@
 
 The numbers were calibrated so that stiffness matters through the physics alone (see the
 stiffness map in README.md, produced by ``train/stiffness_map.py``): a too-soft axis stalls against
-the robot's joint friction, a too-stiff lateral axis presses the peg into the chamfer and the wall
-past the force limit, and the stiff axis must point along the insertion.
+the seal ring's friction and the robot's joint friction, a too-stiff lateral axis presses the peg
+into the chamfer and the wall past the side-load limit, and so the stiff axis must point along the
+insertion. The human stiffness is mapped onto the robot with ``stiffness_gain`` (teleimpedance
+usually scales it: the robot's effective mass and friction are not the arm's).
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ class TaskConfig:
     """Task constants (SI units) and the per-episode randomisation ranges (uniform)."""
 
     success_depth: float = 0.020  # m: the peg tip this far below the hole's top face = inserted
-    force_limit: float = 30.0  # N: a net contact force above it ends the episode (failure)
+    force_limit: float = 40.0  # N: a net contact force above it ends the episode (failure)
+    lateral_force_limit: float = 12.0  # N: the side load the part tolerates (failure above it)
+    seal_interference: tuple[float, float] = (0.10e-3, 0.20e-3)  # m, squeeze of the seal ring
+    stiffness_gain: float = 2.5  # robot stiffness = gain x human stiffness (K_hat and K_star)
     episode_seconds: float = 2.5
     hole_offset: tuple[float, float] = (1.5e-3, 3.2e-3)  # m, lateral hole error unseen by the ref
     hole_tilt: tuple[float, float] = (0.0, 0.03)  # rad, unseen by the reference
@@ -68,6 +73,7 @@ class Episode:
     clearance: float
     friction: float
     joint_friction: float
+    seal_interference: float
 
 
 def _resample(time: np.ndarray, values: np.ndarray, query: np.ndarray) -> np.ndarray:
@@ -108,13 +114,14 @@ def sample_episode(
         demonstration=demonstration,
         reference=reference,
         reference_velocity=_resample(demonstration.time, velocity, query),
-        prior_eigenvalues=eigenvalues[nearest],
+        prior_eigenvalues=task.stiffness_gain * eigenvalues[nearest],
         prior_axes=axes[nearest],
-        expert_eigenvalues=expert_eigenvalues[nearest],
+        expert_eigenvalues=task.stiffness_gain * expert_eigenvalues[nearest],
         expert_axes=expert_axes[nearest],
         hole_position=np.array([offset * np.cos(angle), offset * np.sin(angle), 0.0]),
         hole_tilt=tilt,
         clearance=rng.uniform(*task.clearance),
         friction=rng.uniform(*task.friction),
         joint_friction=rng.uniform(*task.joint_friction),
+        seal_interference=rng.uniform(*task.seal_interference),
     )

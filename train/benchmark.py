@@ -28,21 +28,36 @@ from train.study import LEARNED_MODES, RunSpec, execute  # noqa: E402
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--modes", nargs="+", default=list(LEARNED_MODES), choices=LEARNED_MODES,
-                        help="learned modes to compare")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--modes",
+        nargs="+",
+        default=list(LEARNED_MODES),
+        choices=LEARNED_MODES,
+        help="learned modes to compare",
+    )
     parser.add_argument("--seeds", type=int, default=10, help="seeds per mode (0 .. N-1)")
     parser.add_argument("--budget", type=int, default=200_000, help="env steps per run")
-    parser.add_argument("--eval-interval", type=int, default=25_000,
-                        help="env steps between evaluations")
-    parser.add_argument("--eval-episodes", type=int, default=50,
-                        help="fixed evaluation episodes per evaluation")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="local processes (default: one per core)")
-    parser.add_argument("--ray-address", default=None,
-                        help="run every training as a Ray task on this cluster ('auto', "
-                             "'ray://host:10001', or 'local' to start one here)")
+    parser.add_argument(
+        "--eval-interval", type=int, default=25_000, help="env steps between evaluations"
+    )
+    parser.add_argument(
+        "--eval-episodes", type=int, default=50, help="fixed evaluation episodes per evaluation"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="local processes (default: one per core)",
+    )
+    parser.add_argument(
+        "--ray-address",
+        default=None,
+        help="run every training as a Ray task on this cluster ('auto', "
+        "'ray://host:10001', or 'local' to start one here)",
+    )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
     parser.add_argument("--out", default="results/benchmark", help="results folder")
     args = parser.parse_args(argv)
@@ -66,13 +81,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    specs = [RunSpec(mode, seed, args.budget, args.eval_interval, args.eval_episodes)
-             for mode in args.modes for seed in range(args.seeds)]
+    specs = [
+        RunSpec(mode, seed, args.budget, args.eval_interval, args.eval_episodes)
+        for mode in args.modes
+        for seed in range(args.seeds)
+    ]
     started = time.time()
 
     def report_progress(spec, record):
-        print(f"  {spec.key}: final success {record['success_rate'][-1]:.2f} "
-              f"({record['wall_time_s']:.0f} s)", flush=True)
+        print(
+            f"  {spec.key}: final success {record['success_rate'][-1]:.2f} "
+            f"({record['wall_time_s']:.0f} s)",
+            flush=True,
+        )
 
     address = args.ray_address
     if address == "local":
@@ -87,8 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     refs = references(args.eval_episodes)
     report = analyse(records, refs, tuple(args.modes), args.reps)
     settings = vars(args) | {"wall_time_s": time.time() - started}
-    (out / "study.json").write_text(json.dumps(
-        {"settings": settings, "statistics": report, "runs": records}, indent=2))
+    (out / "study.json").write_text(
+        json.dumps({"settings": settings, "statistics": report, "runs": records}, indent=2)
+    )
     text = markdown_report(report, settings)
     (out / "report.md").write_text(text)
     write_figures(report, out)

@@ -22,8 +22,14 @@ def plot_final_scores(final: dict, references: dict[str, float], path: Path) -> 
     fig, ax = plt.subplots(figsize=(6, 2.2 + 0.4 * len(final)))
     for row, (mode, value) in enumerate(final.items()):
         low, high = value["ci"]
-        ax.errorbar(value["iqm"], row, xerr=[[value["iqm"] - low], [high - value["iqm"]]],
-                    fmt="o", color=MODE_COLOURS.get(mode), capsize=4)
+        ax.errorbar(
+            value["iqm"],
+            row,
+            xerr=[[value["iqm"] - low], [high - value["iqm"]]],
+            fmt="o",
+            color=MODE_COLOURS.get(mode),
+            capsize=4,
+        )
     ax.set_yticks(range(len(final)), list(final))
     _reference_lines(ax, references, horizontal=False)
     ax.set_xlabel("IQM of final success rate (95% stratified bootstrap CI)")
@@ -39,8 +45,7 @@ def plot_sample_efficiency(curves: dict, references: dict[str, float], path: Pat
     for mode, curve in curves.items():
         colour = MODE_COLOURS.get(mode)
         ax.plot(curve["steps"], curve["iqm"], marker="o", ms=3, color=colour, label=mode)
-        ax.fill_between(curve["steps"], curve["ci_low"], curve["ci_high"], color=colour,
-                        alpha=0.2)
+        ax.fill_between(curve["steps"], curve["ci_low"], curve["ci_high"], color=colour, alpha=0.2)
     _reference_lines(ax, references)
     ax.axhline(0.8, color="tab:red", lw=0.8, alpha=0.5)
     ax.set_xlabel("env steps")
@@ -56,8 +61,14 @@ def plot_probability_of_improvement(poi: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 1.8 + 0.4 * len(poi)))
     for row, (name, value) in enumerate(poi.items()):
         low, high = value["ci"]
-        ax.errorbar(value["p"], row, xerr=[[value["p"] - low], [high - value["p"]]], fmt="o",
-                    capsize=4, color="tab:orange")
+        ax.errorbar(
+            value["p"],
+            row,
+            xerr=[[value["p"] - low], [high - value["p"]]],
+            fmt="o",
+            capsize=4,
+            color="tab:orange",
+        )
     ax.axvline(0.5, color="k", lw=0.8, ls=":")
     ax.set_yticks(range(len(poi)), list(poi))
     ax.set_xlim(0, 1)

@@ -73,8 +73,9 @@ def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
     env_kwargs = {"mode": spec.mode}
     venv = make_training_env(env_kwargs, spec.n_envs, spec.seed)
     model = make_ppo(venv, spec.seed)
-    evaluation = FixedEpisodeEvaluation(spec.eval_interval, env_kwargs, spec.eval_episodes,
-                                        folder / "progress.json")
+    evaluation = FixedEpisodeEvaluation(
+        spec.eval_interval, env_kwargs, spec.eval_episodes, folder / "progress.json"
+    )
     evaluation.init_callback(model)
     evaluation.evaluate_now()  # the starting point (the pure model in residual mode)
     model.learn(spec.budget, callback=evaluation)
@@ -83,8 +84,10 @@ def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
     venv.close()
     record = {
         "spec": spec.settings(),
-        "eval_seeds": [evaluation_seeds(spec.eval_episodes)[0],
-                       evaluation_seeds(spec.eval_episodes)[-1]],
+        "eval_seeds": [
+            evaluation_seeds(spec.eval_episodes)[0],
+            evaluation_seeds(spec.eval_episodes)[-1],
+        ],
         "timesteps": [entry["timesteps"] for entry in evaluation.history],
         "success_rate": [entry["success_rate"] for entry in evaluation.history],
         "stiffness_error": [entry["stiffness_error"] for entry in evaluation.history],

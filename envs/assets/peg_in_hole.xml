@@ -42,6 +42,9 @@
 
   <default>
     <geom solref="0.005 1" solimp="0.95 0.99 0.001" friction="0.4 0.005 0.0001" condim="3"/>
+    <default class="seal">
+      <geom type="capsule" size="0.001" solref="0.02 1" solimp="0.0 0.95 0.002" rgba="0.1 0.1 0.1 1"/>
+    </default>
     <default class="wall">
       <geom type="mesh" mesh="chamfered_wall" material="fixture"/>
     </default>
@@ -59,6 +62,13 @@
       <geom name="wall_nx" class="wall" pos="-0.0105 0 0" euler="0 0 3.14159265358979"/>
       <geom name="wall_py" class="wall" pos="0 0.0105 0" euler="0 0 1.5707963267949"/>
       <geom name="wall_ny" class="wall" pos="0 -0.0105 0" euler="0 0 -1.5707963267949"/>
+      <!-- A square "O-ring" 10 mm down: four capsules of 1 mm radius whose surfaces reach past the
+           peg's faces by the seal interference (set per episode). Their soft contact squeezes
+           the peg, so the insertion needs an axial push against the friction. -->
+      <geom name="seal_px" class="seal" fromto="0.0107 -0.0095 -0.01 0.0107 0.0095 -0.01"/>
+      <geom name="seal_nx" class="seal" fromto="-0.0107 -0.0095 -0.01 -0.0107 0.0095 -0.01"/>
+      <geom name="seal_py" class="seal" fromto="-0.0095 0.0107 -0.01 0.0095 0.0107 -0.01"/>
+      <geom name="seal_ny" class="seal" fromto="-0.0095 -0.0107 -0.01 0.0095 -0.0107 -0.01"/>
       <geom name="bottom" type="box" size="0.04 0.04 0.005" pos="0 0 -0.04" material="fixture"/>
     </body>
 
