@@ -59,7 +59,7 @@ def plot_sample_efficiency(curves: dict, references: dict[str, float], path: Pat
 
 def plot_probability_of_improvement(poi: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 1.8 + 0.4 * len(poi)))
-    for row, (name, value) in enumerate(poi.items()):
+    for row, value in enumerate(poi.values()):
         low, high = value["ci"]
         ax.errorbar(
             value["p"],

@@ -35,7 +35,7 @@ class Args:
     mode: str = "residual"
     """action mode: residual (fine-tune the human prior), prior (full authority, pulled towards
     the prior), scratch (no prior) or diagonal (task-frame diagonal gains)"""
-    total_timesteps: int = 200_000
+    total_timesteps: int = 300_000
     """environment steps to train for (all envs together)"""
     seed: int = 0
     """seed of the training episodes, the network initialisation and PPO's sampling"""
