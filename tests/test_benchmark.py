@@ -1,0 +1,116 @@
+"""The benchmark study: resumable results folder, statistics, local pool and a real Ray instance."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from train import benchmark
+from train.statistics import analyse, steps_to_target
+from train.study import RunSpec, curve_path, execute, is_complete
+
+TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, n_envs=2)
+
+
+def test_steps_to_target():
+    steps = np.array([0, 10, 20, 30])
+    assert steps_to_target(steps, np.array([0.1, 0.5, 0.85, 0.9])) == 20
+    assert steps_to_target(steps, np.array([0.1, 0.5, 0.6, 0.7])) is None
+
+
+def test_statistics_on_known_scores():
+    records = {}
+    for mode, level in (("residual", 0.9), ("scratch", 0.3)):
+        for seed in range(5):
+            records[f"{mode}-s{seed}"] = {
+                "spec": {"mode": mode},
+                "timesteps": [0, 100, 200],
+                "success_rate": [0.2, 0.5 * level + 0.1 * seed / 5, level + 0.01 * seed],
+            }
+    report = analyse(
+        records, {"pure model": 0.5, "expert replay": 0.95}, ("residual", "scratch"), reps=500
+    )
+    assert report["final_iqm"]["residual"]["iqm"] == pytest.approx(0.92, abs=0.02)
+    low, high = report["final_iqm"]["residual"]["ci"]
+    assert low <= 0.92 <= high
+    assert report["probability_of_improvement"]["residual > scratch"]["p"] == 1.0
+    assert report["probability_of_improvement"]["residual > pure model"]["p"] == 1.0
+    assert report["steps_to_target"]["residual"]["runs_reaching"] == 5
+    assert report["steps_to_target"]["scratch"]["iqm_curve"] is None
+
+
+def test_rerun_skips_complete_runs_and_redoes_half_finished_ones(tmp_path):
+    specs = [RunSpec("residual", 0, **TINY), RunSpec("scratch", 0, **TINY)]
+    first = execute(specs, tmp_path, workers=2)
+    assert all(is_complete(tmp_path, spec) for spec in specs)
+    assert (
+        first["residual-s0"]["timesteps"][0] == 0 and first["residual-s0"]["timesteps"][-1] >= 1024
+    )
+    # A run that died half way: its folder has a progress file but no curve.
+    died = curve_path(tmp_path, specs[1])
+    died.unlink()
+    (died.parent / "progress.json").write_text("[]")
+    kept = curve_path(tmp_path, specs[0]).read_text()
+    execute(specs, tmp_path, workers=1)
+    assert curve_path(tmp_path, specs[0]).read_text() == kept  # skipped, not redone
+    assert is_complete(tmp_path, specs[1])
+    # A different budget is a different run: it is redone, never mixed with the old one.
+    assert not is_complete(tmp_path, RunSpec("residual", 0, **(TINY | {"budget": 2048})))
+    with pytest.raises(ValueError, match="duplicate"):
+        execute([specs[0], specs[0]], tmp_path)
+
+
+def test_smoke_study_end_to_end(tmp_path):
+    out = tmp_path / "study"
+    assert (
+        benchmark.main(
+            [
+                "--seeds",
+                "2",
+                "--budget",
+                "1024",
+                "--eval-interval",
+                "512",
+                "--eval-episodes",
+                "3",
+                "--reps",
+                "200",
+                "--workers",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    study = json.loads((out / "study.json").read_text())
+    assert len(study["runs"]) == 6
+    assert set(study["statistics"]["final_iqm"]) == {"residual", "prior", "scratch"}
+    for name in (
+        "report.md",
+        "final_iqm.png",
+        "sample_efficiency.png",
+        "probability_of_improvement.png",
+    ):
+        assert (out / name).stat().st_size > 500, name
+    assert "probability of improvement" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_two_tiny_trainings_through_a_real_local_ray_instance(tmp_path):
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        specs = [RunSpec("residual", 0, **TINY), RunSpec("residual", 1, **TINY)]
+        records = execute(specs, tmp_path, ray_address="auto")
+        assert ray.is_initialized()
+    finally:
+        ray.shutdown()
+    assert set(records) == {"residual-s0", "residual-s1"}
+    assert all(is_complete(tmp_path, spec) for spec in specs)
+    pids = {records[k]["pid"] for k in records}
+    import os
+
+    assert os.getpid() not in pids  # they ran in Ray workers, not here
