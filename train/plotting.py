@@ -18,19 +18,32 @@ def _reference_lines(ax, references: dict[str, float], horizontal: bool = True) 
         line(value, ls=style, color="k", lw=1, label=f"{name} ({100 * value:.0f}%)")
 
 
+def _interval_rows(
+    ax,
+    labels: list[str],
+    points: list[float],
+    intervals: list[list[float]],
+    colours: list[str | None],
+) -> None:
+    """One point with its confidence interval per row."""
+    for row, (point, (low, high), colour) in enumerate(
+        zip(points, intervals, colours, strict=True)
+    ):
+        ax.errorbar(
+            point, row, xerr=[[point - low], [high - point]], fmt="o", color=colour, capsize=4
+        )
+    ax.set_yticks(range(len(labels)), labels)
+
+
 def plot_final_scores(final: dict, references: dict[str, float], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 2.2 + 0.4 * len(final)))
-    for row, (mode, value) in enumerate(final.items()):
-        low, high = value["ci"]
-        ax.errorbar(
-            value["iqm"],
-            row,
-            xerr=[[value["iqm"] - low], [high - value["iqm"]]],
-            fmt="o",
-            color=MODE_COLOURS.get(mode),
-            capsize=4,
-        )
-    ax.set_yticks(range(len(final)), list(final))
+    _interval_rows(
+        ax,
+        list(final),
+        [v["iqm"] for v in final.values()],
+        [v["ci"] for v in final.values()],
+        [MODE_COLOURS.get(m) for m in final],
+    )
     _reference_lines(ax, references, horizontal=False)
     ax.set_xlabel("IQM of final success rate (95% stratified bootstrap CI)")
     ax.set_xlim(0, 1.02)
@@ -59,18 +72,14 @@ def plot_sample_efficiency(curves: dict, references: dict[str, float], path: Pat
 
 def plot_probability_of_improvement(poi: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 1.8 + 0.4 * len(poi)))
-    for row, value in enumerate(poi.values()):
-        low, high = value["ci"]
-        ax.errorbar(
-            value["p"],
-            row,
-            xerr=[[value["p"] - low], [high - value["p"]]],
-            fmt="o",
-            capsize=4,
-            color="tab:orange",
-        )
+    _interval_rows(
+        ax,
+        list(poi),
+        [v["p"] for v in poi.values()],
+        [v["ci"] for v in poi.values()],
+        ["tab:orange"] * len(poi),
+    )
     ax.axvline(0.5, color="k", lw=0.8, ls=":")
-    ax.set_yticks(range(len(poi)), list(poi))
     ax.set_xlim(0, 1)
     ax.set_xlabel("probability of improvement (95% CI)")
     fig.tight_layout()
