@@ -1,9 +1,9 @@
 """Evaluation on fixed episodes: success with a confidence interval, time to insert, peak contact
 force, and E_K (equation 13) of the stiffness used against the expert's ``K_star``.
 
-Evaluation episodes are ``reset(seed=s)`` for ``s`` in :data:`EVAL_SEEDS`-style lists that never
-overlap the training seeds, and every policy sees the very same episodes (the episode draws do not
-depend on the action mode).
+Evaluation episodes are ``reset(seed=s)`` for the seeds of :func:`evaluation_seeds`, which start at
+:data:`EVAL_SEED_OFFSET`, far from the training seeds, and every policy sees the very same episodes
+(the episode draws do not depend on the action mode).
 """
 
 from __future__ import annotations

@@ -192,3 +192,17 @@ def test_emg_bad_input(rng):
         emg_activation(raw, 1000.0, 0.0)
     with pytest.raises(ValueError, match="raw must be finite"):
         emg_activation(np.full(500, np.nan), 1000.0, 1.0)
+
+
+def test_cohort_report_script(capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "identify_cohort.py"
+    spec = importlib.util.spec_from_file_location("identify_cohort", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--seed", "3"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]
+    assert [row.split("|")[1].strip() for row in rows[1:]] == ["A", "B", "C", "D"]
+    assert "13.25%" in rows[1]  # the paper's Table 1 error for subject A, side by side
