@@ -119,6 +119,7 @@ def test_ctrl_c_saves_checkpoint_and_results(tmp_path, monkeypatch):
         (["--mode", "bogus"], "--mode must be one of"),
         (["--total-timesteps", "-5"], "--total-timesteps must be a positive integer"),
         (["--n-envs", "0"], "--n-envs must be a positive integer"),
+        (["--seed", "1000000"], "--seed must lie in"),
         (["--resume", "/nonexistent/ckpt.zip"], "checkpoint file not found"),
     ],
 )

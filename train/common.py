@@ -15,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import (
+    EVAL_SEED_OFFSET,
     EvaluationSummary,
     evaluate,
     evaluation_seeds,
@@ -150,9 +151,11 @@ def train_with_checkpoints(args: Any, out: Path, resume: dict[str, Any] | None):
         model = make_ppo(venv, args.seed, tensorboard_log=out / "tb")
         done = 0
     else:
-        # Fresh episodes after resuming: the training seed moves on by the steps already done.
+        # Fresh episodes after resuming: the training seed moves on by the steps already done
+        # (and stays below the evaluation seeds).
         done = int(resume["meta"]["num_timesteps"])
-        raw = make_training_env(env_kwargs, args.n_envs, args.seed + done, args.subprocess)
+        resumed_seed = (args.seed + done) % (EVAL_SEED_OFFSET - args.n_envs)
+        raw = make_training_env(env_kwargs, args.n_envs, resumed_seed, args.subprocess)
         expected = list(resume["meta"]["observation_shape"])
         if list(raw.observation_space.shape) != expected:
             raw.close()

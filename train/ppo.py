@@ -91,10 +91,17 @@ def validate(args: Args) -> None:
 
     if args.mode not in MODES:
         raise RunError(f"--mode must be one of {', '.join(MODES)}, got {args.mode!r}")
+    from agents.evaluation import EVAL_SEED_OFFSET
+
     for name in ("total_timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq"):
         value = getattr(args, name)
         if value < 1:
             raise RunError(f"--{name.replace('_', '-')} must be a positive integer, got {value}")
+    if not 0 <= args.seed < EVAL_SEED_OFFSET - args.n_envs:
+        raise RunError(
+            f"--seed must lie in [0, {EVAL_SEED_OFFSET - args.n_envs}) so that training episodes "
+            f"never reuse the evaluation seeds ({EVAL_SEED_OFFSET} and up), got {args.seed}"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
