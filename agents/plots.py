@@ -16,6 +16,12 @@ from human_prior.metrics import plane_block  # noqa: E402
 COLOURS = {"prior": "tab:blue", "learned": "tab:orange", "expert": "tab:green"}
 
 
+def save_figure(fig, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def ellipse_points(K2: np.ndarray, n: int = 100) -> np.ndarray:
     """Points of the stiffness ellipse of a 2x2 block: semi-axes are its eigenvalues (N/m)."""
     eigenvalues, eigenvectors = np.linalg.eigh(K2)
@@ -45,9 +51,7 @@ def plot_ellipses(
             ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Stiffness ellipses during one insertion (task frame; z is the insertion axis)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_traces(
@@ -69,9 +73,7 @@ def plot_traces(
     ax_depth.set_ylabel("insertion depth [mm]")
     ax_depth.set_xlabel("time [s]")
     ax_force.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_learning_curves(
@@ -89,6 +91,4 @@ def plot_learning_curves(
     ax.set_ylabel("success rate (evaluation episodes)")
     ax.set_ylim(0, 1.02)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)

@@ -9,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from agents.plots import save_figure  # noqa: E402
+
 MODE_COLOURS = {"residual": "tab:orange", "prior": "tab:purple", "scratch": "tab:gray"}
 
 
@@ -48,9 +50,7 @@ def plot_final_scores(final: dict, references: dict[str, float], path: Path) -> 
     ax.set_xlabel("IQM of final success rate (95% stratified bootstrap CI)")
     ax.set_xlim(0, 1.02)
     ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_sample_efficiency(curves: dict, references: dict[str, float], path: Path) -> None:
@@ -65,9 +65,7 @@ def plot_sample_efficiency(curves: dict, references: dict[str, float], path: Pat
     ax.set_ylabel("IQM success rate (95% CI)")
     ax.set_ylim(0, 1.02)
     ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_probability_of_improvement(poi: dict, path: Path) -> None:
@@ -82,6 +80,4 @@ def plot_probability_of_improvement(poi: dict, path: Path) -> None:
     ax.axvline(0.5, color="k", lw=0.8, ls=":")
     ax.set_xlim(0, 1)
     ax.set_xlabel("probability of improvement (95% CI)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
