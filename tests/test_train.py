@@ -120,6 +120,7 @@ def test_ctrl_c_saves_checkpoint_and_results(tmp_path, monkeypatch):
         (["--total-timesteps", "-5"], "--total-timesteps must be a positive integer"),
         (["--n-envs", "0"], "--n-envs must be a positive integer"),
         (["--seed", "1000000"], "--seed must lie in"),
+        (["--beta", "-1"], "--beta must be positive"),
         (["--resume", "/nonexistent/ckpt.zip"], "checkpoint file not found"),
     ],
 )

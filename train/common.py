@@ -32,7 +32,9 @@ class RunError(Exception):
 def env_kwargs_of(args: Any) -> dict[str, Any]:
     kwargs: dict[str, Any] = {"mode": args.mode}
     if args.mode == "residual":
-        kwargs["residual_rotation"] = args.residual_rotation
+        kwargs.update(
+            residual_rotation=args.residual_rotation, beta=args.beta, max_rotation=args.max_rotation
+        )
     return kwargs
 
 
@@ -198,14 +200,12 @@ def train_with_checkpoints(args: Any, out: Path, resume: dict[str, Any] | None):
     return model, venv, interrupted
 
 
-def reference_summaries(
-    seeds: list[int], residual_rotation: bool = True
-) -> list[EvaluationSummary]:
+def reference_summaries(seeds: list[int]) -> list[EvaluationSummary]:
     """The pure model (residual mode, a = 0: exact) and the expert replay (scratch mode, which
     represents ``K_star`` exactly) on the given evaluation episodes."""
     pure, _ = evaluate(
         PureModelPolicy,
-        {"mode": "residual", "residual_rotation": residual_rotation},
+        {"mode": "residual"},
         seeds,
         "pure model (K_hat)",
     )

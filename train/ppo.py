@@ -58,6 +58,10 @@ class Args:
     """allow writing into an output folder that already holds a finished run"""
     residual_rotation: bool = True
     """residual mode may also turn the prior's principal axes (bounded rotation)"""
+    beta: float = 1.0
+    """residual mode: eigenvalue factors span [exp(-beta), exp(beta)]"""
+    max_rotation: float = 0.6
+    """residual mode: bound (rad) of each component of the axis rotation vector"""
     progress_bar: bool = True
     """show a progress bar"""
 
@@ -79,7 +83,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
                 flag, action=argparse.BooleanOptionalAction, default=item.default, help=doc
             )
         else:
-            kind = {"int": int, "str": str}[item.type]
+            kind = {"int": int, "str": str, "float": float}[item.type]
             parser.add_argument(
                 flag, type=kind, default=item.default, help=f"{doc} (default: {item.default!r})"
             )
@@ -97,6 +101,10 @@ def validate(args: Args) -> None:
         value = getattr(args, name)
         if value < 1:
             raise RunError(f"--{name.replace('_', '-')} must be a positive integer, got {value}")
+    for name in ("beta", "max_rotation"):
+        value = getattr(args, name)
+        if not value > 0:
+            raise RunError(f"--{name.replace('_', '-')} must be positive, got {value}")
     if not 0 <= args.seed < EVAL_SEED_OFFSET - args.n_envs:
         raise RunError(
             f"--seed must lie in [0, {EVAL_SEED_OFFSET - args.n_envs}) so that training episodes "
