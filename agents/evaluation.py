@@ -106,7 +106,8 @@ def run_episode(
     total, peak = 0.0, 0.0
     while True:
         expert.append(unwrapped.expert_stiffness)
-        prior.append(unwrapped.prior_stiffness)
+        if keep_traces:  # the prior only feeds the figures
+            prior.append(unwrapped.prior_stiffness)
         action, _ = policy.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         used.append(info["stiffness"])

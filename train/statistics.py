@@ -99,12 +99,12 @@ def analyse(
                 "p": float(np.squeeze(poi[name])),
                 "ci": np.squeeze(poi_ci[name]).tolist(),
             }
+
+    def iqm_per_step(x: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(x[..., j]) for j in range(x.shape[-1])])
+
     for mode in modes:
         steps, curve = curves(records, mode)
-
-        def iqm_per_step(x: np.ndarray) -> np.ndarray:
-            return np.array([metrics.aggregate_iqm(x[..., j]) for j in range(x.shape[-1])])
-
         p, ci = rly.get_interval_estimates(
             {mode: curve}, iqm_per_step, reps=max(reps // 10, 200), random_state=state
         )

@@ -60,7 +60,6 @@ def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)  # one run per core
-    from agents.evaluation import evaluation_seeds
     from agents.ppo import make_ppo, make_training_env
     from train.common import FixedEpisodeEvaluation
 
@@ -84,10 +83,7 @@ def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
     venv.close()
     record = {
         "spec": spec.settings(),
-        "eval_seeds": [
-            evaluation_seeds(spec.eval_episodes)[0],
-            evaluation_seeds(spec.eval_episodes)[-1],
-        ],
+        "eval_seeds": [evaluation.seeds[0], evaluation.seeds[-1]],
         "timesteps": [entry["timesteps"] for entry in evaluation.history],
         "success_rate": [entry["success_rate"] for entry in evaluation.history],
         "stiffness_error": [entry["stiffness_error"] for entry in evaluation.history],
