@@ -1,31 +1,30 @@
 """Peg-in-hole MuJoCo environments with a human arm stiffness prior.
 
-``import envs`` registers ``PegInHole-v0`` (``mode=`` selects the action mode, ``residual`` by
-default) and one id per mode for tools that take only an id.
+``import envs`` registers ``PegInHole-v1`` (``mode=`` selects the action mode, ``residual`` by
+default; ``robot=`` the robot) and one id per mode for tools that take only an id. The env owns its
+time limit (``TaskConfig.episode_seconds``), so the ids add no ``TimeLimit`` wrapper.
 """
 
-from gymnasium.envs.registration import register, registry
+from envs.rendering import choose_gl_backend
 
-from envs.peg_in_hole import PegInHoleEnv
-from envs.task import TaskConfig
+choose_gl_backend()  # before anything imports mujoco: EGL when there is no display
 
-MAX_EPISODE_STEPS = 50  # 2.5 s at 20 Hz: TaskConfig.episode_seconds / (frame_skip * 2 ms)
+from gymnasium.envs.registration import register, registry  # noqa: E402
+
+from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
+from envs.tasks import TaskConfig  # noqa: E402
 
 ENV_IDS = {
-    "PegInHole-v0": {},
-    "PegInHoleResidual-v0": {"mode": "residual"},
-    "PegInHolePrior-v0": {"mode": "prior"},
-    "PegInHoleScratch-v0": {"mode": "scratch"},
-    "PegInHoleDiagonal-v0": {"mode": "diagonal"},
+    "PegInHole-v1": {},
+    "PegInHoleResidual-v1": {"mode": "residual"},
+    "PegInHolePrior-v1": {"mode": "prior"},
+    "PegInHoleScratch-v1": {"mode": "scratch"},
+    "PegInHoleDiagonal-v1": {"mode": "diagonal"},
 }
+DEFAULT_ID = "PegInHole-v1"
 
 for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:
-        register(
-            id=_env_id,
-            entry_point="envs.peg_in_hole:PegInHoleEnv",
-            kwargs=_kwargs,
-            max_episode_steps=MAX_EPISODE_STEPS,
-        )
+        register(id=_env_id, entry_point="envs.peg_in_hole:PegInHoleEnv", kwargs=_kwargs)
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "PegInHoleEnv", "TaskConfig"]
+__all__ = ["DEFAULT_ID", "ENV_IDS", "PegInHoleEnv", "TaskConfig"]

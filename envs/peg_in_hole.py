@@ -1,8 +1,9 @@
-"""Peg-in-hole under Cartesian impedance control with a human stiffness prior."""
+"""Peg-in-hole under Cartesian impedance control with a human stiffness prior: the env class, a thin
+composition of a robot (``envs.robots``), the impedance controller (``envs.impedance``), the task
+(``envs.tasks``) and an action mode (``envs.modes``)."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import mujoco
@@ -11,64 +12,68 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
-from envs.stiffness import (
-    MODES,
-    LogEigenRange,
-    canonical_axes,
-    diagonal_stiffness,
-    full_stiffness,
-    full_stiffness_action,
-    residual_stiffness,
+from envs.impedance import CartesianImpedance
+from envs.modes import make_mode
+from envs.rendering import add_stiffness_ellipsoid, make_renderer
+from envs.robots import ROBOTS
+from envs.stiffness import canonical_axes
+from envs.tasks.peg_in_hole import (
+    STIFFNESS_SOURCES,
+    Episode,
+    PegInHoleTask,
+    TaskConfig,
+    sample_episode,
+    stiffness_schedules,
 )
-from envs.task import PEG_HALF_WIDTH, Episode, TaskConfig, sample_episode
 from human_prior.model import compose_spd
 
-ASSET = Path(__file__).parent / "assets" / "peg_in_hole.xml"
-NOMINAL_HALF_GAP = 0.0105  # m, inner wall faces in the XML
-WALLS = {"wall_px": (1, 0), "wall_nx": (-1, 0), "wall_py": (0, 1), "wall_ny": (0, -1)}
-SEALS = {"seal_px": (1, 0), "seal_nx": (-1, 0), "seal_py": (0, 1), "seal_ny": (0, -1)}
-SEAL_RADIUS = 0.001  # m, the capsules in the XML
-
-
+ASSETS = Path(__file__).parent / "assets"
 _TRIU = np.triu_indices(3)
+_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
 
 
 class PegInHoleEnv(MujocoEnv, EzPickle):
     r"""
     ## Description
-    A floating square peg (20 x 20 mm) held by a Cartesian impedance controller is inserted into a
-    chamfered hole with a seal ring 10 mm down (its squeeze needs an axial push against friction),
-    whose pose differs from the one the reference was planned on. The reference
-    path and the prior stiffness come from a human demonstration: the arm endpoint stiffness model
-    of Wu et al. turns the demonstrator's posture and EMG into ``K_hat(t)`` (``human_prior``). The
-    policy fine-tunes (``residual``), replaces while being pulled towards (``prior``), or chooses
-    from nothing (``scratch``, ``diagonal``) the stiffness ``K``. MuJoCo evaluates
+    A square peg (20 x 20 mm) held by a Cartesian impedance controller is inserted 20 mm into a
+    hole with a rounded 3 mm entry and a seal ring 10 mm down, while a cable pulls it sideways.
+    The reference path and the prior stiffness come from an operator's teleimpedance
+    demonstration on this very part (``human_prior.strategy``): the arm endpoint stiffness model
+    of Wu et al. turns the operator's posture and EMG into ``K_hat(t)``, the operator's true
+    stiffness is ``K_star(t)``. The part has since been re-fixtured: the hole is 0.8-2 mm from where
+    the demonstration says. The task wants opposite stiffness in turn: stiff across the cable's
+    pull while the peg travels (or the pull drags it off the entry), compliant across the hole once
+    it is in the entry (or the registration error presses it into the wall), and enough axial
+    stiffness to push through the seal. MuJoCo evaluates
     ``F = K (x_ref - x) + D (xdot_ref - xdot)`` at every physics step through three actuators along
-    ``K``'s principal axes, with ``D`` critically damped from ``K`` and the effective mass
-    (``D = V diag(2 zeta sqrt(lambda_i m)) V^T``); gravity is compensated. Rotational impedance is
-    fixed (wrist springs). Units are SI throughout.
+    ``K``'s principal axes, with ``D`` critically damped for the effective mass along each axis;
+    gravity is compensated; rotational impedance is a fixed wrist spring. SI units throughout.
 
     ## Action Space
-    ``Box(-1, 1)``; out-of-range actions are clipped to the box, NaN or infinite actions raise
-    ``ValueError``. With eigenvalues ``lambda`` and task-frame axes ``V``, ``K = V diag(lambda) V^T``:
+    ``Box(-1, 1)``; out-of-range actions are clipped, NaN or infinite actions raise ``ValueError``.
+    With eigenvalues ``lambda`` and task-frame axes ``V``, ``K = V diag(lambda) V^T``:
 
     | mode | shape | meaning |
     |------|-------|---------|
     | ``residual`` | (6,) or (3,) | ``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation vector ``max_rotation * a[3:6]`` (omitted with ``residual_rotation=False``); ``a = 0`` is exactly the pure model |
     | ``prior`` | (6,) | as ``scratch``; the prior is observed and a penalty pulls ``K`` towards it |
-    | ``scratch`` | (6,) | ``log lambda`` spans ``[log k_min, log k_max]`` linearly in ``a[:3]``; ``V`` is the rotation ``(pi/2) a[3:6]`` |
-    | ``diagonal`` | (3,) | task-frame diagonal gains, log scale in ``[k_min, k_max]`` (robosuite's ``variable_kp``) |
+    | ``scratch`` | (6,) | ``log lambda = log lambda_0 + s a[:3]`` (clipped to ``stiffness_range``, ``s`` half its log-span); ``V = R((pi/2) a[3:6]) V_0``; ``a = 0`` is ``origin_stiffness`` (default isotropic at the range's geometric mean) |
+    | ``diagonal`` | (3,) | task-frame diagonal gains, log scale over ``stiffness_range`` (robosuite's ``variable_kp``) |
 
     ## Observation Space
     ``Box(-inf, inf, float64)``, SI units, always finite:
 
     | index | observation | unit |
     |-------|-------------|------|
-    | 0-2 | peg tip position relative to the nominal hole | m |
+    | 0-2 | peg tip relative to the hole as demonstrated (the registration error is unknown) | m |
     | 3-5 | peg tip velocity | m/s |
-    | 6-8 | wrist angles (x, y, z hinges) | rad |
-    | 9-14 | wrist force/torque sensor, tared at reset | N, N m |
-    | 15-17 | reference minus peg tip position | m |
+    | 6-8 | tool rotation from upright (wrist angles) | rad |
+    | 9-14 | wrist force/torque sensor, tared at reset (the cable's pull included) | N, N m |
+    | 15-17 | reference minus peg tip | m |
     | 18 | phase ``t / T`` | - |
     | 19-24 | ``log K`` in use (upper triangle, K in N/m) | - |
     | 25-27 | prior's log-eigenvalues (``residual``, ``prior`` only) | - |
@@ -79,36 +84,39 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     each term in ``info``:
     - ``reward_progress``: ``progress_weight`` x increase of insertion depth / ``success_depth``;
     - ``reward_success``: ``success_bonus`` on the step the peg reaches ``success_depth``;
-    - ``reward_force``: ``-force_weight`` x (contact force / force limit)^2;
-    - ``reward_failure``: ``-failure_penalty`` when the force limit is exceeded;
+    - ``reward_force``: ``-force_weight`` x (peak contact force over the step / force limit)^2;
+    - ``reward_failure``: ``-failure_penalty`` when a force limit is exceeded;
     - ``reward_prior``: ``-prior_weight`` x ``||log K - log K_hat||_F`` (``prior`` mode only).
 
     ## Starting State
-    The peg hangs 30 mm above the nominal hole (plus 0.5 mm of noise) at rest. Per episode
-    (``reset(seed=...)`` makes it reproducible): subject (Table 1's A-D), demonstration (segment
-    lengths, posture, elbow swivel, co-contraction level), the expert's stiffness style, the
-    hole's lateral offset and tilt, clearance, peg-hole friction and the robot's joint friction.
+    The peg at rest at the start of the demonstrated path, 45 mm above the nominal top face. Per
+    episode (``reset(seed=...)`` makes it reproducible, and the draws do not depend on the mode):
+    the part's height, registration error and tilt, clearance, seal squeeze and friction, the
+    cable's pull, the robot's joint friction, and the operator with their demonstration.
 
     ## Episode End
-    Decided by the physics state alone, identically in every mode:
-    - success (terminated, ``info["is_success"]``): the peg tip at least ``success_depth`` inside
-      the hole along its axis;
-    - failure (terminated, ``info["failure"] == "force"``): at a control step, the net contact
-      force on the peg above ``force_limit`` or its side load (the part across the hole's axis,
+    Decided by the physics state alone, at every physics step, identically in every mode:
+    - success (terminated, ``info["is_success"]``): the peg tip ``success_depth`` inside the hole;
+    - failure (terminated, ``info["failure"]`` is ``"force"`` or ``"side_load"``): the net contact
+      force on the peg above ``force_limit``, or its part across the hole's axis (side load,
       ``info["lateral_force"]``) above ``lateral_force_limit``;
-    - truncation: the time limit (``episode_seconds``), or a physics blow-up (non-finite state or a
-      MuJoCo warning; ``info["physics_unstable"]``).
+    - truncation: the time limit ``TaskConfig.episode_seconds`` (this env owns it; the registered
+      ids add no ``TimeLimit``), or a physics blow-up (``info["physics_unstable"]``).
 
     ## Arguments
     | argument | default | description |
     |----------|---------|-------------|
     | ``mode`` | ``"residual"`` | one of ``residual``, ``prior``, ``scratch``, ``diagonal`` |
+    | ``robot`` | ``"floating_peg"`` | the robot (``envs.robots.ROBOTS``) |
     | ``residual_rotation`` | ``True`` | residual mode may turn the prior's axes |
     | ``beta`` | ``1.0`` | residual eigenvalue scale: factors in ``[e^-beta, e^beta]`` |
     | ``max_rotation`` | ``0.6`` | rad, residual axis rotation bound per component |
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
+    | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
+    | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
-    | ``frame_skip`` | ``25`` | physics steps (2 ms) per control step: 20 Hz control |
+    | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
+    | ``physics_timestep`` | ``0.002`` | s per physics step |
     | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges |
     | ``progress_weight``, ``success_bonus``, ``force_weight``, ``failure_penalty``, ``prior_weight`` | 1, 5, 0.5, 5, 0.1 | reward weights |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` draws the stiffness ellipsoid at the peg |
@@ -119,12 +127,16 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     def __init__(
         self,
         mode: str = "residual",
+        robot: str = "floating_peg",
         residual_rotation: bool = True,
         beta: float = 1.0,
         max_rotation: float = 0.6,
         stiffness_range: tuple[float, float] = (30.0, 8000.0),
+        origin_stiffness: np.ndarray | None = None,
+        stiffness_source: str = "own",
         damping_ratio: float = 1.0,
-        frame_skip: int = 25,
+        control_dt: float = 0.05,
+        physics_timestep: float = 0.002,
         task: TaskConfig | None = None,
         progress_weight: float = 1.0,
         success_bonus: float = 5.0,
@@ -135,49 +147,42 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         width: int = 480,
         height: int = 360,
     ):
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        if not (0 < stiffness_range[0] < stiffness_range[1]):
+        self.action_mode = make_mode(
+            mode,
+            residual_rotation=residual_rotation,
+            beta=beta,
+            max_rotation=max_rotation,
+            stiffness_range=tuple(stiffness_range),
+            origin_stiffness=None if origin_stiffness is None else np.asarray(origin_stiffness),
+        )
+        if robot not in ROBOTS:
+            raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
+        if stiffness_source not in STIFFNESS_SOURCES:
             raise ValueError(
-                f"stiffness_range must be (low, high) with 0 < low < high, got {stiffness_range}"
+                f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {stiffness_source!r}"
             )
-        for name, value in (
-            ("beta", beta),
-            ("max_rotation", max_rotation),
-            ("damping_ratio", damping_ratio),
-        ):
+        for name, value in (("control_dt", control_dt), ("physics_timestep", physics_timestep)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be positive, got {value}")
-        if int(frame_skip) < 1:
-            raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
+        frame_skip = int(round(control_dt / physics_timestep))
+        if frame_skip < 1 or abs(frame_skip * physics_timestep - control_dt) > 1e-9:
+            raise ValueError(
+                f"control_dt ({control_dt}) must be a whole number of physics_timestep "
+                f"({physics_timestep})"
+            )
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if task is not None and not isinstance(task, TaskConfig):
+            raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
         EzPickle.__init__(
-            self,
-            mode,
-            residual_rotation,
-            beta,
-            max_rotation,
-            stiffness_range,
-            damping_ratio,
-            frame_skip,
-            task,
-            progress_weight,
-            success_bonus,
-            force_weight,
-            failure_penalty,
-            prior_weight,
-            render_mode,
-            width,
-            height,
-        )
+            self, mode, robot, residual_rotation, beta, max_rotation, stiffness_range,
+            origin_stiffness, stiffness_source, damping_ratio, control_dt, physics_timestep, task,
+            progress_weight, success_bonus, force_weight, failure_penalty, prior_weight,
+            render_mode, width, height,
+        )  # fmt: skip
         self.mode = mode
-        self.residual_rotation = residual_rotation
-        self.beta = beta
-        self.max_rotation = max_rotation
-        self.eigen_range = LogEigenRange(*stiffness_range)
-        self.damping_ratio = damping_ratio
-        self.task = TaskConfig() if task is None else task
+        self.stiffness_source = stiffness_source
+        self.task_config = TaskConfig() if task is None else task
         self.weights = dict(
             progress=progress_weight,
             success=success_bonus,
@@ -185,107 +190,62 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             failure=failure_penalty,
             prior=prior_weight,
         )
-        self.sees_prior = mode in ("residual", "prior")
-        obs_size = 37 if self.sees_prior else 25
+        obs_size = 37 if self.action_mode.observes_prior else 25
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
-        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / (0.002 * frame_skip)))}
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / control_dt))}
         MujocoEnv.__init__(
             self,
-            str(ASSET),
-            int(frame_skip),
+            str(ASSETS / f"peg_in_hole_{robot}.xml"),
+            frame_skip,
             observation_space=observation_space,
             render_mode=render_mode,
             width=width,
             height=height,
         )
-        self.n_steps = int(round(self.task.episode_seconds / self.dt))
-        self._lookup_ids()
-        self.mass = float(self.model.body_subtreemass[self.handle_id])
-        self._damping_gain = 2.0 * self.damping_ratio * np.sqrt(self.mass)  # c = gain sqrt(lambda)
+        self.model.opt.timestep = physics_timestep
+        self.robot = ROBOTS[robot](self.model, self.data)
+        self.task = PegInHoleTask(self.model, self.data, self.task_config)
+        self.controller = CartesianImpedance(
+            self.model,
+            self.data,
+            self.robot.inverse_inertia,
+            damping_ratio,
+            constant_mass=self.robot.constant_mass,
+        )
+        self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
         self._renderer: mujoco.Renderer | None = None
+        self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
+        self._step = 0
         self._last_obs = np.zeros(obs_size)
 
-    # -- set-up -----------------------------------------------------------------------------
     def _set_action_space(self) -> spaces.Box:
-        size = (
-            3
-            if self.mode == "diagonal" or (self.mode == "residual" and not self.residual_rotation)
-            else 6
-        )
+        size = self.action_mode.action_size
         self.action_space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
         return self.action_space
 
-    def _lookup_ids(self) -> None:
-        name = mujoco.mj_name2id
-        obj = mujoco.mjtObj
-        self.handle_id = name(self.model, obj.mjOBJ_BODY, "handle")
-        self.hole_id = name(self.model, obj.mjOBJ_BODY, "hole")
-        self.tcp_id = name(self.model, obj.mjOBJ_SITE, "tcp")
-        self.wall_ids = {w: name(self.model, obj.mjOBJ_GEOM, w) for w in WALLS}
-        self.seal_ids = {w: name(self.model, obj.mjOBJ_GEOM, w) for w in SEALS}
-        self.peg_geom_id = name(self.model, obj.mjOBJ_GEOM, "peg")
-        self.peg_body_id = name(self.model, obj.mjOBJ_BODY, "peg")
-        self.slide_dofs = [
-            self.model.jnt_dofadr[name(self.model, obj.mjOBJ_JOINT, j)] for j in "xyz"
-        ]
-        self.ft_force_adr = self.model.sensor_adr[name(self.model, obj.mjOBJ_SENSOR, "ft_force")]
-        self.nominal_wall_pos = {w: self.model.geom_pos[i].copy() for w, i in self.wall_ids.items()}
-        # Views into MuJoCo's buffers, fetched once: the control loop touches them every step.
-        model, data = self.model, self.data
-        self._gear, self._gain, self._bias = (
-            model.actuator_gear,
-            model.actuator_gainprm,
-            model.actuator_biasprm,
-        )
-        self._ctrl, self._qpos, self._qvel = data.ctrl, data.qpos, data.qvel
-        self._tip = data.site_xpos[self.tcp_id]
-        self._peg_contact = data.cfrc_ext[self.peg_body_id, 3:]
-        self._hole_xpos, self._hole_xmat = data.xpos[self.hole_id], data.xmat[self.hole_id]
-        self._wrench_view = data.sensordata[self.ft_force_adr : self.ft_force_adr + 6]
-        self._warnings = [
-            data.warning[int(w)]
-            for w in (
-                mujoco.mjtWarning.mjWARN_BADQACC,
-                mujoco.mjtWarning.mjWARN_BADQVEL,
-                mujoco.mjtWarning.mjWARN_BADQPOS,
-            )
-        ]
+    # -- the stiffness in use -------------------------------------------------------------------
+    def _k(self) -> int:
+        return min(self._step, self.n_steps)
 
-    # -- the stiffness in use ----------------------------------------------------------------
     def action_to_stiffness(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         """Eigenvalues and task-frame axes that ``action`` commands at control step ``step``."""
-        if self.mode == "residual":
-            return residual_stiffness(
-                action,
-                self.episode.prior_eigenvalues[step],
-                self.episode.prior_axes[step],
-                self.beta,
-                self.max_rotation,
-            )
-        if self.mode == "diagonal":
-            return diagonal_stiffness(action, self.eigen_range)
-        return full_stiffness(action, self.eigen_range)
+        prior = self._prior
+        return self.action_mode.stiffness(action, prior.eigenvalues[step], prior.axes[step])
 
     def stiffness_to_action(self, K: np.ndarray) -> np.ndarray:
-        """The action that commands ``K`` (exact within the mode's range; for ``residual`` the
+        """The action that commands ``K`` now (exact within the mode's range; for ``residual`` the
         projection of ``K`` on the prior's current axes, for ``diagonal`` its diagonal)."""
-        K = np.asarray(K, dtype=float)
-        if self.mode == "diagonal":
-            return self.eigen_range.to_unit(np.diag(K)).astype(np.float32)
-        if self.mode in ("prior", "scratch"):
-            return full_stiffness_action(K, self.eigen_range).astype(np.float32)
-        axes = self.episode.prior_axes[self._step_index()]
-        along = np.einsum("ji,jk,ki->i", axes, K, axes)
-        unit = np.log(along / self.episode.prior_eigenvalues[self._step_index()]) / self.beta
-        action = np.zeros(self.action_space.shape)
-        action[:3] = np.clip(unit, -1.0, 1.0)
+        k = self._k()
+        action = self.action_mode.action_for(
+            np.asarray(K, dtype=float), self._prior.eigenvalues[k], self._prior.axes[k]
+        )
         return action.astype(np.float32)
 
     def reference_action(self, kind: str, stiffness: np.ndarray | None = None) -> np.ndarray:
         """The action that commands a reference stiffness now: ``"prior"`` (``K_hat``; zero in
-        residual mode), ``"expert"`` (``K_star``) or ``"constant"`` (``stiffness``). Used by the
-        non-learned baselines in ``agents``."""
+        residual mode), ``"expert"`` (``K_star``) or ``"constant"`` (``stiffness``), from the
+        schedules in use (``stiffness_source``). Used by the non-learned baselines in ``agents``."""
         if kind == "prior":
             if self.mode == "residual":
                 return np.zeros(self.action_space.shape, dtype=np.float32)
@@ -298,73 +258,59 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             return self.stiffness_to_action(stiffness)
         raise ValueError(f"kind must be 'prior', 'expert' or 'constant', got {kind!r}")
 
-    def _step_index(self) -> int:
-        return min(self._step, self.n_steps)
-
     @property
     def prior_stiffness(self) -> np.ndarray:
-        """``K_hat`` at the current control step (N/m, task frame): privileged, for baselines and
-        evaluation."""
-        k = self._step_index()
-        return compose_spd(self.episode.prior_eigenvalues[k], self.episode.prior_axes[k])
+        """``K_hat`` at the current control step (N/m, task frame) from the schedule in use."""
+        return self._prior.matrix(self._k())
 
     @property
     def expert_stiffness(self) -> np.ndarray:
-        """``K_star`` at the current control step: what the skilled demonstrator used."""
-        k = self._step_index()
-        return compose_spd(self.episode.expert_eigenvalues[k], self.episode.expert_axes[k])
+        """``K_star`` at the current control step from the schedule in use (privileged)."""
+        return self._expert.matrix(self._k())
 
-    def _apply_impedance(self, eigenvalues: np.ndarray, axes: np.ndarray, step: int) -> None:
-        damping = self._damping_gain * np.sqrt(eigenvalues)
-        self._gear[:, :3] = axes.T
-        self._gain[:, 0] = eigenvalues
-        self._bias[:, 1] = -eigenvalues
-        self._bias[:, 2] = -damping
-        # lambda (ctrl - v.x) - c v.xdot with ctrl = v.x_ref + (c / lambda) v.xdot_ref
-        projected = axes.T @ self._reference_pair[step]  # (3, 2): v.x_ref and v.xdot_ref
-        self._ctrl[:] = projected[:, 0] + damping / eigenvalues * projected[:, 1]
-        self._eigenvalues, self._axes = eigenvalues, axes
+    @property
+    def own_expert_stiffness(self) -> np.ndarray:
+        """The episode's own ``K_star`` now, whatever ``stiffness_source`` (for E_K)."""
+        return self.episode.expert.matrix(self._k())
 
-    # -- Gymnasium API ------------------------------------------------------------------------
+    # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
-        self.episode = sample_episode(self.np_random, self.task, self.dt, self.n_steps)
-        episode = self.episode
-        self._reference_pair = np.stack((episode.reference, episode.reference_velocity), axis=-1)
-        if self.sees_prior:
-            canonical = np.stack([canonical_axes(a) for a in episode.prior_axes])
+        config = self.task_config
+        self.episode = episode = sample_episode(self.np_random, config, self.dt, self.n_steps)
+        self._prior, self._expert = stiffness_schedules(
+            episode, self.stiffness_source, config, self.dt, self.n_steps
+        )
+        if self.action_mode.observes_prior:
+            canonical = np.stack([canonical_axes(a) for a in self._prior.axes])
             self._prior_obs = np.concatenate(
                 (
-                    np.log(episode.prior_eigenvalues),
+                    np.log(self._prior.eigenvalues),
                     np.swapaxes(canonical, 1, 2).reshape(len(canonical), 9),
                 ),
                 axis=1,
             )
-        self.model.body_pos[self.hole_id] = episode.hole_position
-        quat = np.zeros(4)
-        mujoco.mju_euler2Quat(quat, np.array([*episode.hole_tilt, 0.0]), "xyz")
-        self.model.body_quat[self.hole_id] = quat
-        # The compiler moved each mesh geom's frame to the mesh centroid: shift from there.
-        shift = PEG_HALF_WIDTH + episode.clearance - NOMINAL_HALF_GAP
-        for wall, geom_id in self.wall_ids.items():
-            direction = np.array([*WALLS[wall], 0.0])
-            self.model.geom_pos[geom_id] = self.nominal_wall_pos[wall] + shift * direction
-        seal_axis = PEG_HALF_WIDTH + SEAL_RADIUS - episode.seal_interference
-        for seal, geom_id in self.seal_ids.items():
-            self.model.geom_pos[geom_id][:2] = seal_axis * np.array(SEALS[seal])
-        self.model.geom_friction[self.peg_geom_id, 0] = episode.friction
-        self.model.dof_frictionloss[self.slide_dofs] = episode.joint_friction
-        qpos = self.init_qpos.copy()
-        qpos[:3] = episode.reference[0] - self.model.body_pos[self.handle_id]
-        qpos[:2] += self.np_random.uniform(-5e-4, 5e-4, size=2)
+        self.task.apply(episode)
+        self.robot.set_joint_friction(episode.joint_friction)
+        self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
+        qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
         self._step = 0
         # The step-0 impedance is in place before the state is set, so the sensor tare below
-        # depends on this episode only (not on the actuators left by the previous one).
-        self._apply_impedance(*self.action_to_stiffness(np.zeros(self.action_space.shape), 0), 0)
-        self.set_state(qpos, np.zeros_like(self.init_qvel))
-        self._wrench_bias = self._wrench_view.copy()
-        self._depth = self._insertion_depth()
+        # depends on this episode only; the cable pulls from the first step on (after the tare).
+        self._apply(np.zeros(self.action_space.shape), 0)
+        self.data.xfrc_applied[self.robot.tool_id, :] = 0.0
+        self.set_state(qpos, qvel)
+        self._wrench_bias = self.robot.wrench().copy()
+        self.data.xfrc_applied[self.robot.tool_id, :3] = episode.tether_force
+        self._depth = self.task.depth(self.robot.tip)
         self._last_obs = self._get_obs()
         return self._last_obs
+
+    def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
+        eigenvalues, axes = self.action_to_stiffness(action, step)
+        self.controller.apply(
+            eigenvalues, axes, self._reference[step], self._reference_velocity[step]
+        )
+        return eigenvalues, axes
 
     def _get_reset_info(self) -> dict:
         return self._info({})
@@ -374,130 +320,87 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         if not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)
-        eigenvalues, axes = self.action_to_stiffness(action, self._step)
-        self._apply_impedance(eigenvalues, axes, self._step)
+        eigenvalues, axes = self._apply(action, self._k())
         self._step += 1
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        physics = self.task.advance(self.frame_skip, self.robot.tip)
         unstable = self._unstable()
         if unstable:
-            obs, force, lateral, depth = self._last_obs.copy(), 0.0, 0.0, self._depth
-            success = failed = False
+            obs, depth = self._last_obs.copy(), self._depth
+            success, failure = False, None
         else:
-            obs = self._get_obs()
-            force, lateral = self._contact_force()
-            depth = self._insertion_depth()
-            success = depth >= self.task.success_depth and self._inside_hole()
-            failed = force > self.task.force_limit or lateral > self.task.lateral_force_limit
-        reward, terms = self._get_rew(depth, force, success, failed, eigenvalues, axes)
-        self._depth = depth
-        self._last_obs = obs
-        truncated = unstable or (self._step >= self.n_steps and not (success or failed))
+            obs, depth = self._get_obs(), self.task.depth(self.robot.tip)
+            success, failure = physics.success, physics.failure
+        reward, terms = self._get_rew(depth, physics.peak_force, success, failure, eigenvalues, axes)
+        self._depth, self._last_obs = depth, obs
+        terminated = success or failure is not None
+        truncated = unstable or (self._step >= self.n_steps and not terminated)
         info = self._info(terms)
         info.update(
             is_success=success,
-            failure="force" if failed else None,
+            failure=failure,
             timeout=truncated and not unstable,
             physics_unstable=unstable,
-            contact_force=force,
-            lateral_force=lateral,
+            contact_force=physics.peak_force,
+            lateral_force=physics.peak_lateral,
             depth=depth,
         )
-        return obs, reward, success or failed, truncated, info
+        return obs, reward, terminated, truncated, info
 
-    def _get_rew(self, depth, force, success, failed, eigenvalues, axes):
-        w = self.weights
+    def _get_rew(self, depth, force, success, failure, eigenvalues, axes):
+        w, config = self.weights, self.task_config
         terms = {
-            "reward_progress": w["progress"] * (depth - self._depth) / self.task.success_depth,
+            "reward_progress": w["progress"] * (depth - self._depth) / config.success_depth,
             "reward_success": w["success"] * float(success),
-            "reward_force": -w["force"] * min(force / self.task.force_limit, 2.0) ** 2,
-            "reward_failure": -w["failure"] * float(failed),
+            "reward_force": -w["force"] * min(force / config.force_limit, 2.0) ** 2,
+            "reward_failure": -w["failure"] * float(failure is not None),
             "reward_prior": 0.0,
         }
-        if self.mode == "prior":
+        if self.action_mode.penalises_prior:
+            k = self._k() - 1
             log_K = compose_spd(np.log(eigenvalues), axes)
-            k = self._step_index() - 1
-            log_prior = compose_spd(
-                np.log(self.episode.prior_eigenvalues[k]), self.episode.prior_axes[k]
-            )
+            log_prior = compose_spd(np.log(self._prior.eigenvalues[k]), self._prior.axes[k])
             terms["reward_prior"] = -w["prior"] * float(np.linalg.norm(log_K - log_prior))
         return float(sum(terms.values())), terms
 
     def _info(self, terms: dict) -> dict:
         return dict(terms) | {
-            "stiffness": compose_spd(self._eigenvalues, self._axes),
+            "stiffness": self.controller.stiffness(),
             "subject": self.episode.subject,
             "step": self._step,
         }
 
     def _get_obs(self) -> np.ndarray:
-        k = self._step_index()
-        tip = self._tip
-        log_K = (self._axes * np.log(self._eigenvalues)) @ self._axes.T
+        k = self._k()
+        tip = self.robot.tip
         parts = [
-            tip,
-            self._qvel[:3],
-            self._qpos[3:6],
-            self._wrench(),
-            self.episode.reference[k] - tip,
+            tip - self.episode.nominal_hole,
+            self.robot.tip_velocity(),
+            self.robot.tool_rotation(),
+            self.robot.wrench() - self._wrench_bias,
+            self._reference[k] - tip,
             (k / self.n_steps,),
-            log_K[_TRIU],
+            self.controller.log_stiffness()[_TRIU],
         ]
-        if self.sees_prior:
+        if self.action_mode.observes_prior:
             parts.append(self._prior_obs[k])
         return np.concatenate(parts)
-
-    def _contact_force(self) -> tuple[float, float]:
-        """Magnitude of the net contact force on the peg and of its component across the hole's
-        axis, the side load (N)."""
-        fx, fy, fz = self._peg_contact
-        axis = self._hole_xmat[2::3]  # the hole frame's z axis in world coordinates
-        along = fx * axis[0] + fy * axis[1] + fz * axis[2]
-        total_sq = fx * fx + fy * fy + fz * fz
-        return math.sqrt(total_sq), math.sqrt(max(total_sq - along * along, 0.0))
-
-    def _wrench(self) -> np.ndarray:
-        """Wrist force/torque sensor reading, tared at reset like a real sensor (the peg's weight
-        is removed)."""
-        return self._wrench_view - self._wrench_bias
-
-    def _tip_in_hole_frame(self) -> np.ndarray:
-        return (self._tip - self._hole_xpos) @ self._hole_xmat.reshape(3, 3)
-
-    def _insertion_depth(self) -> float:
-        """Depth of the peg tip below the hole's top face, along the hole's axis (m, >= 0)."""
-        return max(-float(self._tip_in_hole_frame()[2]), 0.0)
-
-    def _inside_hole(self) -> bool:
-        x, y, _ = self._tip_in_hole_frame()
-        return abs(x) < PEG_HALF_WIDTH and abs(y) < PEG_HALF_WIDTH
 
     def _unstable(self) -> bool:
         """A MuJoCo divergence warning (MuJoCo then resets the state) or a non-finite state."""
         if any(warning.number for warning in self._warnings):
             return True
-        return not (np.isfinite(self._qpos).all() and np.isfinite(self._qvel).all())
+        return not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
 
-    # -- rendering ----------------------------------------------------------------------------
+    # -- rendering ------------------------------------------------------------------------------
     def render(self):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer = make_renderer(self.model, self.height, self.width)
         self._renderer.update_scene(self.data, camera="side")
-        scene = self._renderer.scene
-        if scene.ngeom < scene.maxgeom:
-            # The stiffness ellipsoid: semi-axes proportional to the eigenvalues (15 mm for the
-            # largest), along the principal axes, at the peg tip.
-            size = 0.015 * self._eigenvalues / self._eigenvalues.max()
-            mujoco.mjv_initGeom(
-                scene.geoms[scene.ngeom],
-                mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-                size,
-                self.data.site_xpos[self.tcp_id],
-                self._axes.ravel(),
-                np.array([0.1, 0.5, 1.0, 0.35]),
-            )
-            scene.ngeom += 1
+        add_stiffness_ellipsoid(
+            self._renderer.scene, self.robot.tip, self.controller.eigenvalues, self.controller.axes
+        )
         return self._renderer.render()
 
     def close(self):

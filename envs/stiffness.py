@@ -1,4 +1,4 @@
-"""How an action becomes a stiffness: one parameterisation per action mode.
+"""Stiffness parameterisations shared by the action modes.
 
 Every map returns eigenvalues ``(3,)`` (N/m) and axes ``(3, 3)`` (columns, task frame), the form
 the impedance actuators take directly, so no eigen-decomposition runs in the control loop.
@@ -11,8 +11,6 @@ import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-MODES = ("residual", "prior", "scratch", "diagonal")
 
 
 def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
@@ -33,46 +31,30 @@ def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
     )
 
 
-def residual_stiffness(
-    action: np.ndarray,
-    prior_eigenvalues: np.ndarray,
-    prior_axes: np.ndarray,
-    beta: float,
-    max_rotation: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``lambda_i exp(beta a_i)`` along the prior's axes, the axes optionally turned by the
-    rotation vector ``max_rotation * a[3:6]`` (task frame). ``a = 0`` is the prior exactly."""
-    eigenvalues = prior_eigenvalues * np.exp(beta * action[:3])
-    if action.shape[0] == 3:
-        return eigenvalues, prior_axes
-    return eigenvalues, rotation_from_vector(max_rotation * action[3:6]) @ prior_axes
-
-
 class LogEigenRange:
-    """Maps [-1, 1] linearly to log-stiffness in [log k_min, log k_max] (and back)."""
+    """Eigenvalues in ``[k_min, k_max]`` N/m, addressed in log scale: ``log lambda = centre +
+    half_span * unit``, clipped to the range (``centre`` defaults to the middle)."""
 
     def __init__(self, k_min: float, k_max: float):
-        self.log_min, self.log_max = np.log(k_min), np.log(k_max)
+        if not (np.isfinite(k_min) and np.isfinite(k_max) and 0 < k_min < k_max):
+            raise ValueError(
+                f"stiffness_range must be (low, high) with 0 < low < high, got ({k_min}, {k_max})"
+            )
+        self.k_min, self.k_max = float(k_min), float(k_max)
+        self.log_min, self.log_max = math.log(k_min), math.log(k_max)
+        self.half_span = 0.5 * (self.log_max - self.log_min)
+        self.log_middle = 0.5 * (self.log_max + self.log_min)
 
-    def to_stiffness(self, unit: np.ndarray) -> np.ndarray:
-        return np.exp(self.log_min + 0.5 * (unit + 1.0) * (self.log_max - self.log_min))
+    def to_stiffness(self, unit: np.ndarray, log_centre: np.ndarray | float | None = None):
+        centre = self.log_middle if log_centre is None else log_centre
+        return np.exp(np.clip(centre + self.half_span * unit, self.log_min, self.log_max))
 
-    def to_unit(self, eigenvalues: np.ndarray) -> np.ndarray:
-        unit = 2.0 * (np.log(eigenvalues) - self.log_min) / (self.log_max - self.log_min) - 1.0
-        return np.clip(unit, -1.0, 1.0)
+    def to_unit(self, eigenvalues: np.ndarray, log_centre: np.ndarray | float | None = None):
+        centre = self.log_middle if log_centre is None else log_centre
+        return np.clip((np.log(eigenvalues) - centre) / self.half_span, -1.0, 1.0)
 
-
-def full_stiffness(action: np.ndarray, eigen_range: LogEigenRange) -> tuple[np.ndarray, np.ndarray]:
-    """Any SPD stiffness in range: log-eigenvalues from ``a[:3]``, axes the rotation
-    ``(pi/2) a[3:6]`` of the task frame. ``a = 0`` is isotropic at the geometric mean."""
-    return eigen_range.to_stiffness(action[:3]), rotation_from_vector(0.5 * np.pi * action[3:6])
-
-
-def diagonal_stiffness(
-    action: np.ndarray, eigen_range: LogEigenRange
-) -> tuple[np.ndarray, np.ndarray]:
-    """Task-frame diagonal gains, robosuite's ``variable_kp`` in log scale."""
-    return eigen_range.to_stiffness(action[:3]), np.eye(3)
+    def contains(self, eigenvalues: np.ndarray) -> bool:
+        return bool(np.all((eigenvalues >= self.k_min) & (eigenvalues <= self.k_max)))
 
 
 _AXIS_PERMUTATIONS = [
@@ -82,22 +64,17 @@ _AXIS_PERMUTATIONS = [
 ]
 
 
-def full_stiffness_action(K: np.ndarray, eigen_range: LogEigenRange) -> np.ndarray:
-    """The ``full_stiffness`` action closest to ``K``: exact when its eigenvalues are in range.
-    Of the 24 equivalent orderings and sign choices of the eigenvectors the one with the smallest
-    rotation is used, which always fits the action box."""
+def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of ``K`` and the rotation vector (task frame) turning ``frame`` onto its
+    eigenvectors, choosing among the 24 equivalent orderings and signs the smallest rotation
+    (largest component smallest), so that the rotation fits the action box."""
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (K + K.T))
-    candidates = [eigenvectors @ P for P in _AXIS_PERMUTATIONS]
-    proper = [
-        (c, P) for c, P in zip(candidates, _AXIS_PERMUTATIONS, strict=True) if np.linalg.det(c) > 0
-    ]
-    rotvecs = Rotation.from_matrix(np.stack([c for c, _ in proper])).as_rotvec()
+    candidates = [(eigenvectors @ P, P) for P in _AXIS_PERMUTATIONS]
+    proper = [(c, P) for c, P in candidates if np.linalg.det(c) > 0]
+    rotvecs = Rotation.from_matrix(np.stack([c @ frame.T for c, _ in proper])).as_rotvec()
     best = int(np.argmin(np.abs(rotvecs).max(axis=1)))
     order = np.abs(proper[best][1]).argmax(axis=0)
-    action = np.empty(6)
-    action[:3] = eigen_range.to_unit(eigenvalues[order])
-    action[3:] = np.clip(rotvecs[best] / (0.5 * np.pi), -1.0, 1.0)
-    return action
+    return eigenvalues[order], rotvecs[best]
 
 
 def canonical_axes(axes: np.ndarray) -> np.ndarray:

@@ -1,9 +1,11 @@
 """Human arm active endpoint stiffness (Wu, Zhao, Kim, Ajoudani): the model, its identification,
-its error metrics, stiffness estimation from perturbations, EMG processing and demonstrations.
+its error metrics, stiffness estimation from perturbations, EMG processing, demonstrations and the
+human strategy model that generates them.
 
 Needs only NumPy and SciPy, so the model can be used without MuJoCo or torch.
 """
 
+from human_prior.demonstration import Demonstration, load_demonstration
 from human_prior.emg import co_contraction, emg_activation, emg_envelope, mvc_level
 from human_prior.estimation import (
     PROTOCOL_DIRECTIONS,
@@ -34,9 +36,25 @@ from human_prior.model import (
     principal_axes,
     rotate_stiffness,
 )
+from human_prior.strategy import (
+    Operator,
+    StrategyConfig,
+    StrategyDemonstration,
+    TaskConditions,
+    demonstrate,
+    sample_operator,
+)
 
 __all__ = [
     "PAPER_MODEL_ERROR",
+    "Demonstration",
+    "Operator",
+    "StrategyConfig",
+    "StrategyDemonstration",
+    "TaskConditions",
+    "demonstrate",
+    "load_demonstration",
+    "sample_operator",
     "PROTOCOL_DIRECTIONS",
     "SUBJECTS",
     "ArmModelParams",

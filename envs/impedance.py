@@ -1,0 +1,88 @@
+"""The Cartesian impedance controller, evaluated by MuJoCo at every physics step.
+
+``F = K (x_ref - x) + D (xdot_ref - xdot)`` with ``K = V diag(lambda) V^T`` and ``D`` sharing
+``K``'s eigenvectors: three ``general`` actuators with site transmission act along the principal
+axes ``v_i`` (their gear), with fixed gain ``lambda_i`` and affine bias ``(0, -lambda_i, -c_i)``, so
+that MuJoCo computes ``f_i = lambda_i (ctrl_i - v_i . x) - c_i v_i . xdot`` natively; with
+``ctrl_i = v_i . x_ref + (c_i / lambda_i) v_i . xdot_ref`` that is exactly the law above. Site
+transmission maps the force through the site Jacobian (``tau = J^T F``), so the same controller
+drives a floating peg or an arm.
+
+Damping is critical along each principal axis for the effective mass there,
+``m_i = 1 / (v_i^T Lambda^-1 v_i)`` with ``Lambda^-1 = J M^-1 J^T`` the inverse operational-space
+inertia that the robot provides (constant for the floating peg): ``c_i = 2 zeta sqrt(lambda_i m_i)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+
+class CartesianImpedance:
+    """Writes a stiffness into the three impedance actuators once per control step."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        inverse_inertia: Callable[[], np.ndarray],
+        damping_ratio: float = 1.0,
+        actuators: tuple[str, str, str] = ("k1", "k2", "k3"),
+        constant_mass: float | None = None,
+    ):
+        if not (np.isfinite(damping_ratio) and damping_ratio > 0):
+            raise ValueError(f"damping_ratio must be positive, got {damping_ratio}")
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in actuators]
+        if min(ids) < 0 or ids != list(range(ids[0], ids[0] + 3)):
+            raise ValueError(f"the model needs three consecutive actuators named {actuators}")
+        rows = slice(ids[0], ids[0] + 3)
+        self._gear = model.actuator_gear[rows]
+        self._gain = model.actuator_gainprm[rows]
+        self._bias = model.actuator_biasprm[rows]
+        self._ctrl = data.ctrl[rows]
+        self.inverse_inertia = inverse_inertia
+        self.damping_ratio = float(damping_ratio)
+        # For a constant isotropic mass the damping gain is a constant: c_i = gain sqrt(lambda_i).
+        self._constant_gain = (
+            None if constant_mass is None else 2.0 * damping_ratio * np.sqrt(constant_mass)
+        )
+        self.eigenvalues = np.ones(3)
+        self.axes = np.eye(3)
+        self.damping = np.zeros(3)
+
+    def effective_masses(self, axes: np.ndarray) -> np.ndarray:
+        """``m_i = 1 / (v_i^T Lambda^-1 v_i)`` along each column of ``axes`` (kg)."""
+        inverse = self.inverse_inertia()
+        return 1.0 / np.einsum("ji,jk,ki->i", axes, inverse, axes)
+
+    def apply(
+        self,
+        eigenvalues: np.ndarray,
+        axes: np.ndarray,
+        reference: np.ndarray,
+        reference_velocity: np.ndarray,
+    ) -> None:
+        """Command ``K = axes diag(eigenvalues) axes^T`` around the reference (task frame, SI)."""
+        if self._constant_gain is not None:
+            damping = self._constant_gain * np.sqrt(eigenvalues)
+        else:
+            damping = 2.0 * self.damping_ratio * np.sqrt(eigenvalues * self.effective_masses(axes))
+        self._gear[:, :3] = axes.T
+        self._gain[:, 0] = eigenvalues
+        self._bias[:, 1] = -eigenvalues
+        self._bias[:, 2] = -damping
+        self._ctrl[:] = axes.T @ reference + damping / eigenvalues * (axes.T @ reference_velocity)
+        self.eigenvalues, self.axes, self.damping = eigenvalues, axes, damping
+
+    def stiffness(self) -> np.ndarray:
+        """The stiffness in use, N/m."""
+        return (self.axes * self.eigenvalues) @ self.axes.T
+
+    def log_stiffness(self) -> np.ndarray:
+        return (self.axes * np.log(self.eigenvalues)) @ self.axes.T
+
+    def damping_matrix(self) -> np.ndarray:
+        return (self.axes * self.damping) @ self.axes.T

@@ -1,0 +1,163 @@
+"""Action modes: how an action in ``[-1, 1]^n`` becomes the stiffness ``K = V diag(lambda) V^T``.
+
+One small object per mode, so that the env never tests a mode's name: it asks the mode for its
+action size, for the stiffness an action commands, for the action that commands a stiffness,
+whether the prior is observed and whether the reward pulls towards it. ``exploration_scale`` says
+what one action unit is worth in log-stiffness (eigenvalue components) and radians (rotation
+components): PPO uses it to start every mode with the same exploration noise in physical units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from envs.stiffness import LogEigenRange, rotation_from_vector, smallest_rotation
+
+MODES = ("residual", "prior", "scratch", "diagonal")
+FULL_ROTATION = 0.5 * math.pi  # rad per action unit of the full-authority modes
+
+
+class ActionMode:
+    """Base: ``stiffness(action, prior_eig, prior_axes) -> (eig, axes)`` and its inverse."""
+
+    name: str = ""
+    observes_prior: bool = False
+    penalises_prior: bool = False
+    action_size: int = 6
+
+    def stiffness(self, action, prior_eigenvalues, prior_axes):
+        raise NotImplementedError
+
+    def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
+        raise NotImplementedError
+
+    def exploration_scale(self) -> np.ndarray:
+        raise NotImplementedError
+
+
+@dataclass
+class ResidualMode(ActionMode):
+    """``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation
+    vector ``max_rotation * a[3:6]`` (task frame); ``a = 0`` is exactly the prior."""
+
+    beta: float = 1.0
+    max_rotation: float = 0.6
+    rotation: bool = True
+    name = "residual"
+    observes_prior = True
+
+    def __post_init__(self) -> None:
+        for field_name in ("beta", "max_rotation"):
+            value = getattr(self, field_name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{field_name} must be positive, got {value}")
+        self.action_size = 6 if self.rotation else 3
+
+    def stiffness(self, action, prior_eigenvalues, prior_axes):
+        eigenvalues = prior_eigenvalues * np.exp(self.beta * action[:3])
+        if not self.rotation:
+            return eigenvalues, prior_axes
+        return eigenvalues, rotation_from_vector(self.max_rotation * action[3:6]) @ prior_axes
+
+    def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
+        """The projection of ``K`` on the prior's current axes (no rotation)."""
+        along = np.einsum("ji,jk,ki->i", prior_axes, K, prior_axes)
+        action = np.zeros(self.action_size)
+        action[:3] = np.clip(np.log(along / prior_eigenvalues) / self.beta, -1.0, 1.0)
+        return action
+
+    def exploration_scale(self) -> np.ndarray:
+        return np.array([self.beta] * 3 + [self.max_rotation] * (self.action_size - 3))
+
+
+@dataclass
+class FullMode(ActionMode):
+    """Any SPD stiffness in range: ``log lambda = log lambda_0 + s a[:3]`` (clipped to the range,
+    ``s`` half its log-span) and axes ``R((pi/2) a[3:6]) V_0``. ``origin`` (N/m, SPD) sets
+    ``lambda_0, V_0``: what ``a = 0`` commands; by default isotropic at the range's geometric mean.
+    ``observes_prior`` and ``penalises_prior`` make it the ``prior`` mode."""
+
+    stiffness_range: tuple[float, float] = (30.0, 8000.0)
+    origin: np.ndarray | None = None
+    observes_prior: bool = False
+    penalises_prior: bool = False
+    name: str = "scratch"
+
+    def __post_init__(self) -> None:
+        self.range = LogEigenRange(*self.stiffness_range)
+        if self.origin is None:
+            self.log_centre, self.frame = np.full(3, self.range.log_middle), np.eye(3)
+        else:
+            origin = np.asarray(self.origin, dtype=float)
+            if origin.shape != (3, 3) or not np.all(np.isfinite(origin)):
+                raise ValueError(f"origin must be a finite 3x3 stiffness, got {self.origin!r}")
+            eigenvalues, vectors = np.linalg.eigh(0.5 * (origin + origin.T))
+            if not self.range.contains(eigenvalues):
+                raise ValueError(
+                    f"origin's eigenvalues {np.round(eigenvalues, 1).tolist()} N/m must lie in "
+                    f"stiffness_range {self.stiffness_range}"
+                )
+            if np.linalg.det(vectors) < 0:
+                vectors[:, 0] *= -1.0
+            self.log_centre, self.frame = np.log(eigenvalues), vectors
+
+    def stiffness(self, action, prior_eigenvalues=None, prior_axes=None):
+        eigenvalues = self.range.to_stiffness(action[:3], self.log_centre)
+        return eigenvalues, rotation_from_vector(FULL_ROTATION * action[3:6]) @ self.frame
+
+    def action_for(self, K, prior_eigenvalues=None, prior_axes=None) -> np.ndarray:
+        """Exact when ``K``'s eigenvalues are in range and its axes within the rotation box."""
+        eigenvalues, rotation = smallest_rotation(np.asarray(K, dtype=float), self.frame)
+        action = np.empty(6)
+        action[:3] = self.range.to_unit(eigenvalues, self.log_centre)
+        action[3:] = np.clip(rotation / FULL_ROTATION, -1.0, 1.0)
+        return action
+
+    def exploration_scale(self) -> np.ndarray:
+        return np.array([self.range.half_span] * 3 + [FULL_ROTATION] * 3)
+
+
+@dataclass
+class DiagonalMode(ActionMode):
+    """Task-frame diagonal gains in log scale over the range (robosuite's ``variable_kp``)."""
+
+    stiffness_range: tuple[float, float] = (30.0, 8000.0)
+    name = "diagonal"
+    action_size = 3
+
+    def __post_init__(self) -> None:
+        self.range = LogEigenRange(*self.stiffness_range)
+
+    def stiffness(self, action, prior_eigenvalues=None, prior_axes=None):
+        return self.range.to_stiffness(action[:3]), np.eye(3)
+
+    def action_for(self, K, prior_eigenvalues=None, prior_axes=None) -> np.ndarray:
+        """The diagonal of ``K`` (its off-diagonal part cannot be commanded)."""
+        return self.range.to_unit(np.diag(np.asarray(K, dtype=float)))
+
+    def exploration_scale(self) -> np.ndarray:
+        return np.full(3, self.range.half_span)
+
+
+def make_mode(
+    name: str,
+    *,
+    residual_rotation: bool = True,
+    beta: float = 1.0,
+    max_rotation: float = 0.6,
+    stiffness_range: tuple[float, float] = (30.0, 8000.0),
+    origin_stiffness: np.ndarray | None = None,
+) -> ActionMode:
+    """The mode called ``name`` with its options (``ValueError`` for an unknown name)."""
+    if name == "residual":
+        return ResidualMode(beta, max_rotation, residual_rotation)
+    if name == "prior":
+        return FullMode(stiffness_range, origin_stiffness, True, True, "prior")
+    if name == "scratch":
+        return FullMode(stiffness_range, origin_stiffness)
+    if name == "diagonal":
+        return DiagonalMode(stiffness_range)
+    raise ValueError(f"mode must be one of {MODES}, got {name!r}")

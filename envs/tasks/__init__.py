@@ -1,0 +1,21 @@
+"""Tasks: one module and one MJCF file each (``envs/assets/tasks/``)."""
+
+from envs.tasks.peg_in_hole import (
+    STIFFNESS_SOURCES,
+    Episode,
+    PegInHoleTask,
+    Schedule,
+    TaskConfig,
+    sample_episode,
+    stiffness_schedules,
+)
+
+__all__ = [
+    "STIFFNESS_SOURCES",
+    "Episode",
+    "PegInHoleTask",
+    "Schedule",
+    "TaskConfig",
+    "sample_episode",
+    "stiffness_schedules",
+]

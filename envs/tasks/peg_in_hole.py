@@ -1,0 +1,331 @@
+"""The peg-in-hole task: what is randomised per episode, the demonstration made on it, and the
+rules that end an episode (``envs/assets/tasks/peg_in_hole.xml``).
+
+Per episode, from ``reset(seed=...)``:
+
+* the part: its height (when contact comes), the registration error between the fixture the
+  demonstration was made on and this one (a lateral offset of the hole and a small tilt that no
+  one knows), the clearance;
+* a cable that pulls the peg sideways with a constant force (magnitude and direction per episode),
+  felt by the operator and by the wrist sensor: it must be held against until the part takes it;
+* the robot's joint friction (what resists the push once the peg is in: the part is frictionless);
+* the operator (``human_prior.strategy``): a person, their style, and their demonstration on this
+  very part: the reference path, ``K_hat(t)`` (the arm model from their posture and EMG) and
+  ``K_star(t)`` (their true stiffness). Human stiffness reaches the robot multiplied by
+  ``stiffness_gain`` (teleimpedance usually scales it).
+
+The physics decides the outcome, at every physics step and identically in every action mode:
+success when the peg tip is ``success_depth`` inside the hole; failure when the net contact force
+on the peg exceeds ``force_limit`` or its side load (the part across the hole's axis) exceeds
+``lateral_force_limit``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+
+from human_prior.model import compose_spd
+from human_prior.strategy import (
+    StrategyConfig,
+    StrategyDemonstration,
+    TaskConditions,
+    demonstrate,
+    sample_operator,
+)
+
+PEG_HALF_WIDTH = 0.010  # m, the peg's square cross-section is 20 x 20 mm (robot MJCF)
+NOMINAL_HALF_GAP = 0.01025  # m, inner wall faces in the task MJCF (clearance 0.25 mm)
+HOLE_DEPTH = 0.035  # m
+SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
+STIFFNESS_SOURCES = ("own", "shuffled", "mean")
+MEAN_POPULATION = 256  # episodes behind the population-mean schedules
+MEAN_POPULATION_SEED = 20_260_101
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Task constants (SI units) and the per-episode randomisation ranges (uniform)."""
+
+    success_depth: float = 0.020  # m: the peg tip this far inside the hole = inserted
+    force_limit: float = 40.0  # N: a net contact force above it ends the episode (failure)
+    lateral_force_limit: float = 10.0  # N: the side load the part tolerates
+    episode_seconds: float = 2.5  # the one owner of the time limit
+    stiffness_gain: float = 1.9  # robot stiffness = gain x human stiffness (K_hat and K_star)
+    part_height: tuple[float, float] = (-0.015, 0.015)  # m, top face above the nominal one
+    registration_error: tuple[float, float] = (1.2e-3, 2.0e-3)  # m, hole offset, random direction
+    hole_tilt: tuple[float, float] = (0.0, 0.01)  # rad, random direction, unknown to the reference
+    tether_force: tuple[float, float] = (3.0, 6.0)  # N, horizontal, random direction
+    clearance: tuple[float, float] = (0.1e-3, 0.4e-3)  # m, gap per side
+    joint_friction: tuple[float, float] = (0.3, 1.0)  # N, robot's Coulomb friction per axis
+    strategy: StrategyConfig = field(default_factory=StrategyConfig)
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, list):  # from JSON: ranges as tuples, so configs hash
+                value = tuple(value)
+                object.__setattr__(self, item.name, value)
+            if item.name == "strategy":
+                if not isinstance(value, StrategyConfig):
+                    raise ValueError(f"TaskConfig.strategy must be a StrategyConfig, got {value!r}")
+                continue
+            values = np.atleast_1d(np.asarray(value, dtype=float))
+            if item.name != "part_height" and (
+                not np.all(np.isfinite(values)) or np.any(values < 0)
+            ):
+                raise ValueError(f"TaskConfig.{item.name} must be finite and >= 0, got {value}")
+            if values.size == 2 and not values[0] <= values[1]:
+                raise ValueError(f"TaskConfig.{item.name} must be a (low, high) range, got {value}")
+        for name in ("success_depth", "force_limit", "lateral_force_limit", "episode_seconds"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"TaskConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.success_depth >= HOLE_DEPTH:
+            raise ValueError(f"TaskConfig.success_depth must be < the hole depth {HOLE_DEPTH} m")
+        if self.strategy.duration < self.episode_seconds:
+            raise ValueError(
+                f"TaskConfig.strategy.duration ({self.strategy.duration} s) must cover "
+                f"episode_seconds ({self.episode_seconds} s)"
+            )
+        if self.clearance[0] <= 0 or self.clearance[1] >= PEG_HALF_WIDTH:
+            raise ValueError(f"TaskConfig.clearance must lie in (0, 10 mm), got {self.clearance}")
+
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m)."""
+
+    eigenvalues: np.ndarray  # (n+1, 3)
+    axes: np.ndarray  # (n+1, 3, 3)
+
+    def matrix(self, k: int) -> np.ndarray:
+        return compose_spd(self.eigenvalues[k], self.axes[k])
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Everything drawn at reset; arrays at the control steps ``k = 0..n_steps``."""
+
+    part_height: float
+    hole_position: np.ndarray  # (3,) the hole's top centre in the task frame (with the error)
+    hole_tilt: np.ndarray  # (2,) rad about x and y
+    tether_force: np.ndarray  # (3,) N
+    clearance: float
+    joint_friction: float
+    strategy: StrategyDemonstration
+    reference: np.ndarray  # (n+1, 3) peg tip reference, task frame
+    reference_velocity: np.ndarray  # (n+1, 3)
+    prior: Schedule  # K_hat(t), robot units
+    expert: Schedule  # K_star(t), robot units
+    partner_seed: int  # seeds the episode whose schedules a "shuffled" control uses
+
+    @property
+    def subject(self) -> str:
+        return self.strategy.operator.subject
+
+    @property
+    def nominal_hole(self) -> np.ndarray:
+        """Where the demonstration says the hole is: above the nominal centre, at the part's
+        height (the registration error is unknown)."""
+        return np.array([0.0, 0.0, self.part_height])
+
+
+def _schedules(
+    demo: StrategyDemonstration, gain: float, control_dt: float, n_steps: int
+) -> tuple[Schedule, Schedule, np.ndarray, np.ndarray]:
+    """K_hat, K_star, reference and its velocity at the control steps (nearest demonstration
+    sample for the stiffness: interpolating eigenvectors breaks orthonormality)."""
+    time = demo.demonstration.time
+    query = np.minimum(np.arange(n_steps + 1) * control_dt, time[-1])
+    nearest = np.clip(np.round(query * (len(time) - 1) / time[-1]).astype(int), 0, len(time) - 1)
+    prior_eigenvalues, prior_axes = demo.prior_eig()
+    path = demo.demonstration.peg_tip
+    velocity = np.gradient(path, time, axis=0)
+    reference = np.stack([np.interp(query, time, path[:, i]) for i in range(3)], axis=1)
+    reference_velocity = np.stack([np.interp(query, time, velocity[:, i]) for i in range(3)], axis=1)
+    return (
+        Schedule(gain * prior_eigenvalues[nearest], prior_axes[nearest]),
+        Schedule(gain * demo.expert_eigenvalues[nearest], demo.expert_axes[nearest]),
+        reference,
+        reference_velocity,
+    )
+
+
+def sample_episode(
+    rng: np.random.Generator, config: TaskConfig, control_dt: float, n_steps: int
+) -> Episode:
+    """Draw the part, the cable, the operator and their demonstration on this part."""
+
+    def draw(name: str) -> float:
+        return float(rng.uniform(*getattr(config, name)))
+
+    part_height = draw("part_height")
+    angle = rng.uniform(0.0, 2.0 * np.pi)
+    offset = draw("registration_error")
+    tilt_angle = rng.uniform(0.0, 2.0 * np.pi)
+    tilt = draw("hole_tilt") * np.array([np.cos(tilt_angle), np.sin(tilt_angle)])
+    pull_angle = rng.uniform(0.0, 2.0 * np.pi)
+    tether = draw("tether_force") * np.array([np.cos(pull_angle), np.sin(pull_angle), 0.0])
+    clearance = draw("clearance")
+    joint_friction = draw("joint_friction")
+    operator = sample_operator(rng, config.strategy)
+    demo = demonstrate(TaskConditions(part_height, tether, joint_friction), operator, config.strategy)
+    prior, expert, reference, reference_velocity = _schedules(
+        demo, config.stiffness_gain, control_dt, n_steps
+    )
+    return Episode(
+        part_height=part_height,
+        hole_position=np.array([offset * np.cos(angle), offset * np.sin(angle), part_height]),
+        hole_tilt=tilt,
+        tether_force=tether,
+        clearance=clearance,
+        joint_friction=joint_friction,
+        strategy=demo,
+        reference=reference,
+        reference_velocity=reference_velocity,
+        prior=prior,
+        expert=expert,
+        partner_seed=int(rng.integers(2**62)),
+    )
+
+
+def _log_mean(schedules: list[Schedule]) -> Schedule:
+    """Log-Euclidean mean per control step: ``exp(mean_i log K_i(k))``."""
+    logs = np.mean([compose_spd(np.log(s.eigenvalues), s.axes) for s in schedules], axis=0)
+    eigenvalues, axes = np.linalg.eigh(logs)
+    return Schedule(np.exp(eigenvalues[:, ::-1]), axes[:, :, ::-1])
+
+
+@lru_cache(maxsize=8)
+def population_mean(config: TaskConfig, control_dt: float, n_steps: int) -> tuple[Schedule, Schedule]:
+    """The population's mean ``K_hat(t)`` and ``K_star(t)`` schedules (a fixed population of
+    ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
+    rng = np.random.default_rng(MEAN_POPULATION_SEED)
+    episodes = [sample_episode(rng, config, control_dt, n_steps) for _ in range(MEAN_POPULATION)]
+    return (
+        _log_mean([e.prior for e in episodes]),
+        _log_mean([e.expert for e in episodes]),
+    )
+
+
+def stiffness_schedules(
+    episode: Episode, source: str, config: TaskConfig, control_dt: float, n_steps: int
+) -> tuple[Schedule, Schedule]:
+    """The ``(prior, expert)`` schedules an episode runs with: its own (``"own"``), those of another
+    episode (``"shuffled"``: same quality, no information about this one) or the population's mean
+    (``"mean"``). The reference path is always the episode's own."""
+    if source == "own":
+        return episode.prior, episode.expert
+    if source == "shuffled":
+        partner = sample_episode(
+            np.random.default_rng(episode.partner_seed), config, control_dt, n_steps
+        )
+        return partner.prior, partner.expert
+    if source == "mean":
+        return population_mean(config, control_dt, n_steps)
+    raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
+
+
+@dataclass
+class PhysicsOutcome:
+    """What the physics did during one control step."""
+
+    peak_force: float = 0.0  # N, net contact force on the peg, max over the physics steps
+    peak_lateral: float = 0.0  # N, its part across the hole's axis, max over the physics steps
+    success: bool = False
+    failure: str | None = None  # "force" or "side_load"
+    substeps: int = 0
+
+
+class PegInHoleTask:
+    """Binds the task to a compiled model: moves the part per episode and checks the rules at every
+    physics step."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: TaskConfig):
+        self.model, self.data, self.config = model, data, config
+        name = mujoco.mj_name2id
+        geom = mujoco.mjtObj.mjOBJ_GEOM
+        self.hole_id = name(model, mujoco.mjtObj.mjOBJ_BODY, "hole")
+        self.side_geoms = {
+            side: [name(model, geom, f"{kind}_{side}") for kind in ("wall", "top", "edge")]
+            for side in SIDES
+        }
+        self.nominal_geom_pos = {
+            side: model.geom_pos[ids].copy() for side, ids in self.side_geoms.items()
+        }
+        sensor = name(model, mujoco.mjtObj.mjOBJ_SENSOR, "peg_contact")
+        tool = name(model, mujoco.mjtObj.mjOBJ_BODY, "peg")
+        if min(self.hole_id, sensor, tool, *sum(self.side_geoms.values(), [])) < 0:
+            raise ValueError("the model lacks the peg-in-hole task's bodies, geoms or sensor")
+        adr = model.sensor_adr[sensor]
+        self._contact = data.sensordata[adr : adr + 3]
+        self._hole_pos = data.xpos[self.hole_id]
+        self._hole_mat = data.xmat[self.hole_id]
+
+    def apply(self, episode: Episode) -> None:
+        """Move the part to the episode's state (before ``mj_forward``)."""
+        model = self.model
+        model.body_pos[self.hole_id] = episode.hole_position
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, np.array([*episode.hole_tilt, 0.0]), "xyz")
+        model.body_quat[self.hole_id] = quat
+        shift = PEG_HALF_WIDTH + episode.clearance - NOMINAL_HALF_GAP
+        for side, ids in self.side_geoms.items():
+            direction = np.array([*SIDES[side], 0.0])
+            model.geom_pos[ids] = self.nominal_geom_pos[side] + shift * direction
+
+    def advance(self, nstep: int, tip: np.ndarray) -> PhysicsOutcome:
+        """Run ``nstep`` physics steps, checking the episode's end after each (the force limits on
+        the contact force MuJoCo computed in that step, and the depth); stop at the first end."""
+        model, data, config = self.model, self.data, self.config
+        force_limit_sq = config.force_limit**2
+        lateral_limit_sq = config.lateral_force_limit**2
+        contact, hole, R = self._contact, self._hole_pos, self._hole_mat
+        success_depth = config.success_depth
+        outcome = PhysicsOutcome()
+        peak_sq = lateral_sq = 0.0
+        for substep in range(1, nstep + 1):
+            mujoco.mj_step(model, data)
+            fx, fy, fz = contact
+            total_sq = fx * fx + fy * fy + fz * fz
+            if total_sq > 0.0:
+                along = fx * R[2] + fy * R[5] + fz * R[8]
+                side_sq = total_sq - along * along
+                peak_sq = max(peak_sq, total_sq)
+                lateral_sq = max(lateral_sq, side_sq)
+                if total_sq > force_limit_sq or side_sq > lateral_limit_sq:
+                    outcome.failure = "force" if total_sq > force_limit_sq else "side_load"
+                    break
+            dx, dy, dz = tip[0] - hole[0], tip[1] - hole[1], tip[2] - hole[2]
+            if -(dx * R[2] + dy * R[5] + dz * R[8]) >= success_depth:
+                u, v = dx * R[0] + dy * R[3] + dz * R[6], dx * R[1] + dy * R[4] + dz * R[7]
+                if abs(u) < PEG_HALF_WIDTH and abs(v) < PEG_HALF_WIDTH:
+                    outcome.success = True
+                    break
+        outcome.substeps = substep
+        outcome.peak_force = math.sqrt(peak_sq)
+        outcome.peak_lateral = math.sqrt(max(lateral_sq, 0.0))
+        return outcome
+
+    def hole_frame_offset(self, tip: np.ndarray) -> np.ndarray:
+        """The tip in the hole's frame (m)."""
+        return (tip - self._hole_pos) @ self._hole_mat.reshape(3, 3)
+
+    def depth(self, tip: np.ndarray) -> float:
+        """Depth of the tip below the hole's top face along its axis (m, >= 0)."""
+        return max(-float(self.hole_frame_offset(tip)[2]), 0.0)
+
+
+def replace_config(config: TaskConfig, **changes) -> TaskConfig:
+    """``dataclasses.replace`` that also accepts ``strategy_<field>`` for the operator ranges."""
+    strategy_changes = {k[9:]: v for k, v in changes.items() if k.startswith("strategy_")}
+    task_changes = {k: v for k, v in changes.items() if not k.startswith("strategy_")}
+    if strategy_changes:
+        task_changes["strategy"] = dataclasses.replace(config.strategy, **strategy_changes)
+    return dataclasses.replace(config, **task_changes)

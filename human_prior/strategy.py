@@ -1,0 +1,326 @@
+"""The human strategy model: how a skilled operator demonstrates *this episode's* insertion.
+
+The demonstration is a teleimpedance session on the episode's own part (Ajoudani et al., IJRR
+2012): the operator's hand moves in free air, the robot follows the hand path with the operator's
+endpoint stiffness, and the operator feels the part through the robot. The recording keeps the
+operator's arm landmarks and upper-arm EMG; the robot later replays it on the re-fixtured part.
+What the operator feels, and how they answer it, is written down here.
+
+What the operator meets (``TaskConditions``): the part's height (when contact comes), a cable
+pulling the peg sideways (``tether_force``: a load to hold against until the part takes it) and
+what resists the push once the peg is in (``insertion_resistance``).
+
+How they answer (``Operator``, one person and one style per demonstration):
+
+* **Plan.** A minimum-jerk approach from the start pose to the part's entry at the operator's own
+  speed, a short pause on contact, a minimum-jerk push to ``insertion_depth`` below the top face,
+  then hold. The hand path is the robot's reference (the equilibrium path of the impedance). The
+  push is not exactly along the hole: people push along their forearm, so the path leans
+  ``push_lean`` away from the operator (on their own execution the part guided the peg; on the
+  replay only compliance across the hole absorbs the lean).
+* **Co-contraction follows the load.** While the cable pulls, upper-arm co-contraction rises with
+  the load (people stabilise a loaded hand by co-contracting: Franklin & Milner, Exp Brain Res
+  2003; Perreault et al., J Neurophysiol 2002). A reaction time after the peg meets the part, the
+  part can take the load: the operator drops the co-contraction that held against the cable
+  (Franklin et al., J Neurosci 2008: co-contraction is dropped once it is not needed) and presses
+  the peg into the entry instead, a little more co-contraction for a stronger pull (the press
+  must keep the peg in the entry against it).
+* **Stiffness is shaped along the direction that needs it.** People increase stiffness selectively
+  along the destabilising direction and leave the other directions nearly unchanged (Burdet et al.,
+  Nature 2001; Franklin et al. 2008), and shape it to the task when in contact (Gomi & Osu,
+  J Neurosci 1998). Here: along the cable while it pulls (enough to keep the deflection near
+  ``load_deflection``) and along the insertion axis while pressing (``push_deflection`` for the
+  cable's load plus the robot's friction). This
+  selective part comes from muscles and synergies that the upper-arm co-contraction index does
+  not see, so the Wu et al. model cannot predict it: it is the structural part of the model's error.
+* **The rest of the arm is the model's, with the person's own deviation.** The posture and
+  co-contraction part of the true stiffness has the model's structure with individual log-scale
+  factors and a small axis rotation (the paper's ellipses are "rounder and smaller than
+  measured").
+
+``K_star(t)`` is the sum, the operator's true endpoint stiffness; ``K_hat(t)`` is what equations
+(1)-(11) predict from the same posture and EMG (``Demonstration.model_eig``). The ranges below were
+calibrated so that the gap, measured with this package's metrics in the shoulder frame, matches
+the paper's section 4 (``tests/test_strategy.py``; README).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from human_prior.demonstration import DEFAULT_GRIP_OFFSET, Demonstration
+from human_prior.kinematics import elbow_position
+from human_prior.model import SUBJECTS, ArmModelParams, compose_spd
+
+VERTICAL = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class TaskConditions:
+    """What the operator meets on this part (task frame: origin at the nominal hole's top centre,
+    ``z`` up, SI units)."""
+
+    part_height: float  # m, height of the part's top face above the nominal one
+    tether_force: np.ndarray  # (3,) N, the cable's pull on the peg (constant)
+    insertion_resistance: float  # N, what resists the push in the bore
+
+    def __post_init__(self) -> None:
+        force = np.asarray(self.tether_force, dtype=float)
+        if force.shape != (3,) or not np.all(np.isfinite(force)):
+            raise ValueError(f"tether_force must be a finite (3,) vector, got {self.tether_force}")
+        for name in ("part_height", "insertion_resistance"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)}")
+        if self.insertion_resistance < 0:
+            raise ValueError(
+                f"insertion_resistance must be >= 0 N, got {self.insertion_resistance}"
+            )
+
+
+@dataclass(frozen=True)
+class StrategyConfig:
+    """Population ranges of operators (uniform unless noted) and the demonstration's time base."""
+
+    rate: float = 100.0  # Hz
+    duration: float = 2.5  # s
+    start_height: float = 0.045  # m, peg tip above the nominal top face at t = 0
+    entry_press: float = 0.005  # m, the pause is this far below the top face (in the entry)
+    insertion_depth: float = 0.030  # m below the top face: the end of the push
+    approach_speed: tuple[float, float] = (0.08, 0.14)  # m/s, peak speed of the approach
+    dwell: tuple[float, float] = (0.10, 0.22)  # s, pause on contact before pushing
+    insertion_time: tuple[float, float] = (0.40, 0.60)  # s
+    push_lean: tuple[float, float] = (0.06, 0.14)  # rad, push direction from the hole's axis
+    reaction_time: tuple[float, float] = (0.0, 0.04)  # s, from meeting the part to relaxing
+    relax_time: tuple[float, float] = (0.03, 0.05)  # s, time constant of relaxing and of onsets
+    relaxed_activation: tuple[float, float] = (0.005, 0.025)  # MVC
+    load_gain: tuple[float, float] = (0.028, 0.042)  # MVC per N of cable load
+    push_gain: tuple[float, float] = (0.015, 0.03)  # MVC per N pressed into the part
+    load_deflection: tuple[float, float] = (1.0e-3, 1.4e-3)  # m, selective stiffness = load / it
+    push_deflection: tuple[float, float] = (3.5e-3, 5.0e-3)  # m
+    deviation_log_scale_mean: tuple[float, float, float] = (0.0, -0.15, -0.25)  # major .. minor
+    deviation_log_scale_std: tuple[float, float, float] = (0.30, 0.25, 0.25)
+    deviation_rotation_std: tuple[float, float, float] = (0.2, 0.2, 0.2)  # rad, rotation vector
+    upper_arm: tuple[float, float] = (0.27, 0.33)  # m
+    forearm: tuple[float, float] = (0.31, 0.37)  # elbow to grip, m
+    shoulder_forward: tuple[float, float] = (0.15, 0.25)  # m, hole in front of the shoulder
+    shoulder_right: tuple[float, float] = (0.08, 0.18)  # m, hole to the right of the shoulder
+    shoulder_height: tuple[float, float] = (0.40, 0.50)  # m, shoulder above the nominal top face
+    trunk_yaw: tuple[float, float] = (-0.2, 0.2)  # rad
+    swivel: tuple[float, float] = (-0.8, -0.2)  # rad, elbow out and down (natural)
+    tremor: float = 2e-4  # m, amplitude of an 8 Hz hand tremor
+    subjects: tuple[str, ...] = ("A", "B", "C", "D")
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, list):  # from JSON: ranges as tuples, so configs hash
+                value = tuple(value)
+                object.__setattr__(self, item.name, value)
+            if item.name == "subjects":
+                unknown = [s for s in value if s not in SUBJECTS]
+                if not value or unknown:
+                    raise ValueError(f"subjects must be names from {sorted(SUBJECTS)}, got {value}")
+                continue
+            values = np.atleast_1d(np.asarray(value, dtype=float))
+            if not np.all(np.isfinite(values)):
+                raise ValueError(f"StrategyConfig.{item.name} must be finite, got {value}")
+            if values.size == 2 and values[0] > values[1]:
+                raise ValueError(f"StrategyConfig.{item.name} must be a (low, high) range, got {value}")
+        if self.rate <= 0 or self.duration <= 0:
+            raise ValueError("StrategyConfig.rate and duration must be positive")
+
+
+@dataclass(frozen=True)
+class Operator:
+    """One person and their style on one demonstration."""
+
+    subject: str
+    upper_arm: float
+    forearm: float
+    shoulder: np.ndarray  # (3,) task frame, relative to the nominal hole
+    trunk_yaw: float
+    swivel: float
+    swivel_phase: float
+    tremor_phase: np.ndarray  # (2,)
+    approach_speed: float
+    dwell: float
+    insertion_time: float
+    push_lean: float
+    reaction_time: float
+    relax_time: float
+    relaxed_activation: float
+    load_gain: float
+    push_gain: float
+    load_deflection: float
+    push_deflection: float
+    deviation_log_scale: np.ndarray  # (3,)
+    deviation_rotation: np.ndarray  # (3,) rotation vector, rad
+
+    @property
+    def params(self) -> ArmModelParams:
+        return SUBJECTS[self.subject]
+
+
+def sample_operator(rng: np.random.Generator, config: StrategyConfig = StrategyConfig()) -> Operator:
+    """Draw a person (Table 1 subject, anthropometrics, stance) and their style."""
+
+    def draw(name: str) -> float:
+        return float(rng.uniform(*getattr(config, name)))
+
+    yaw = draw("trunk_yaw")
+    shoulder = _rotation_z(yaw) @ np.array(
+        [-draw("shoulder_forward"), draw("shoulder_right"), draw("shoulder_height")]
+    )
+    return Operator(
+        subject=config.subjects[rng.integers(len(config.subjects))],
+        upper_arm=draw("upper_arm"),
+        forearm=draw("forearm"),
+        shoulder=shoulder,
+        trunk_yaw=yaw,
+        swivel=draw("swivel"),
+        swivel_phase=float(rng.uniform(0, 2 * np.pi)),
+        tremor_phase=rng.uniform(0, 2 * np.pi, size=2),
+        approach_speed=draw("approach_speed"),
+        dwell=draw("dwell"),
+        insertion_time=draw("insertion_time"),
+        push_lean=draw("push_lean"),
+        reaction_time=draw("reaction_time"),
+        relax_time=draw("relax_time"),
+        relaxed_activation=draw("relaxed_activation"),
+        load_gain=draw("load_gain"),
+        push_gain=draw("push_gain"),
+        load_deflection=draw("load_deflection"),
+        push_deflection=draw("push_deflection"),
+        deviation_log_scale=rng.normal(
+            config.deviation_log_scale_mean, config.deviation_log_scale_std
+        ),
+        deviation_rotation=rng.normal(0.0, config.deviation_rotation_std),
+    )
+
+
+@dataclass(frozen=True)
+class StrategyDemonstration:
+    """A demonstration and the operator's true stiffness along it (task frame, human N/m)."""
+
+    demonstration: Demonstration
+    operator: Operator
+    expert_eigenvalues: np.ndarray  # (T, 3), descending
+    expert_axes: np.ndarray  # (T, 3, 3), columns
+    contact_time: float  # s, the hand reaches the entry (and pauses)
+    touch_time: float  # s, the path crosses the top face: the peg meets the part
+    relax_time: float  # s, the operator starts relaxing
+    push_time: float  # s, the push starts
+
+    def prior_eig(self) -> tuple[np.ndarray, np.ndarray]:
+        """``K_hat(t)``: the model's eigenvalues and task-frame axes (equations 1-11)."""
+        return self.demonstration.model_eig(self.operator.params)
+
+    def expert_stiffness(self) -> np.ndarray:
+        """``K_star(t)`` as matrices, (T, 3, 3) N/m."""
+        return compose_spd(self.expert_eigenvalues, self.expert_axes)
+
+
+def _rotation_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _min_jerk(phase: np.ndarray) -> np.ndarray:
+    phase = np.clip(phase, 0.0, 1.0)
+    return phase**3 * (10.0 - 15.0 * phase + 6.0 * phase**2)
+
+
+def rotation_matrix(rotation_vector: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula for one rotation vector."""
+    rotation_vector = np.asarray(rotation_vector, dtype=float)
+    angle = float(np.linalg.norm(rotation_vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    x, y, z = rotation_vector / angle
+    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
+
+
+def _sorted_eigh(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (descending, major first as in the model) and right-handed eigenvectors."""
+    eigenvalues, axes = np.linalg.eigh(0.5 * (matrices + np.swapaxes(matrices, -1, -2)))
+    eigenvalues, axes = eigenvalues[..., ::-1], axes[..., ::-1]
+    axes = axes * np.where(np.linalg.det(axes) < 0, -1.0, 1.0)[..., None, None]
+    return eigenvalues, axes
+
+
+def demonstrate(
+    conditions: TaskConditions,
+    operator: Operator,
+    config: StrategyConfig = StrategyConfig(),
+) -> StrategyDemonstration:
+    """The operator's demonstration on this part and their true stiffness ``K_star(t)``."""
+    time = np.arange(0.0, config.duration + 1e-9, 1.0 / config.rate)
+    top = conditions.part_height
+    entry = top - config.entry_press
+    distance = config.start_height - entry
+    contact = 1.875 * distance / operator.approach_speed  # min-jerk: peak speed 1.875 d / T
+    push = contact + operator.dwell
+    # The peg meets the part when the path crosses the top face; the operator feels it then.
+    phase = np.linspace(0.0, 1.0, 2001)
+    crossing = phase[np.argmax(config.start_height - distance * _min_jerk(phase) <= top)]
+    touch = crossing * contact
+    relax = touch + operator.reaction_time
+
+    tip = np.zeros((time.size, 3))
+    pushed = (config.insertion_depth - config.entry_press) * _min_jerk(
+        (time - push) / operator.insertion_time
+    )
+    tip[:, 2] = np.where(
+        time < push, config.start_height - distance * _min_jerk(time / contact), entry - pushed
+    )
+    away = -operator.shoulder[:2] / np.linalg.norm(operator.shoulder[:2])  # hole minus shoulder
+    tip[:, :2] = np.tan(operator.push_lean) * pushed[:, None] * away
+    tip[:, :2] += config.tremor * np.sin(2 * np.pi * 8.0 * time[:, None] + operator.tremor_phase)
+    hand = tip + DEFAULT_GRIP_OFFSET
+    shoulder = np.broadcast_to(operator.shoulder, hand.shape).copy()
+    rotation = _rotation_z(operator.trunk_yaw).T  # task -> shoulder frame
+    l_sh = (hand - shoulder) @ rotation.T
+    swivel = operator.swivel + 0.1 * np.sin(np.pi * time / config.duration + operator.swivel_phase)
+    elbow = shoulder + elbow_position(l_sh, operator.upper_arm, operator.forearm, swivel) @ rotation
+
+    # Co-contraction: loaded from the start, relaxed after contact, raised again by the push.
+    tau = operator.relax_time
+    load_level = np.where(time < relax, 1.0, np.exp(-np.maximum(time - relax, 0.0) / tau))
+    push_level = np.where(time < relax, 0.0, 1.0 - np.exp(-np.maximum(time - relax, 0.0) / tau))
+    load = float(np.linalg.norm(conditions.tether_force))
+    press = load + conditions.insertion_resistance  # what the part must now take from the hand
+    p0 = operator.relaxed_activation
+    activation = np.clip(
+        p0 + operator.load_gain * load * load_level + operator.push_gain * press * push_level,
+        0.0,
+        1.0,
+    )
+    demonstration = Demonstration(
+        time, shoulder, elbow, hand, activation, rotation, DEFAULT_GRIP_OFFSET.copy()
+    )
+
+    # True stiffness: the arm's (model structure, personal deviation) + the selective parts.
+    eigenvalues, axes = demonstration.model_eig(operator.params)
+    deviation = rotation_matrix(operator.deviation_rotation)
+    arm = compose_spd(eigenvalues * np.exp(operator.deviation_log_scale), deviation @ axes)
+    selective = np.zeros_like(arm)
+    if load > 0:
+        direction = conditions.tether_force / load
+        stiffness = load / operator.load_deflection * load_level
+        selective += stiffness[:, None, None] * np.outer(direction, direction)
+    push_stiffness = press / operator.push_deflection * push_level
+    selective += push_stiffness[:, None, None] * np.outer(VERTICAL, VERTICAL)
+    expert_eigenvalues, expert_axes = _sorted_eigh(arm + selective)
+    return StrategyDemonstration(
+        demonstration=demonstration,
+        operator=operator,
+        expert_eigenvalues=expert_eigenvalues,
+        expert_axes=expert_axes,
+        contact_time=contact,
+        touch_time=touch,
+        relax_time=relax,
+        push_time=push,
+    )
