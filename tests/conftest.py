@@ -1,13 +1,28 @@
-"""Shared fixtures and hypothesis strategies: reachable arm configurations."""
+"""Shared fixtures and hypothesis strategies: reachable arm configurations.
+
+Before anything imports MuJoCo: offscreen rendering through EGL on a machine without a display
+(the env chooses it too; this is the belt-and-braces for a fresh clone), and MuJoCo's warnings go
+to Python's logging instead of ``MUJOCO_LOG.TXT`` in the working directory (the physics blow-up
+test provokes one)."""
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-from hypothesis import settings
-from hypothesis import strategies as st
+import os
 
-from human_prior.kinematics import elbow_position
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+import logging  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from human_prior.kinematics import elbow_position  # noqa: E402
+
+mujoco.set_mju_user_warning(logging.getLogger("mujoco").warning)
 
 settings.register_profile("ci", max_examples=60, deadline=None)
 settings.load_profile("ci")
