@@ -5,7 +5,8 @@ each, Figure 4b) x 7 co-contraction states (relaxed; shoulder, upper-arm and for
 10% and 20% MVC) x 2 repetitions. Each trial perturbs the hand by 10 mm along x, y, z, x-y, y-z and
 x-z; the restoring forces and the displacements are recorded with sensor noise and passed through
 :func:`~human_prior.estimation.estimate_stiffness`, so the "measured" stiffness is as noisy as an
-experiment's. Trials whose estimate is not SPD are repeated, as in the paper.
+experiment's. Trials whose estimate is not SPD are repeated, as in the paper, up to
+:data:`MAX_ATTEMPTS` times: a protocol that cannot identify the stiffness at all is an error.
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ input is the upper-arm group; the other groups co-activate it partly, as in Figu
 
 SEGMENTS = {"A": (0.31, 0.35), "B": (0.28, 0.32), "C": (0.30, 0.34), "D": (0.29, 0.33)}
 """(upper arm, elbow-to-grip) lengths in metres per synthetic subject."""
+
+MAX_ATTEMPTS = 20
+"""Repetitions of one trial before giving up: at the default noise a trial is rejected well under
+1% of the time, so 20 in a row means the protocol cannot identify the stiffness."""
 
 
 @dataclass(frozen=True)
@@ -110,11 +115,26 @@ def synthetic_subject(
     K_measured = np.empty_like(K_true)
     rejected = 0
     for index in np.ndindex(shape):
-        while True:
-            displacements, forces = perturbation_trial(K_true[index], noise, rng)
-            try:
-                K_measured[index] = estimate_stiffness(displacements, forces)
-                break
-            except ValueError:
-                rejected += 1
+        try:
+            K_measured[index], attempts = measured_stiffness(K_true[index], noise, rng)
+        except ValueError as error:
+            raise ValueError(f"subject {subject}, trial {index}: {error}") from error
+        rejected += attempts - 1
     return CohortData(subject, params, l, r, p, K_true, K_measured, rejected)
+
+
+def measured_stiffness(
+    K: np.ndarray, noise: MeasurementNoise, rng: np.random.Generator
+) -> tuple[np.ndarray, int]:
+    """One trial's estimate and the attempts it took: a trial whose estimate is not SPD is
+    repeated, at most :data:`MAX_ATTEMPTS` times (``ValueError`` naming the last failure)."""
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        displacements, forces = perturbation_trial(K, noise, rng)
+        try:
+            return estimate_stiffness(displacements, forces), attempt
+        except ValueError as error:
+            last = error
+    raise ValueError(
+        f"no usable stiffness estimate in {MAX_ATTEMPTS} attempts of one trial (true eigenvalues "
+        f"{np.round(np.linalg.eigvalsh(K), 1).tolist()} N/m, {noise}); last: {last}"
+    )

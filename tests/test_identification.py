@@ -23,7 +23,7 @@ from human_prior import (
     spd_log,
     stiffness_from_directional,
 )
-from human_prior.cohort import MeasurementNoise, synthetic_subject
+from human_prior.cohort import MAX_ATTEMPTS, MeasurementNoise, measured_stiffness, synthetic_subject
 from human_prior.estimation import PROTOCOL_DIRECTIONS, directional_stiffness, protocol_direction
 
 
@@ -39,6 +39,26 @@ def test_noise_free_identification_recovers_parameters(subject):
     result = identify(data.l[0], data.r[0], data.p[0], data.K_true[0])
     np.testing.assert_allclose(result.params.as_array(), SUBJECTS[subject].as_array(), rtol=1e-3)
     assert result.model_error < 1e-6
+
+
+def test_a_trial_that_never_identifies_k_fails_after_bounded_attempts():
+    """No perturbation (amplitude 0, exact encoders): no estimate can exist, so the retries end
+    with a ValueError naming the subject, the trial and the estimator's reason."""
+    silent = MeasurementNoise(amplitude=0.0, displacement_std=0.0)
+    with pytest.raises(ValueError, match=rf"subject A, trial \(0, 0\): .*{MAX_ATTEMPTS} attempts"):
+        synthetic_subject("A", np.random.default_rng(0), silent)
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="must span three independent directions"):
+        measured_stiffness(np.diag([300.0, 200.0, 100.0]), silent, rng)
+
+
+def test_rejected_trials_are_counted_once_per_repeat():
+    """Force noise large enough to reject some estimates: every trial still gets an SPD estimate
+    and the rejections are the attempts beyond the first."""
+    noisy = MeasurementNoise(force_std=8.0)
+    data = synthetic_subject("C", np.random.default_rng(5), noisy)
+    assert 0 < data.rejected_trials < MAX_ATTEMPTS * data.p.size
+    assert np.linalg.eigvalsh(data.K_measured).min() > 0
 
 
 def test_noisy_identification_generalises_to_second_repetition():
