@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import given
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from human_prior import (
     SUBJECTS,
@@ -57,19 +59,35 @@ def test_minor_axis_is_normal_to_arm_plane_with_eq_6_eigenvalue(config):
     np.testing.assert_allclose(K @ n_hat, expected * n_hat, rtol=1e-9, atol=1e-9)
 
 
-@given(arm_configurations())
-def test_stiffness_unchanged_when_an_axis_flips_sign(config):
+@st.composite
+def orthogonal_transforms(draw):
+    """(M, s): a rotation, and half the time a mirror after it; ``s = det(M)``."""
+    axis = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3)))
+    assume(np.linalg.norm(axis) > 0.1)
+    angle = draw(st.floats(-np.pi, np.pi))
+    rotation = Rotation.from_rotvec(angle * axis / np.linalg.norm(axis)).as_matrix()
+    sign = -1.0 if draw(st.booleans()) else 1.0
+    return rotation @ np.diag([1.0, 1.0, sign]), sign
+
+
+@given(arm_configurations(), orthogonal_transforms())
+def test_rotated_or_mirrored_arm_gives_the_rotated_or_mirrored_stiffness(config, transform):
+    """Equation (11) for any orthogonal M. A mirror (a left arm from a right one) turns
+    n = r x l into -M n: the model's minor axis flips sign against the mirrored frame (so that
+    V stays right-handed), and the stiffness must not notice: K(M l, M r) = M K(l, r) M^T."""
     l, r, p = config
-    geometry = arm_geometry(l, r)
-    eig = np.array([3.0, 2.0, 1.0]) * AVG.active_component(p)
-    for column in range(3):
-        flipped = geometry.axes.copy()
-        flipped[:, column] *= -1
-        np.testing.assert_allclose(
-            flipped @ np.diag(eig) @ flipped.T,
-            geometry.axes @ np.diag(eig) @ geometry.axes.T,
-            rtol=1e-12,
-        )
+    M, sign = transform
+    K = endpoint_stiffness(l, r, p, AVG)
+    scale = np.abs(K).max()
+    np.testing.assert_allclose(
+        endpoint_stiffness(M @ l, M @ r, p, AVG), M @ K @ M.T, rtol=1e-9, atol=1e-9 * scale
+    )
+    log_K = endpoint_stiffness_log(l, r, p, AVG)
+    np.testing.assert_allclose(
+        endpoint_stiffness_log(M @ l, M @ r, p, AVG), M @ log_K @ M.T, atol=1e-9
+    )
+    expected_axes = M @ principal_axes(l, r) @ np.diag([1.0, 1.0, sign])
+    np.testing.assert_allclose(principal_axes(M @ l, M @ r), expected_axes, atol=1e-9)
 
 
 @pytest.mark.filterwarnings("ignore:logm result may be inaccurate")
