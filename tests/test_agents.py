@@ -5,8 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.evaluation import evaluate_policy
 
 from agents.evaluation import evaluate, evaluation_seeds, results_table, wilson_interval
 from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy, PureModelPolicy
@@ -46,14 +46,36 @@ def test_constant_policy_checks_its_matrix():
         ConstantStiffnessPolicy(env, np.eye(2))
 
 
-def test_policies_work_with_sb3_evaluate_policy_on_vec_envs():
+def command(venv, policy, steps=3):
+    """``steps`` vectorised steps under ``policy`` from a reset: yields (actions, what each env
+    was expected to command before the step, what it commanded: info['stiffness'])."""
+    obs = venv.reset()
+    for _ in range(steps):
+        expected = {
+            "expert": np.stack(venv.get_attr("expert_stiffness")),
+            "prior": np.stack(venv.get_attr("prior_stiffness")),
+        }
+        actions, _ = policy.predict(obs)
+        obs, _, _, infos = venv.step(actions)
+        yield actions, expected, np.stack([info["stiffness"] for info in infos])
+
+
+def test_policies_command_their_stiffness_through_a_vec_env():
+    """The VecEnv path (env_method per env): a constant full matrix is commanded exactly in every
+    env, the expert replay commands each env's own K_star, and the pure model in residual mode is
+    a = 0 and commands each env's K_hat."""
     venv = make_vec_env("envs:PegInHoleScratch-v0", n_envs=2, seed=0)
-    mean, _ = evaluate_policy(
-        ConstantStiffnessPolicy(venv, np.diag([300.0, 300.0, 3000.0])), venv, n_eval_episodes=4
-    )
-    assert np.isfinite(mean)
-    mean_expert, _ = evaluate_policy(ExpertReplayPolicy(venv), venv, n_eval_episodes=4)
-    assert np.isfinite(mean_expert)
+    turn = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+    wanted = turn @ np.diag([300.0, 800.0, 3000.0]) @ turn.T
+    for _, _, used in command(venv, ConstantStiffnessPolicy(venv, wanted)):
+        np.testing.assert_allclose(used, np.stack([wanted, wanted]), rtol=1e-5)
+    for _, expected, used in command(venv, ExpertReplayPolicy(venv)):
+        np.testing.assert_allclose(used, expected["expert"], rtol=1e-5)
+        assert not np.allclose(used[0], used[1])  # two episodes, two demonstrations
+    residual = make_vec_env("envs:PegInHole-v0", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
+    for actions, expected, used in command(residual, PureModelPolicy(residual)):
+        np.testing.assert_array_equal(actions, np.zeros((2, 6)))
+        np.testing.assert_allclose(used, expected["prior"], rtol=1e-5)
 
 
 def test_residual_ppo_starts_exactly_at_the_prior():
