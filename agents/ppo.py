@@ -9,6 +9,7 @@ so that the comparison between modes changes one thing only: what ``a = 0`` mean
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,18 @@ PPO_DEFAULTS: dict[str, Any] = dict(
     max_grad_norm=0.5,
 )
 
+NET_ARCH: dict[str, list[int]] = dict(pi=[64, 64], vf=[64, 64])
+
+
+def ppo_settings(**overrides: Any) -> dict[str, Any]:
+    """Every PPO setting of a run: the hyperparameters, the initial exploration and the network
+    sizes (what a run's ``config.json`` records and :func:`make_ppo` accepts)."""
+    settings = PPO_DEFAULTS | {"log_std_init": DEFAULT_LOG_STD, "net_arch": NET_ARCH}
+    unknown = set(overrides) - set(settings)
+    if unknown:
+        raise ValueError(f"unknown PPO option(s) {sorted(unknown)}; known: {sorted(settings)}")
+    return copy.deepcopy(settings | overrides)  # net_arch's lists are not shared
+
 
 def make_training_env(
     env_kwargs: dict[str, Any], n_envs: int, seed: int, subprocess: bool = False
@@ -59,13 +72,13 @@ def zero_initial_action(model: PPO) -> None:
 def make_ppo(
     venv: VecEnv,
     seed: int,
-    log_std_init: float = DEFAULT_LOG_STD,
     tensorboard_log: str | Path | None = None,
     **overrides: Any,
 ) -> PPO:
-    unknown = set(overrides) - set(PPO_DEFAULTS)
-    if unknown:
-        raise ValueError(f"unknown PPO option(s) {sorted(unknown)}; known: {sorted(PPO_DEFAULTS)}")
+    """PPO with :func:`ppo_settings` (``overrides`` replace single settings) and a zero initial
+    mean action."""
+    settings = ppo_settings(**overrides)
+    policy_kwargs = {key: settings.pop(key) for key in ("log_std_init", "net_arch")}
     model = PPO(
         "MlpPolicy",
         venv,
@@ -73,8 +86,8 @@ def make_ppo(
         device="cpu",
         verbose=0,
         tensorboard_log=None if tensorboard_log is None else str(tensorboard_log),
-        policy_kwargs=dict(log_std_init=log_std_init, net_arch=dict(pi=[64, 64], vf=[64, 64])),
-        **(PPO_DEFAULTS | overrides),
+        policy_kwargs=policy_kwargs,
+        **settings,
     )
     zero_initial_action(model)
     return model
