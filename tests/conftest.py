@@ -13,6 +13,11 @@ if not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 import logging  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
@@ -54,3 +59,71 @@ def arm_configurations(draw):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+TINY_RUN = [
+    "--total-timesteps",
+    "2048",
+    "--eval-freq",
+    "1024",
+    "--checkpoint-freq",
+    "1024",
+    "--eval-episodes",
+    "4",
+    "--n-envs",
+    "2",
+    "--no-progress-bar",
+]
+"""A train/ppo.py run of a few seconds: two rollouts of 2 envs x 512 steps, evaluated and saved
+after each."""
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """A finished tiny run folder, shared read-only: tests that change a run copy it first."""
+    from train import ppo
+
+    out = tmp_path_factory.mktemp("tiny") / "run"
+    assert ppo.main([*TINY_RUN, "--out", str(out)]) == 0
+    return out
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@dataclass
+class Child:
+    """A script running as a real child process (to be sent real signals)."""
+
+    proc: subprocess.Popen
+    out: Path  # its stdout
+    err: Path  # its stderr
+
+    def wait_until(self, condition, what: str, timeout: float = 180.0) -> None:
+        """Poll ``condition()`` while the child runs; fail with its stderr if it ends first."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if self.proc.poll() is not None:
+                pytest.fail(
+                    f"the child exited with {self.proc.returncode} before {what}:\n"
+                    f"{self.err.read_text()[-3000:]}"
+                )
+            if time.monotonic() > deadline:
+                self.proc.kill()
+                pytest.fail(f"no {what} after {timeout} s")
+            time.sleep(0.05)
+
+
+def start_script(script: str, args: list[str], folder: Path, own_group: bool = False) -> Child:
+    """``python train/<script> args`` in ``folder``, its output in ``<script>.out`` / ``.err``;
+    ``own_group``: in a process group of its own, to be signalled with its children."""
+    out, err = folder / f"{script}.out", folder / f"{script}.err"
+    with out.open("w") as stdout, err.open("w") as stderr:
+        proc = subprocess.Popen(
+            [sys.executable, str(REPO / "train" / script), *args],
+            stdout=stdout,
+            stderr=stderr,
+            cwd=folder,
+            start_new_session=own_group,
+        )
+    return Child(proc, out, err)

@@ -1,34 +1,64 @@
-"""train/ppo.py end to end: a short run that learns, resume, Ctrl-C, bad inputs; evaluate.py."""
+"""train/ppo.py end to end: a short run that writes everything, resuming on schedule, Ctrl-C and
+a real SIGTERM, repeating a run from its config.json; evaluate.py's figures. The one-line errors
+of every script are in test_cli.py."""
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
+import shutil
+import signal
+from dataclasses import asdict, fields
+from pathlib import Path
 
 import pytest
 from stable_baselines3 import PPO
 
+from agents.ppo import ppo_settings
+from tests.conftest import TINY_RUN, start_script
 from train import evaluate as evaluate_script
 from train import ppo
+from train.common import PACKAGES, next_multiple
 
-TINY = [
-    "--total-timesteps",
-    "2048",
-    "--eval-freq",
-    "1024",
-    "--checkpoint-freq",
-    "1024",
-    "--eval-episodes",
-    "4",
-    "--n-envs",
-    "2",
-    "--no-progress-bar",
-]
+EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
+
+
+def schedule(last: int) -> list[int]:
+    """The evaluation and checkpoint steps of a tiny run that ended at ``last``."""
+    return list(range(EVERY, last + 1, EVERY))
+
+
+def evaluated_steps(out: Path) -> list[int]:
+    return [entry["timesteps"] for entry in json.loads((out / "evaluations.json").read_text())]
+
+
+def checkpointed_steps(out: Path) -> list[int]:
+    names = (path.stem for path in (out / "checkpoints").glob("step_*.zip"))
+    return sorted(int(name.removeprefix("step_")) for name in names)
+
+
+def copy_run(run: Path, tmp_path: Path) -> Path:
+    return Path(shutil.copytree(run, tmp_path / "run"))
+
+
+def resume(out: Path, checkpoint: str, total: int) -> int:
+    return ppo.main(
+        [
+            *TINY_RUN,
+            "--total-timesteps",
+            str(total),
+            "--out",
+            str(out),
+            "--resume",
+            str(out / "checkpoints" / checkpoint),
+        ]
+    )
 
 
 def test_help_explains_every_flag(capsys):
     with pytest.raises(SystemExit):
         ppo.main(["--help"])
-    text = capsys.readouterr().out
+    text = " ".join(capsys.readouterr().out.split())
     for flag in (
         "--mode",
         "--total-timesteps",
@@ -37,14 +67,23 @@ def test_help_explains_every_flag(capsys):
         "--eval-episodes",
         "--out",
         "--resume",
+        "--config",
     ):
         assert flag in text
     assert "residual (fine-tune the human prior)" in text
+    for item in fields(ppo.Args):  # every field is a flag with its help text
+        assert "--" + item.name.replace("_", "-") in text
+        assert " ".join(item.metadata["help"].split()) in text
 
 
-def test_tiny_run_writes_everything_and_resumes(tmp_path):
-    out = tmp_path / "run"
-    assert ppo.main([*TINY, "--out", str(out)]) == 0
+def test_flags_come_from_the_args_fields():
+    args, settings = ppo.parse_args([])
+    assert args == ppo.Args() and settings == ppo_settings()
+    args, _ = ppo.parse_args(["--no-residual-rotation", "--beta", "0.5", "--n-envs", "3"])
+    assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
+
+
+def test_tiny_run_writes_everything(tiny_run):
     for name in (
         "config.json",
         "model.zip",
@@ -55,41 +94,50 @@ def test_tiny_run_writes_everything_and_resumes(tmp_path):
         "results.csv",
         "evaluations.json",
         "checkpoints/latest.zip",
-        "checkpoints/step_1024.zip",
     ):
-        assert (out / name).exists(), name
-    results = json.loads((out / "results.json").read_text())
+        assert (tiny_run / name).exists(), name
+    results = json.loads((tiny_run / "results.json").read_text())
     assert [s["policy"] for s in results["summaries"]] == [
         "PPO residual",
         "pure model (K_hat)",
         "expert replay (K_star)",
     ]
     assert results["timesteps"] == 2048 and not results["interrupted"]
-    assert list((out / "tb").iterdir())  # TensorBoard logs
-    history = json.loads((out / "evaluations.json").read_text())
-    assert [h["timesteps"] for h in history] == [1024, 2048]
+    assert results["stopped_by"] is None
+    assert list((tiny_run / "tb").iterdir())  # TensorBoard logs
+    assert evaluated_steps(tiny_run) == checkpointed_steps(tiny_run) == [1024, 2048]
 
-    assert (
-        ppo.main(
-            [
-                *TINY[:-1],
-                "--total-timesteps",
-                "4096",
-                "--out",
-                str(out),
-                "--resume",
-                str(out / "checkpoints" / "latest.zip"),
-                "--no-progress-bar",
-            ]
-        )
-        == 0
-    )
-    results = json.loads((out / "results.json").read_text())
-    assert results["timesteps"] == 4096
-    history = json.loads((out / "evaluations.json").read_text())
-    assert [h["timesteps"] for h in history][:2] == [1024, 2048] and history[-1][
-        "timesteps"
-    ] >= 4096
+
+def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
+    config = json.loads((tiny_run / "config.json").read_text())
+    args, _ = ppo.parse_args([*TINY_RUN, "--out", str(tiny_run)])
+    assert config["args"] == asdict(args)
+    assert config["env_kwargs"] == {
+        "mode": "residual",
+        "residual_rotation": True,
+        "beta": 1.0,
+        "max_rotation": 0.6,
+    }
+    assert config["ppo"] == json.loads(json.dumps(ppo_settings()))
+    assert {"learning_rate", "n_steps", "gamma", "log_std_init", "net_arch"} <= set(config["ppo"])
+    assert set(config["versions"]) == {"python", *PACKAGES}
+    assert config["versions"]["torch"] == importlib.metadata.version("torch")
+    if shutil.which("git"):
+        assert len(config["git_commit"]) == 40 and isinstance(config["git_dirty"], bool)
+
+
+def test_resume_continues_the_schedule_exactly(tiny_run, tmp_path):
+    """A finished 2048-step run resumed up to 4096: evaluations and checkpoints at 3072 and
+    4096, not at 2050, 2052, ...; the old curve points are kept as they were."""
+    out = copy_run(tiny_run, tmp_path)
+    before = json.loads((out / "evaluations.json").read_text())
+    assert resume(out, "latest.zip", 4096) == 0
+    assert json.loads((out / "results.json").read_text())["timesteps"] == 4096
+    assert evaluated_steps(out) == checkpointed_steps(out) == [1024, 2048, 3072, 4096]
+    assert json.loads((out / "evaluations.json").read_text())[:2] == before
+    config, original = (json.loads((run / "config.json").read_text()) for run in (out, tiny_run))
+    assert config["resumed_from"].endswith("latest.zip")
+    assert config["ppo"] == original["ppo"]  # the checkpoint's settings, carried on
 
     figures = tmp_path / "eval"
     assert evaluate_script.main([str(out), "--episodes", "3", "--out", str(figures)]) == 0
@@ -98,7 +146,18 @@ def test_tiny_run_writes_everything_and_resumes(tmp_path):
     assert "| PPO residual (run) |" in (figures / "results.md").read_text()
 
 
-def test_ctrl_c_saves_checkpoint_and_results(tmp_path, monkeypatch):
+def test_resume_from_an_earlier_checkpoint_counts_no_point_twice(tiny_run, tmp_path):
+    """Resumed from step 1024 of a run that went on to 2048: the old 2048 point belongs to the
+    training being redone, so it is replaced, not kept beside the new one."""
+    out = copy_run(tiny_run, tmp_path)
+    before = json.loads((out / "evaluations.json").read_text())
+    assert resume(out, "step_1024.zip", 2048) == 0
+    after = json.loads((out / "evaluations.json").read_text())
+    assert [entry["timesteps"] for entry in after] == [1024, 2048]
+    assert after[0] == before[0] and after[1]["wall_time"] > before[1]["wall_time"]
+
+
+def test_ctrl_c_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path, monkeypatch):
     original = PPO.learn
 
     def interrupted_learn(self, total_timesteps, **kwargs):
@@ -107,47 +166,69 @@ def test_ctrl_c_saves_checkpoint_and_results(tmp_path, monkeypatch):
 
     monkeypatch.setattr(PPO, "learn", interrupted_learn)
     out = tmp_path / "run"
-    assert ppo.main([*TINY, "--out", str(out)]) == 130
+    assert ppo.main([*TINY_RUN, "--out", str(out)]) == 130
     assert (out / "checkpoints" / "interrupted.zip").exists()
     results = json.loads((out / "results.json").read_text())
-    assert results["interrupted"] and results["timesteps"] >= 1024
+    assert results["interrupted"] and results["stopped_by"] == "SIGINT"
+    assert results["timesteps"] == 1024
+    monkeypatch.undo()
+    assert resume(out, "interrupted.zip", 2048) == 0
+    assert evaluated_steps(out) == checkpointed_steps(out) == [1024, 2048]
 
 
-@pytest.mark.parametrize(
-    ("argv", "fragment"),
-    [
-        (["--mode", "bogus"], "--mode must be one of"),
-        (["--total-timesteps", "-5"], "--total-timesteps must be a positive integer"),
-        (["--n-envs", "0"], "--n-envs must be a positive integer"),
-        (["--seed", "1000000"], "--seed must lie in"),
-        (["--beta", "-1"], "--beta must be positive"),
-        (["--resume", "/nonexistent/ckpt.zip"], "checkpoint file not found"),
-    ],
-)
-def test_bad_inputs_fail_in_one_line(argv, fragment, capsys, tmp_path):
-    assert ppo.main([*argv, "--out", str(tmp_path / "x")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert fragment in err and len(err.splitlines()) == 1
-    assert not (tmp_path / "x").exists()  # nothing written
-
-
-def test_checkpoint_of_another_mode_or_corrupt_is_refused(tmp_path, capsys):
+def test_sigterm_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path):
+    """A real SIGTERM to ``python train/ppo.py`` once it has evaluated: exit code 143 after the
+    checkpoint and the results are saved; resumed, the schedule goes on from where it stopped
+    (mid-rollout) and no point is repeated."""
     out = tmp_path / "run"
-    assert ppo.main([*TINY, "--out", str(out)]) == 0
-    before = (out / "results.json").read_text()
-    assert (
-        ppo.main(["--mode", "scratch", "--resume", str(out / "model.zip"), "--out", str(out)]) == 2
+    child = start_script(
+        "ppo.py", [*TINY_RUN, "--total-timesteps", "1000000", "--out", str(out)], tmp_path
     )
-    assert "trained in mode 'residual'" in capsys.readouterr().err
-    corrupt = tmp_path / "corrupt.zip"
-    corrupt.write_bytes(b"not a zip")
-    for suffix in (".json", ".vecnormalize.pkl"):
-        (tmp_path / f"corrupt{suffix}").write_bytes((out / f"model{suffix}").read_bytes())
-    assert ppo.main(["--resume", str(corrupt), "--out", str(out)]) == 2
-    assert "corrupt checkpoint" in capsys.readouterr().err
-    assert ppo.main(["--out", str(out)]) == 2  # a finished run is not overwritten
-    assert (out / "results.json").read_text() == before
-    assert evaluate_script.main([str(corrupt), "--out", str(tmp_path / "e")]) == 2
+    child.wait_until(lambda: (out / "evaluations.json").exists(), "a first evaluation")
+    child.proc.send_signal(signal.SIGTERM)
+    assert child.proc.wait(timeout=120) == 143
+    assert "Traceback" not in child.err.read_text()
+    assert "SIGTERM at" in child.out.read_text()
+    stopped = json.loads((out / "checkpoints" / "interrupted.json").read_text())["num_timesteps"]
+    results = json.loads((out / "results.json").read_text())
+    assert results["interrupted"] and results["stopped_by"] == "SIGTERM"
+    assert results["timesteps"] == stopped and 1024 <= stopped < 1_000_000
+    assert evaluated_steps(out) == schedule(stopped)
+
+    total = next_multiple(stopped, EVERY) + EVERY
+    assert resume(out, "interrupted.zip", total) == 0
+    last = json.loads((out / "results.json").read_text())["timesteps"]
+    assert last >= total
+    assert evaluated_steps(out) == checkpointed_steps(out) == schedule(last)
+
+
+def test_config_repeats_the_run(tiny_run, tmp_path):
+    """``--config`` of a finished run, with a shorter budget given after it: the same first
+    evaluation (same success rate, same mean return on the evaluation episodes)."""
+    repeat = tmp_path / "repeat"
+    argv = ["--config", str(tiny_run / "config.json"), "--total-timesteps", "1024"]
+    assert ppo.main([*argv, "--out", str(repeat)]) == 0
+    first, again = (
+        json.loads((run / "evaluations.json").read_text())[0] for run in (tiny_run, repeat)
+    )
+    assert again["timesteps"] == first["timesteps"] == 1024
+    assert again["success_rate"] == first["success_rate"]
+    assert again["mean_return"] == first["mean_return"]
+    original, repeated = (
+        json.loads((run / "config.json").read_text()) for run in (tiny_run, repeat)
+    )
+    assert repeated["args"] == original["args"] | {"out": str(repeat), "total_timesteps": 1024}
+    assert repeated["ppo"] == original["ppo"]
+
+
+def test_config_values_are_read_back_and_flags_override_them(tmp_path):
+    config = tmp_path / "config.json"
+    config.write_text(
+        json.dumps({"args": {"mode": "scratch", "seed": 7, "beta": 2}, "ppo": {"n_steps": 256}})
+    )
+    args, settings = ppo.parse_args(["--config", str(config), "--seed", "3"])
+    assert (args.mode, args.seed, args.beta) == ("scratch", 3, 2)
+    assert settings == ppo_settings(n_steps=256)
 
 
 @pytest.mark.slow

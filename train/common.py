@@ -1,9 +1,15 @@
 """The reusable pieces of a training run: checkpoints (model + VecNormalize + metadata, always
-together), periodic evaluation, Ctrl-C handling and the final comparison table."""
+together), periodic evaluation and checkpoints on a schedule anchored at step 0 (so a resumed run
+continues it), stopping on Ctrl-C or SIGTERM, what a run folder records to be repeated, and the
+final comparison table."""
 
 from __future__ import annotations
 
-import json
+import importlib.metadata
+import pickle
+import platform
+import signal
+import subprocess
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -12,7 +18,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.evaluation import (
     EVAL_SEED_OFFSET,
@@ -23,10 +29,12 @@ from agents.evaluation import (
 )
 from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy
 from agents.ppo import make_ppo, make_training_env, observation_signature
+from train.cli import RunError, StopRequest, read_json, signal_name, write_json_atomic
 
+__all__ = ["RunError"]  # re-exported: scripts and tests import it from here
 
-class RunError(Exception):
-    """A bad input to a run: reported as one line, exit code 2, nothing overwritten."""
+PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
+"""The packages whose versions a run folder records (with Python's)."""
 
 
 def env_kwargs_of(args: Any) -> dict[str, Any]:
@@ -38,7 +46,50 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
     return kwargs
 
 
+# -- what a run folder records -------------------------------------------------------------------
+def package_versions() -> dict[str, str]:
+    """Python's and the numerical packages' versions: a repeat on other versions may differ."""
+    versions = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def git_state() -> dict[str, Any]:
+    """The code's commit and whether the checkout had changes (``None`` outside a git checkout)."""
+    root = Path(__file__).resolve().parents[1]
+
+    def git(*command: str) -> str:
+        done = subprocess.run(
+            ["git", *command], cwd=root, capture_output=True, text=True, timeout=30, check=True
+        )
+        return done.stdout.strip()
+
+    try:
+        return {"git_commit": git("rev-parse", "HEAD"), "git_dirty": bool(git("status", "-s"))}
+    except (OSError, subprocess.SubprocessError):
+        return {"git_commit": None, "git_dirty": None}
+
+
+def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None) -> dict[str, Any]:
+    """``config.json``: everything needed to repeat the run (``train/ppo.py --config``)."""
+    return {
+        "args": asdict(args),
+        "env_kwargs": env_kwargs,
+        "ppo": ppo,
+        "versions": package_versions(),
+        **git_state(),
+    }
+
+
 # -- checkpoints ---------------------------------------------------------------------------------
+META_KEYS = {"mode": str, "env_kwargs": dict, "num_timesteps": int, "observation_shape": list}
+"""What a checkpoint's metadata must hold to be resumed or evaluated, and of which type."""
+
+
 def normalizer_path(model_path: Path) -> Path:
     return model_path.with_suffix(".vecnormalize.pkl")
 
@@ -53,54 +104,133 @@ def save_checkpoint(model: PPO, venv: VecNormalize, path: Path, meta: dict[str, 
     model.save(path)
     venv.save(str(normalizer_path(path)))
     meta = meta | {"num_timesteps": int(model.num_timesteps)} | observation_signature(venv)
-    meta_path(path).write_text(json.dumps(meta, indent=2))
+    write_json_atomic(meta_path(path), meta)
 
 
-def load_checkpoint(path_text: str, mode: str) -> dict[str, Any]:
-    """Read and check a checkpoint; ``RunError`` for a missing, corrupt or mismatched one."""
+def checkpoint_path(path_text: str) -> Path:
     path = Path(path_text)
-    if path.suffix != ".zip":
-        path = path.with_suffix(".zip")
+    return path if path.suffix == ".zip" else path.with_suffix(".zip")
+
+
+def read_meta(path: Path) -> dict[str, Any]:
+    """A checkpoint's metadata (``<name>.json`` beside ``<name>.zip``), checked for its keys."""
+    meta = read_json(meta_path(path), "checkpoint metadata")
+    if not isinstance(meta, dict):
+        raise RunError(f"corrupt checkpoint metadata {meta_path(path)}: not a JSON object")
+    for key, kind in META_KEYS.items():
+        if not isinstance(meta.get(key), kind):
+            raise RunError(
+                f"corrupt checkpoint metadata {meta_path(path)}: {key} must be a "
+                f"{kind.__name__}, got {meta.get(key)!r}"
+            )
+    return meta
+
+
+def load_checkpoint(path_text: str, mode: str | None = None) -> dict[str, Any]:
+    """Read and check a checkpoint (of ``mode`` if given): its path, metadata, model and the
+    VecNormalize statistics (not yet attached to envs: :func:`attach_normalizer`). ``RunError``
+    for a missing, corrupt or mismatched one."""
+    path = checkpoint_path(path_text)
     for needed in (path, normalizer_path(path), meta_path(path)):
         if not needed.is_file():
             raise RunError(f"checkpoint file not found: {needed}")
-    try:
-        meta = json.loads(meta_path(path).read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        raise RunError(f"corrupt checkpoint metadata {meta_path(path)}: {error}") from error
-    if meta.get("mode") != mode:
+    meta = read_meta(path)
+    if mode is not None and meta["mode"] != mode:
         raise RunError(
-            f"checkpoint {path} was trained in mode {meta.get('mode')!r}, not {mode!r} "
-            f"(pass --mode {meta.get('mode')})"
+            f"checkpoint {path} was trained in mode {meta['mode']!r}, not {mode!r} "
+            f"(pass --mode {meta['mode']})"
         )
     try:
         model = PPO.load(path, device="cpu")
     except Exception as error:  # zipfile, pickle and torch errors alike
         raise RunError(f"corrupt checkpoint {path}: {type(error).__name__}: {error}") from error
-    return {"path": path, "meta": meta, "model": model}
+    normalizer = load_normalizer(normalizer_path(path))
+    return {"path": path, "meta": meta, "model": model, "normalizer": normalizer}
+
+
+def load_normalizer(path: Path) -> VecNormalize:
+    """Unpickle VecNormalize statistics (what ``VecNormalize.load`` does before attaching envs)."""
+    try:
+        with open(path, "rb") as file:
+            normalizer = pickle.load(file)
+    except Exception as error:  # any unpickling error: truncated, garbage, missing classes
+        raise RunError(f"corrupt normalizer {path}: {type(error).__name__}: {error}") from error
+    if not isinstance(normalizer, VecNormalize):
+        raise RunError(f"corrupt normalizer {path}: holds a {type(normalizer).__name__}")
+    return normalizer
+
+
+def attach_normalizer(checkpoint: dict[str, Any], venv: VecEnv) -> VecNormalize:
+    """The checkpoint's VecNormalize statistics around ``venv``, whose observations must have
+    the shape the checkpoint was trained on."""
+    expected = list(checkpoint["meta"]["observation_shape"])
+    if list(venv.observation_space.shape) != expected:
+        raise RunError(
+            f"checkpoint {checkpoint['path']} has observations of shape {expected}, the env's "
+            f"are {list(venv.observation_space.shape)}"
+        )
+    normalizer = checkpoint["normalizer"]
+    normalizer.set_venv(venv)
+    return normalizer
+
+
+def read_curve(path: Path) -> list[dict[str, Any]]:
+    """A run's ``evaluations.json`` (the learning curve); ``[]`` when there is none yet."""
+    if not path.is_file():
+        return []
+    curve = read_json(path, "learning curve")
+    if not isinstance(curve, list) or not all(
+        isinstance(entry, dict) and "timesteps" in entry for entry in curve
+    ):
+        raise RunError(f"corrupt learning curve {path}: not a list of evaluations")
+    return curve
 
 
 # -- callbacks -------------------------------------------------------------------------------------
-class CheckpointEveryN(BaseCallback):
-    """Saves ``checkpoints/step_<n>.zip`` and ``checkpoints/latest.zip`` every ``every`` steps."""
+def next_multiple(step: int, every: int) -> int:
+    """The first multiple of ``every`` after ``step``."""
+    return (step // every + 1) * every
 
-    def __init__(self, every: int, folder: Path, meta: dict[str, Any]):
+
+class EveryNSteps(BaseCallback):
+    """Calls :meth:`on_due` at every multiple of ``every`` env steps. The schedule is anchored at
+    step 0, not at the start of this ``learn()``: a run resumed at step 2048 with ``every=1024``
+    continues at 3072, 4096, ..."""
+
+    def __init__(self, every: int):
         super().__init__()
-        self.every, self.folder, self.meta = every, folder, meta
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        self.every = every
         self._next = every
+
+    def _on_training_start(self) -> None:
+        self._next = next_multiple(self.num_timesteps, self.every)
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
-            self._next += self.every
-            venv = self.model.get_vec_normalize_env()
-            save_checkpoint(
-                self.model, venv, self.folder / f"step_{self.num_timesteps}.zip", self.meta
-            )
-            save_checkpoint(self.model, venv, self.folder / "latest.zip", self.meta)
+            self._next = next_multiple(self.num_timesteps, self.every)
+            self.on_due()
         return True
 
+    def on_due(self) -> None:
+        raise NotImplementedError
 
-class FixedEpisodeEvaluation(BaseCallback):
+
+class CheckpointEveryN(EveryNSteps):
+    """Saves ``checkpoints/step_<n>.zip`` and ``checkpoints/latest.zip`` every ``every`` steps."""
+
+    def __init__(self, every: int, folder: Path, meta: dict[str, Any]):
+        super().__init__(every)
+        self.folder, self.meta = folder, meta
+
+    def on_due(self) -> None:
+        venv = self.model.get_vec_normalize_env()
+        save_checkpoint(self.model, venv, self.folder / f"step_{self.num_timesteps}.zip", self.meta)
+        save_checkpoint(self.model, venv, self.folder / "latest.zip", self.meta)
+
+
+class FixedEpisodeEvaluation(EveryNSteps):
     """Every ``every`` steps, evaluates the current policy on the same fixed evaluation episodes;
     logs to TensorBoard (``eval/success_rate`` ...) and appends to ``evaluations.json`` (the
     learning curve)."""
@@ -113,11 +243,10 @@ class FixedEpisodeEvaluation(BaseCallback):
         path: Path,
         history: list[dict] | None = None,
     ):
-        super().__init__()
-        self.every, self.env_kwargs, self.path = every, env_kwargs, path
+        super().__init__(every)
+        self.env_kwargs, self.path = env_kwargs, path
         self.seeds = evaluation_seeds(n_episodes)
         self.history = history if history is not None else []
-        self._next = every
 
     def evaluate_now(self) -> dict[str, Any]:
         venv = self.model.get_vec_normalize_env()
@@ -126,78 +255,113 @@ class FixedEpisodeEvaluation(BaseCallback):
         )
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.time()} | asdict(summary)
         self.history.append(entry)
-        self.path.write_text(json.dumps(self.history, indent=2))
+        write_json_atomic(self.path, self.history)
         if hasattr(self.model, "_logger"):  # not before learn() has set the logger up
             for key in ("success_rate", "peak_force", "stiffness_error", "mean_return"):
                 self.logger.record(f"eval/{key}", entry[key])
         return entry
 
+    def on_due(self) -> None:
+        self.evaluate_now()
+
+
+class StopOnRequest(BaseCallback):
+    """Ends ``learn()`` at the next env step once ``requested()`` is true (a signal arrived)."""
+
+    def __init__(self, requested):
+        super().__init__()
+        self.requested = requested
+
     def _on_step(self) -> bool:
-        if self.num_timesteps >= self._next:
-            self._next += self.every
-            self.evaluate_now()
-        return True
+        return not self.requested()
 
 
 # -- the run ---------------------------------------------------------------------------------------
-def train_with_checkpoints(args: Any, out: Path, resume: dict[str, Any] | None):
-    """Train (or continue) PPO; returns ``(model, venv, interrupted)``. Ctrl-C saves a checkpoint
-    and lets the caller evaluate what was learned so far."""
+def _fresh(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any], out: Path):
+    venv = make_training_env(env_kwargs, args.n_envs, args.seed, args.subprocess)
+    return make_ppo(venv, args.seed, tensorboard_log=out / "tb", **ppo), venv
+
+
+def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out: Path):
+    # Fresh episodes after resuming: the training seed moves on by the steps already done
+    # (and stays below the evaluation seeds).
+    resumed_seed = (args.seed + int(resume["meta"]["num_timesteps"])) % (
+        EVAL_SEED_OFFSET - args.n_envs
+    )
+    raw = make_training_env(env_kwargs, args.n_envs, resumed_seed, args.subprocess)
+    try:
+        venv = attach_normalizer(resume, raw.venv)
+    except RunError:
+        raw.close()
+        raise
+    model = resume["model"]
+    model.set_env(venv)
+    model.tensorboard_log = str(out / "tb")
+    return model, venv
+
+
+def resumed_history(out: Path, done: int) -> list[dict[str, Any]]:
+    """The learning curve up to the checkpoint a run resumes from: later points came from the
+    training being redone and would otherwise be counted twice."""
+    return [entry for entry in read_curve(out / "evaluations.json") if entry["timesteps"] <= done]
+
+
+def learn_until_stopped(
+    model: PPO, callbacks: list[BaseCallback], steps: int, progress_bar: bool, fresh: bool
+) -> int | None:
+    """``model.learn(steps)``, ended early by Ctrl-C or, at the next env step, by SIGTERM (what a
+    scheduler sends before pre-empting a job); returns that signal, or ``None``."""
+    with StopRequest() as request:
+        stop = StopOnRequest(lambda: request.requested)
+        try:
+            if steps:
+                model.learn(
+                    steps,
+                    callback=CallbackList([*callbacks, stop]),
+                    progress_bar=progress_bar,
+                    reset_num_timesteps=fresh,
+                    tb_log_name="ppo",
+                )
+        except KeyboardInterrupt:
+            return signal.SIGINT
+    return request.signum
+
+
+def train_with_checkpoints(
+    args: Any, out: Path, resume: dict[str, Any] | None, ppo: dict[str, Any]
+) -> tuple[PPO, VecNormalize, int | None]:
+    """Train (or continue) PPO; returns ``(model, venv, stopped_by)``: the signal (SIGINT for
+    Ctrl-C, SIGTERM) that stopped training early, after a checkpoint was saved, or ``None``."""
     env_kwargs = env_kwargs_of(args)
     out.mkdir(parents=True, exist_ok=True)
-    config = {"args": asdict(args), "env_kwargs": env_kwargs}
-    meta = {"mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed}
-    history: list[dict] = []
     if resume is None:
-        venv = make_training_env(env_kwargs, args.n_envs, args.seed, args.subprocess)
-        model = make_ppo(venv, args.seed, tensorboard_log=out / "tb")
-        done = 0
+        model, venv = _fresh(args, env_kwargs, ppo, out)
+        done, history = 0, []
     else:
-        # Fresh episodes after resuming: the training seed moves on by the steps already done
-        # (and stays below the evaluation seeds).
         done = int(resume["meta"]["num_timesteps"])
-        resumed_seed = (args.seed + done) % (EVAL_SEED_OFFSET - args.n_envs)
-        raw = make_training_env(env_kwargs, args.n_envs, resumed_seed, args.subprocess)
-        expected = list(resume["meta"]["observation_shape"])
-        if list(raw.observation_space.shape) != expected:
-            raw.close()
-            raise RunError(
-                f"checkpoint {resume['path']} has observations of shape {expected}, the env's "
-                f"are {list(raw.observation_space.shape)}"
-            )
-        venv = VecNormalize.load(str(normalizer_path(resume["path"])), raw.venv)
-        model = resume["model"]
-        model.set_env(venv)
-        model.tensorboard_log = str(out / "tb")
+        history = resumed_history(out, done)  # a corrupt curve is refused before any work
+        model, venv = _resumed(args, env_kwargs, resume, out)
+        ppo = resume["meta"].get("ppo")  # the checkpoint's model, not the command line, has them
+    config = run_config(args, env_kwargs, ppo)
+    if resume is not None:
         config["resumed_from"] = str(resume["path"])
-        evaluations = out / "evaluations.json"
-        if evaluations.exists():
-            history = json.loads(evaluations.read_text())
-    (out / "config.json").write_text(json.dumps(config, indent=2))
+    write_json_atomic(out / "config.json", config)
+    meta = {"mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed, "ppo": ppo}
     evaluation = FixedEpisodeEvaluation(
         args.eval_freq, env_kwargs, min(args.eval_episodes, 50), out / "evaluations.json", history
     )
-    callbacks = CallbackList(
-        [CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta), evaluation]
-    )
-    interrupted = False
-    try:
-        remaining = max(args.total_timesteps - done, 0)
-        if remaining:
-            model.learn(
-                remaining,
-                callback=callbacks,
-                progress_bar=args.progress_bar,
-                reset_num_timesteps=resume is None,
-                tb_log_name="ppo",
-            )
-    except KeyboardInterrupt:
-        interrupted = True
-        print(f"\ninterrupted at {model.num_timesteps} steps: saving a checkpoint")
+    callbacks = [CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta), evaluation]
+    steps = max(args.total_timesteps - done, 0)
+    stopped_by = learn_until_stopped(model, callbacks, steps, args.progress_bar, resume is None)
+    if stopped_by is not None:
+        print(
+            f"\n{signal_name(stopped_by)} at {model.num_timesteps} steps: saving a checkpoint",
+            flush=True,
+        )
         save_checkpoint(model, venv, out / "checkpoints" / "interrupted.zip", meta)
     save_checkpoint(model, venv, out / "checkpoints" / "latest.zip", meta)
     save_checkpoint(model, venv, out / "model.zip", meta)
-    return model, venv, interrupted
+    return model, venv, stopped_by
 
 
 def reference_summaries(seeds: list[int]) -> list[EvaluationSummary]:
@@ -214,7 +378,12 @@ def reference_summaries(seeds: list[int]) -> list[EvaluationSummary]:
 
 
 def evaluate_run(
-    model: PPO, venv: VecNormalize, args: Any, out: Path, interrupted: bool, wall_time: float
+    model: PPO,
+    venv: VecNormalize,
+    args: Any,
+    out: Path,
+    stopped_by: int | None,
+    wall_time: float,
 ) -> list[EvaluationSummary]:
     venv.training = False
     seeds = evaluation_seeds(args.eval_episodes)
@@ -227,7 +396,8 @@ def evaluate_run(
         out,
         extra={
             "timesteps": int(model.num_timesteps),
-            "interrupted": interrupted,
+            "interrupted": stopped_by is not None,
+            "stopped_by": None if stopped_by is None else signal_name(stopped_by),
             "wall_time_s": wall_time,
             "eval_seeds": [seeds[0], seeds[-1]],
             "fps": float(model.num_timesteps / max(wall_time, 1e-9)),

@@ -7,13 +7,15 @@ results table and figures (stiffness ellipses, force and depth traces, learning 
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import gymnasium as gym  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
+
+import envs  # noqa: E402, F401
 from agents.evaluation import (  # noqa: E402
     evaluate,
     evaluation_seeds,
@@ -23,41 +25,38 @@ from agents.evaluation import (  # noqa: E402
 )
 from agents.plots import plot_ellipses, plot_learning_curves, plot_traces  # noqa: E402
 from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy  # noqa: E402
-from train.common import RunError, load_checkpoint, reference_summaries  # noqa: E402
+from train.cli import Parser, RunError, output_folder, run_cli  # noqa: E402
+from train.common import (  # noqa: E402
+    attach_normalizer,
+    load_checkpoint,
+    read_curve,
+    reference_summaries,
+)
 
 
 def load_run(path_text: str):
-    """A run folder (its model.zip) or a checkpoint .zip -> (name, mode, env kwargs, policy
-    factory, learning curve)."""
+    """A run folder (its model.zip) or a checkpoint .zip -> (name, env kwargs, policy factory,
+    learning curve). ``RunError`` for anything missing or corrupt, before anything is written."""
     path = Path(path_text)
     model_path = path / "model.zip" if path.is_dir() else path
-    meta_file = model_path.with_suffix(".json")
-    if not meta_file.is_file():
-        raise RunError(f"checkpoint file not found: {meta_file}")
-    mode = json.loads(meta_file.read_text()).get("mode")
-    loaded = load_checkpoint(str(model_path), mode)
+    loaded = load_checkpoint(str(model_path))
     meta = loaded["meta"]
-    import gymnasium as gym
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    import envs  # noqa: F401
-
-    dummy = DummyVecEnv([lambda: gym.make("PegInHole-v0", **meta["env_kwargs"])])
-    normalizer = VecNormalize.load(str(model_path.with_suffix(".vecnormalize.pkl")), dummy)
-    if list(normalizer.observation_space.shape) != meta["observation_shape"]:
-        raise RunError(f"{model_path}: observation space differs from the env's")
+    try:
+        dummy = DummyVecEnv([lambda: gym.make("PegInHole-v0", **meta["env_kwargs"])])
+    except (TypeError, ValueError) as error:
+        raise RunError(
+            f"checkpoint {loaded['path']}: the env refuses its env_kwargs: {error}"
+        ) from error
+    normalizer = attach_normalizer(loaded, dummy)
     normalizer.training = False
     model = loaded["model"]
-    curve_file = (path if path.is_dir() else path.parent.parent) / "evaluations.json"
-    curve = json.loads(curve_file.read_text()) if curve_file.is_file() else []
-    name = f"PPO {mode} ({path.name})"
+    curve = read_curve((path if path.is_dir() else path.parent.parent) / "evaluations.json")
+    name = f"PPO {meta['mode']} ({path.name})"
     return name, meta["env_kwargs"], (lambda env: LearnedPolicy(model, normalizer)), curve
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def parse_args(argv: list[str] | None):
+    parser = Parser(__doc__)
     parser.add_argument("runs", nargs="*", help="run folders or checkpoint .zip files")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes")
     parser.add_argument("--out", default="results/eval", help="output folder")
@@ -68,22 +67,24 @@ def main(argv: list[str] | None = None) -> int:
         help="index of the evaluation episode drawn in the figures",
     )
     args = parser.parse_args(argv)
-    try:
-        if args.episodes < 1:
-            raise RunError(f"--episodes must be positive, got {args.episodes}")
-        runs = [load_run(run) for run in args.runs]
-    except RunError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
+    if args.episodes < 1:
+        raise RunError(f"--episodes must be positive, got {args.episodes}")
+    if args.figure_seed < 0:
+        raise RunError(f"--figure-seed must be a non-negative index, got {args.figure_seed}")
+    return args
+
+
+def run(argv: list[str] | None) -> int:
+    args = parse_args(argv)
+    runs = [load_run(run) for run in args.runs]
+    out = output_folder(args.out)
+
     seeds = evaluation_seeds(args.episodes)
     summaries = [evaluate(factory, kwargs, seeds, name)[0] for name, kwargs, factory, _ in runs]
     summaries += reference_summaries(seeds)
     write_results(summaries, out)
 
     # Figures on one evaluation episode: the same episode for every policy.
-    import gymnasium as gym
-
     seed = evaluation_seeds(args.figure_seed + 1)[-1]
     policies = {
         "prior": (PureModelPolicy, {"mode": "residual"}),
@@ -115,6 +116,10 @@ def main(argv: list[str] | None = None) -> int:
     print(results_table(summaries))
     print(f"\nwritten to {out}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(lambda: run(argv))
 
 
 if __name__ == "__main__":

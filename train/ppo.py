@@ -3,91 +3,167 @@
     python train/ppo.py                       # residual PPO on the human prior, the default run
     python train/ppo.py --mode scratch --total-timesteps 300000 --seed 3
     python train/ppo.py --resume runs/ppo-residual-s0/checkpoints/latest.zip
+    python train/ppo.py --config runs/ppo-residual-s0/config.json --out runs/repeat
 
-The run writes under ``--out``: ``config.json``, ``model.zip`` with ``model.vecnormalize.pkl`` and
-``model.json``, ``checkpoints/`` (periodic and on Ctrl-C), ``evaluations.json`` (periodic
-evaluation on the fixed evaluation episodes), TensorBoard logs in ``tb/``, and the final
-``results.{json,md,csv}``: the learned policy against the pure model and the expert replay on the
-same evaluation episodes.
+The run writes under ``--out``: ``config.json`` (everything needed to repeat it: the arguments, the
+env's and PPO's settings, package versions and the git commit), ``model.zip`` with
+``model.vecnormalize.pkl`` and ``model.json``, ``checkpoints/`` (periodic, and ``interrupted.zip``
+on Ctrl-C or SIGTERM), ``evaluations.json`` (periodic evaluation on the fixed evaluation
+episodes), TensorBoard logs in ``tb/``, and the final ``results.{json,md,csv}``: the learned policy
+against the pure model and the expert replay on the same evaluation episodes.
+
+Exit codes: 0 done, 2 bad input (one line on stderr, nothing overwritten), 130 stopped by Ctrl-C,
+143 stopped by SIGTERM (both after saving a checkpoint and evaluating what was learned).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from train.common import (  # noqa: E402
+from train.cli import (  # noqa: E402
+    Parser,
     RunError,
-    evaluate_run,
-    load_checkpoint,
-    train_with_checkpoints,
+    flag,
+    output_folder,
+    positive,
+    positive_integers,
+    read_json,
+    run_cli,
+    signal_exit_code,
+    signal_name,
 )
+from train.common import evaluate_run, load_checkpoint, train_with_checkpoints  # noqa: E402
+
+
+def option(default: Any, help_text: str) -> Any:
+    """A field of :class:`Args` with its ``--help`` text (the CLI is built from the fields)."""
+    return field(default=default, metadata={"help": help_text})
 
 
 @dataclass
 class Args:
-    mode: str = "residual"
-    """action mode: residual (fine-tune the human prior), prior (full authority, pulled towards
-    the prior), scratch (no prior) or diagonal (task-frame diagonal gains)"""
-    total_timesteps: int = 300_000
-    """environment steps to train for (all envs together)"""
-    seed: int = 0
-    """seed of the training episodes, the network initialisation and PPO's sampling"""
-    n_envs: int = 4
-    """parallel training envs (in this process; --subprocess for one process each)"""
-    subprocess: bool = False
-    """run each training env in its own process (SubprocVecEnv)"""
-    eval_episodes: int = 100
-    """fixed evaluation episodes for the final table (seeds 1000000 + i, never used in training)"""
-    eval_freq: int = 25_000
-    """evaluate every this many env steps during training (on min(eval_episodes, 50) episodes)"""
-    checkpoint_freq: int = 50_000
-    """save a checkpoint every this many env steps"""
-    out: str = ""
-    """output folder (default runs/ppo-<mode>-s<seed>); an existing complete run is not
-    overwritten unless --force"""
-    resume: str = ""
-    """continue from a checkpoint .zip (its vecnormalize .pkl beside it) up to --total-timesteps"""
-    force: bool = False
-    """allow writing into an output folder that already holds a finished run"""
-    residual_rotation: bool = True
-    """residual mode may also turn the prior's principal axes (bounded rotation)"""
-    beta: float = 1.0
-    """residual mode: eigenvalue factors span [exp(-beta), exp(beta)]"""
-    max_rotation: float = 0.6
-    """residual mode: bound (rad) of each component of the axis rotation vector"""
-    progress_bar: bool = True
-    """show a progress bar"""
-
-
-def parse_args(argv: list[str] | None = None) -> Args:
-    """Build the CLI from the Args dataclass: each field's docstring is its --help."""
-    source = Path(__file__).read_text()
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    mode: str = option(
+        "residual",
+        "action mode: residual (fine-tune the human prior), prior (full authority, pulled towards "
+        "the prior), scratch (no prior) or diagonal (task-frame diagonal gains)",
     )
-    for item in dataclasses.fields(Args):
-        marker = f"    {item.name}: "
-        start = source.index(marker)
-        doc = source[source.index('"""', start) + 3 :]
-        doc = " ".join(doc[: doc.index('"""')].split())
-        flag = "--" + item.name.replace("_", "-")
-        if item.type == "bool":
-            parser.add_argument(
-                flag, action=argparse.BooleanOptionalAction, default=item.default, help=doc
-            )
+    total_timesteps: int = option(300_000, "environment steps to train for (all envs together)")
+    seed: int = option(
+        0, "seed of the training episodes, the network initialisation and PPO's sampling"
+    )
+    n_envs: int = option(
+        4, "parallel training envs (in this process; --subprocess for one process each)"
+    )
+    subprocess: bool = option(False, "run each training env in its own process (SubprocVecEnv)")
+    eval_episodes: int = option(
+        100,
+        "fixed evaluation episodes for the final table (seeds 1000000 + i, never used in training)",
+    )
+    eval_freq: int = option(
+        25_000,
+        "evaluate every this many env steps during training (on min(eval_episodes, 50) episodes)",
+    )
+    checkpoint_freq: int = option(50_000, "save a checkpoint every this many env steps")
+    out: str = option(
+        "",
+        "output folder (default runs/ppo-<mode>-s<seed>); an existing complete run is not "
+        "overwritten unless --force",
+    )
+    resume: str = option(
+        "",
+        "continue from a checkpoint .zip (its vecnormalize .pkl beside it) up to --total-timesteps",
+    )
+    force: bool = option(
+        False, "allow writing into an output folder that already holds a finished run"
+    )
+    residual_rotation: bool = option(
+        True, "residual mode may also turn the prior's principal axes (bounded rotation)"
+    )
+    beta: float = option(1.0, "residual mode: eigenvalue factors span [exp(-beta), exp(beta)]")
+    max_rotation: float = option(
+        0.6, "residual mode: bound (rad) of each component of the axis rotation vector"
+    )
+    progress_bar: bool = option(True, "show a progress bar")
+
+
+CONFIG_KEYS = ("args", "env_kwargs", "ppo", "versions", "git_commit", "git_dirty", "resumed_from")
+"""The keys of a run's ``config.json``: ``args`` and ``ppo`` are read back by ``--config``, the
+others record what the run was (they follow from ``args`` or describe the machine and code)."""
+
+
+def build_parser() -> Parser:
+    """The CLI from the :class:`Args` fields and their help texts. Flags default to "not given"
+    so that only the flags on the command line override a ``--config``."""
+    parser = Parser(__doc__)
+    parser.add_argument(
+        "--config",
+        default=argparse.SUPPRESS,
+        metavar="PATH",
+        help="repeat the run recorded in a config.json (its args and PPO settings); the other "
+        "flags given override it",
+    )
+    for item in fields(Args):
+        help_text = f"{item.metadata['help']} (default: {item.default!r})".replace("%", "%%")
+        if isinstance(item.default, bool):
+            kind: dict[str, Any] = {"action": argparse.BooleanOptionalAction}
         else:
-            kind = {"int": int, "str": str, "float": float}[item.type]
-            parser.add_argument(
-                flag, type=kind, default=item.default, help=f"{doc} (default: {item.default!r})"
+            kind = {"type": type(item.default)}
+        parser.add_argument(flag(item.name), default=argparse.SUPPRESS, help=help_text, **kind)
+    return parser
+
+
+def check_section(path: Path, name: str, values: Any, defaults: dict[str, Any]) -> dict[str, Any]:
+    """``values`` must be an object whose keys are among ``defaults`` and whose values have the
+    defaults' types (an int may stand for a float)."""
+    if not isinstance(values, dict):
+        raise RunError(f"config {path}: {name} must be an object, got {values!r}")
+    for key, value in values.items():
+        if key not in defaults:
+            raise RunError(
+                f"config {path}: unknown key {name}.{key} (known: {', '.join(sorted(defaults))})"
             )
-    return Args(**vars(parser.parse_args(argv)))
+        expected = type(defaults[key])
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = number if expected is float else type(value) is expected
+        if not ok:
+            raise RunError(
+                f"config {path}: {name}.{key} must be of type {expected.__name__}, got {value!r}"
+            )
+    return values
+
+
+def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The ``args`` and ``ppo`` sections of a run's ``config.json``, checked key by key."""
+    from agents.ppo import ppo_settings
+
+    config = read_json(path, "config")
+    if not isinstance(config, dict):
+        raise RunError(f"corrupt config {path}: not a JSON object")
+    for key in config:
+        if key not in CONFIG_KEYS:
+            raise RunError(f"config {path}: unknown key {key} (known: {', '.join(CONFIG_KEYS)})")
+    defaults = {item.name: item.default for item in fields(Args)}
+    args = check_section(path, "args", config.get("args", {}), defaults)
+    ppo = check_section(path, "ppo", config.get("ppo") or {}, ppo_settings())
+    return args, ppo
+
+
+def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
+    """The run's :class:`Args` and PPO settings: the defaults, overridden by ``--config``'s,
+    overridden by the flags given."""
+    from agents.ppo import ppo_settings
+
+    given = vars(build_parser().parse_args(argv))
+    config = given.pop("config", None)
+    values, ppo = ({}, {}) if config is None else read_config(Path(config))
+    return Args(**(values | given)), ppo_settings(**ppo)
 
 
 def validate(args: Args) -> None:
@@ -97,14 +173,11 @@ def validate(args: Args) -> None:
         raise RunError(f"--mode must be one of {', '.join(MODES)}, got {args.mode!r}")
     from agents.evaluation import EVAL_SEED_OFFSET
 
-    for name in ("total_timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq"):
-        value = getattr(args, name)
-        if value < 1:
-            raise RunError(f"--{name.replace('_', '-')} must be a positive integer, got {value}")
+    positive_integers(
+        args, "total_timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq"
+    )
     for name in ("beta", "max_rotation"):
-        value = getattr(args, name)
-        if not value > 0:
-            raise RunError(f"--{name.replace('_', '-')} must be positive, got {value}")
+        positive(name, getattr(args, name))
     if not 0 <= args.seed < EVAL_SEED_OFFSET - args.n_envs:
         raise RunError(
             f"--seed must lie in [0, {EVAL_SEED_OFFSET - args.n_envs}) so that training episodes "
@@ -112,26 +185,30 @@ def validate(args: Args) -> None:
         )
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    try:
-        validate(args)
-        resume = load_checkpoint(args.resume, args.mode) if args.resume else None
-        out = Path(args.out or f"runs/ppo-{args.mode}-s{args.seed}")
-        if (out / "results.json").exists() and not (args.force or args.resume):
-            raise RunError(f"{out} already holds a finished run; use --out, --force or --resume")
-        started = time.time()
-        model, venv, interrupted = train_with_checkpoints(args, out, resume)
-        summaries = evaluate_run(model, venv, args, out, interrupted, time.time() - started)
-    except RunError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+def run(argv: list[str] | None) -> int:
+    """Train, evaluate, print the table; 128 + the signal's number when Ctrl-C or SIGTERM stopped
+    training (after saving a checkpoint and evaluating what was learned)."""
+    args, ppo = parse_args(argv)
+    validate(args)
+    resume = load_checkpoint(args.resume, args.mode) if args.resume else None
+    out = Path(args.out or f"runs/ppo-{args.mode}-s{args.seed}")
+    if (out / "results.json").exists() and not (args.force or args.resume):
+        raise RunError(f"{out} already holds a finished run; use --out, --force or --resume")
+    output_folder(str(out))
+    started = time.time()
+    model, venv, stopped_by = train_with_checkpoints(args, out, resume, ppo)
+    summaries = evaluate_run(model, venv, args, out, stopped_by, time.time() - started)
     from agents.evaluation import results_table
 
     print()
     print(results_table(summaries))
-    print(f"\nresults: {out / 'results.md'}" + ("  (interrupted run)" if interrupted else ""))
-    return 130 if interrupted else 0
+    note = "" if stopped_by is None else f"  (stopped by {signal_name(stopped_by)})"
+    print(f"\nresults: {out / 'results.md'}{note}", flush=True)
+    return 0 if stopped_by is None else signal_exit_code(stopped_by)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(lambda: run(argv))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,200 @@
+"""Every bad input of every script is one line on stderr (``error: ...``), exit code 2, and
+nothing written: flags, values, missing and corrupt files."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from train import evaluate as evaluate_script
+from train import ppo, stiffness_map
+
+GARBAGE = b"\x00not what this file should hold"
+
+
+def damaged(run: Path, name: str, content: bytes | str = GARBAGE) -> Path:
+    """``run`` with the file ``name`` replaced by ``content``."""
+    path = run / name
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    return run
+
+
+def config(tmp: Path, payload: object) -> str:
+    path = tmp / "config.json"
+    path.write_text(payload if isinstance(payload, str) else json.dumps(payload))
+    return str(path)
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def fails_in_one_line(main, argv: list[str], fragment: str, capsys) -> None:
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and len(err.splitlines()) == 1, err
+    assert fragment in err, err
+
+
+def fails_writing_nothing(main, argv, fragment, tmp_path, capsys, watched=None) -> None:
+    """``main(--out tmp/x argv)`` fails in one line, creates no tmp/x and leaves ``watched``
+    (a run folder) as it was. ``FILE`` in ``argv`` stands for an existing file."""
+    file = tmp_path / "file"
+    file.write_text("")
+    argv = ["--out", str(tmp_path / "x"), *(str(file) if a == "FILE" else a for a in argv)]
+    before = None if watched is None else snapshot(watched)
+    fails_in_one_line(main, argv, fragment, capsys)
+    assert not (tmp_path / "x").exists()
+    assert watched is None or snapshot(watched) == before  # nothing written or overwritten
+
+
+@pytest.fixture
+def run(tiny_run, tmp_path):
+    """A copy of a finished tiny run, free to damage."""
+    return Path(shutil.copytree(tiny_run, tmp_path / "run"))
+
+
+# Each case: (run, tmp) -> (argv, what the error says). The output folder is tmp/x unless given.
+PPO_CASES = {
+    "unknown mode": lambda run, tmp: (["--mode", "bogus"], "--mode must be one of"),
+    "negative budget": lambda run, tmp: (
+        ["--total-timesteps", "-5"],
+        "--total-timesteps must be a positive integer, got -5",
+    ),
+    "no envs": lambda run, tmp: (["--n-envs", "0"], "--n-envs must be a positive integer"),
+    "evaluation seed": lambda run, tmp: (["--seed", "1000000"], "--seed must lie in"),
+    "negative beta": lambda run, tmp: (["--beta", "-1"], "--beta must be positive, got -1.0"),
+    "nan rotation": lambda run, tmp: (["--max-rotation", "nan"], "--max-rotation must be positive"),
+    "not a number": lambda run, tmp: (["--total-timesteps", "many"], "invalid int value: 'many'"),
+    "unknown flag": lambda run, tmp: (["--bogus"], "unrecognized arguments: --bogus"),
+    "missing checkpoint": lambda run, tmp: (
+        ["--resume", "/nonexistent/ckpt.zip"],
+        "checkpoint file not found",
+    ),
+    "checkpoint of another mode": lambda run, tmp: (
+        ["--mode", "scratch", "--resume", str(run / "model.zip")],
+        "trained in mode 'residual'",
+    ),
+    "corrupt model": lambda run, tmp: (
+        ["--resume", str(damaged(run, "model.zip") / "model.zip")],
+        "corrupt checkpoint",
+    ),
+    "corrupt normalizer": lambda run, tmp: (
+        ["--resume", str(damaged(run, "model.vecnormalize.pkl") / "model.zip")],
+        "corrupt normalizer",
+    ),
+    "corrupt metadata": lambda run, tmp: (
+        ["--resume", str(damaged(run, "model.json") / "model.zip")],
+        "corrupt checkpoint metadata",
+    ),
+    "metadata without shape": lambda run, tmp: (
+        ["--resume", str(damaged(run, "model.json", '{"mode": "residual"}') / "model.zip")],
+        "env_kwargs must be a dict, got None",
+    ),
+    "corrupt learning curve": lambda run, tmp: (
+        [
+            "--resume",
+            str(damaged(run, "evaluations.json", "[{") / "checkpoints" / "latest.zip"),
+            "--out",
+            str(run),
+        ],
+        "corrupt learning curve",
+    ),
+    "missing config": lambda run, tmp: (
+        ["--config", str(tmp / "none.json")],
+        "config not found",
+    ),
+    "corrupt config": lambda run, tmp: (["--config", config(tmp, "{")], "corrupt config"),
+    "config not an object": lambda run, tmp: (
+        ["--config", config(tmp, [])],
+        "not a JSON object",
+    ),
+    "unknown config key": lambda run, tmp: (
+        ["--config", config(tmp, {"bogus": 1})],
+        "unknown key bogus",
+    ),
+    "unknown argument in config": lambda run, tmp: (
+        ["--config", config(tmp, {"args": {"learning_rate": 0.1}})],
+        "unknown key args.learning_rate",
+    ),
+    "unknown PPO setting in config": lambda run, tmp: (
+        ["--config", config(tmp, {"ppo": {"learning_rat": 0.1}})],
+        "unknown key ppo.learning_rat",
+    ),
+    "wrong type in config": lambda run, tmp: (
+        ["--config", config(tmp, {"args": {"seed": "zero"}})],
+        "args.seed must be of type int, got 'zero'",
+    ),
+    "bad value in config": lambda run, tmp: (
+        ["--config", config(tmp, {"args": {"n_envs": 0}})],
+        "--n-envs must be a positive integer",
+    ),
+    "output is a file": lambda run, tmp: (
+        ["--out", str(run / "results.md")],
+        "is a file, not a folder",
+    ),
+    "finished run": lambda run, tmp: (["--out", str(run)], "already holds a finished run"),
+}
+
+
+@pytest.mark.parametrize("case", PPO_CASES)
+def test_ppo_bad_inputs_fail_in_one_line(case, run, tmp_path, capsys):
+    argv, fragment = PPO_CASES[case](run, tmp_path)
+    fails_writing_nothing(ppo.main, argv, fragment, tmp_path, capsys, watched=run)
+
+
+EVALUATE_CASES = {
+    "no episodes": lambda run, tmp: ([str(run), "--episodes", "0"], "--episodes must be positive"),
+    "negative figure seed": lambda run, tmp: (
+        [str(run), "--figure-seed", "-1"],
+        "--figure-seed must be a non-negative index",
+    ),
+    "not a number": lambda run, tmp: (["--episodes", "few"], "invalid int value: 'few'"),
+    "unknown flag": lambda run, tmp: (["--bogus"], "unrecognized arguments: --bogus"),
+    "missing run": lambda run, tmp: ([str(tmp / "none")], "checkpoint file not found"),
+    "corrupt metadata": lambda run, tmp: (
+        [str(damaged(run, "model.json"))],
+        "corrupt checkpoint metadata",
+    ),
+    "corrupt model": lambda run, tmp: ([str(damaged(run, "model.zip"))], "corrupt checkpoint"),
+    "corrupt normalizer": lambda run, tmp: (
+        [str(damaged(run, "model.vecnormalize.pkl"))],
+        "corrupt normalizer",
+    ),
+    "corrupt learning curve": lambda run, tmp: (
+        [str(damaged(run, "evaluations.json"))],
+        "corrupt learning curve",
+    ),
+    "learning curve of the wrong shape": lambda run, tmp: (
+        [str(damaged(run, "evaluations.json", '{"timesteps": 3}'))],
+        "not a list of evaluations",
+    ),
+    "output is a file": lambda run, tmp: (
+        [str(run), "--out", str(run / "results.md")],
+        "is a file, not a folder",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", EVALUATE_CASES)
+def test_evaluate_bad_inputs_fail_in_one_line(case, run, tmp_path, capsys):
+    argv, fragment = EVALUATE_CASES[case](run, tmp_path)
+    fails_writing_nothing(evaluate_script.main, argv, fragment, tmp_path, capsys, watched=run)
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--episodes", "0"], "--episodes must be a positive integer, got 0"),
+        (["--workers", "0"], "--workers must be a positive integer, got 0"),
+        (["--episodes", "x"], "invalid int value: 'x'"),
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--out", "FILE"], "is a file, not a folder"),
+    ],
+)
+def test_stiffness_map_bad_inputs_fail_in_one_line(argv, fragment, tmp_path, capsys):
+    fails_writing_nothing(stiffness_map.main, argv, fragment, tmp_path, capsys)
