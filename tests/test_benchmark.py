@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 
 import numpy as np
 import pytest
 
+from tests.conftest import start_script
 from train import benchmark
 from train.statistics import analyse, steps_to_target
 from train.study import RunSpec, curve_path, execute, is_complete
@@ -96,6 +99,40 @@ def test_smoke_study_end_to_end(tmp_path):
     ):
         assert (out / name).stat().st_size > 500, name
     assert "probability of improvement" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("to_group", [False, True], ids=["to the parent", "to every process"])
+def test_sigterm_keeps_finished_runs_and_the_rerun_redoes_the_half_finished_one(to_group, tmp_path):
+    """A real SIGTERM to ``python train/benchmark.py`` (alone, as ``kill PID`` sends it, or with
+    its workers, as a scheduler may) while its one worker trains the second run: the worker stops
+    without writing a curve, the parent exits with 143 and the first run's curve intact; the same
+    command then skips the first run and redoes the second."""
+    out = tmp_path / "study"
+    argv = [
+        *("--modes", "residual", "--seeds", "2", "--budget", "4096", "--eval-interval", "2048"),
+        *("--eval-episodes", "3", "--reps", "200", "--workers", "1", "--out", str(out)),
+    ]
+    first, second = (out / "runs" / key for key in ("residual-s0", "residual-s1"))
+    child = start_script("benchmark.py", argv, tmp_path, own_group=to_group)
+    child.wait_until(lambda: (second / "progress.json").exists(), "the second run's start")
+    finished = (first / "curve.json").read_bytes()
+    if to_group:
+        os.killpg(child.proc.pid, signal.SIGTERM)
+    else:
+        child.proc.send_signal(signal.SIGTERM)
+    assert child.proc.wait(timeout=120) == 143
+    err = child.err.read_text()
+    assert "Traceback" not in err
+    assert "stopped by SIGTERM: 1 of 2 runs finished" in err
+    assert (first / "curve.json").read_bytes() == finished
+    assert not (second / "curve.json").exists()
+    assert not list(out.rglob("*.tmp")) and not (out / "study.json").exists()
+
+    assert benchmark.main(argv) == 0
+    assert (first / "curve.json").read_bytes() == finished  # skipped, not redone
+    study = json.loads((out / "study.json").read_text())
+    assert study["runs"]["residual-s0"] == json.loads(finished)
+    assert study["runs"]["residual-s1"]["timesteps"] == [0, 2048, 4096]
 
 
 @pytest.mark.slow

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from train import benchmark, ppo, stiffness_map
 from train import evaluate as evaluate_script
-from train import ppo, stiffness_map
 
 GARBAGE = b"\x00not what this file should hold"
 
@@ -198,3 +198,29 @@ def test_evaluate_bad_inputs_fail_in_one_line(case, run, tmp_path, capsys):
 )
 def test_stiffness_map_bad_inputs_fail_in_one_line(argv, fragment, tmp_path, capsys):
     fails_writing_nothing(stiffness_map.main, argv, fragment, tmp_path, capsys)
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--seeds", "0"], "--seeds must be a positive integer, got 0"),
+        (["--budget", "-1"], "--budget must be a positive integer, got -1"),
+        (["--budget", "1000", "--eval-interval", "5000"], "must not exceed --budget (1000)"),
+        (["--modes", "bogus"], "invalid choice: 'bogus'"),
+        (["--modes", "residual", "residual"], "--modes must not repeat a mode"),
+        (["--reps", "x"], "invalid int value: 'x'"),
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--out", "FILE"], "is a file, not a folder"),
+    ],
+)
+def test_benchmark_bad_inputs_fail_in_one_line(argv, fragment, tmp_path, capsys):
+    fails_writing_nothing(benchmark.main, argv, fragment, tmp_path, capsys)
+
+
+def test_benchmark_refuses_a_corrupt_curve_instead_of_wiping_it(tmp_path, capsys):
+    curve = tmp_path / "runs" / "residual-s0" / "curve.json"
+    curve.parent.mkdir(parents=True)
+    curve.write_bytes(GARBAGE)
+    argv = ["--modes", "residual", "--seeds", "1", "--budget", "512", "--eval-interval", "512"]
+    fails_in_one_line(benchmark.main, [*argv, "--out", str(tmp_path)], "corrupt curve", capsys)
+    assert curve.read_bytes() == GARBAGE

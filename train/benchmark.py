@@ -11,12 +11,14 @@ sample-efficiency curves, steps to 80% success).
 
 Re-running with the same --out skips finished runs and redoes runs that died half way.
 Writes ``study.json`` (every run's curve and the statistics), ``report.md`` and PNG figures.
+
+Exit codes: 0 done, 2 bad input (one line on stderr), 130 stopped by Ctrl-C, 143 stopped by
+SIGTERM (the finished runs' curves are kept; the same command continues the study).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -24,13 +26,19 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from train.cli import (  # noqa: E402
+    Parser,
+    RunError,
+    output_folder,
+    positive_integers,
+    run_cli,
+    write_json_atomic,
+)
 from train.study import LEARNED_MODES, RunSpec, execute  # noqa: E402
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    parser = Parser(__doc__)
     parser.add_argument(
         "--modes",
         nargs="+",
@@ -61,11 +69,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
     parser.add_argument("--out", default="results/benchmark", help="results folder")
     args = parser.parse_args(argv)
-    for name in ("seeds", "budget", "eval_interval", "eval_episodes", "workers", "reps"):
-        if getattr(args, name) < 1:
-            parser.error(f"--{name.replace('_', '-')} must be a positive integer")
+    positive_integers(args, "seeds", "budget", "eval_interval", "eval_episodes", "workers", "reps")
+    if len(set(args.modes)) != len(args.modes):
+        raise RunError(f"--modes must not repeat a mode, got {' '.join(args.modes)}")
     if args.eval_interval > args.budget:
-        parser.error("--eval-interval must not exceed --budget")
+        raise RunError(
+            f"--eval-interval ({args.eval_interval}) must not exceed --budget ({args.budget})"
+        )
     return args
 
 
@@ -77,10 +87,9 @@ def references(eval_episodes: int) -> dict[str, float]:
     return {"pure model": pure.success_rate, "expert replay": expert.success_rate}
 
 
-def main(argv: list[str] | None = None) -> int:
+def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out)
     specs = [
         RunSpec(mode, seed, args.budget, args.eval_interval, args.eval_episodes)
         for mode in args.modes
@@ -108,14 +117,18 @@ def main(argv: list[str] | None = None) -> int:
     refs = references(args.eval_episodes)
     report = analyse(records, refs, tuple(args.modes), args.reps)
     settings = vars(args) | {"wall_time_s": time.time() - started}
-    (out / "study.json").write_text(
-        json.dumps({"settings": settings, "statistics": report, "runs": records}, indent=2)
+    write_json_atomic(
+        out / "study.json", {"settings": settings, "statistics": report, "runs": records}
     )
     text = markdown_report(report, settings)
     (out / "report.md").write_text(text)
     write_figures(report, out)
     print(text)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(lambda: run(argv))
 
 
 if __name__ == "__main__":

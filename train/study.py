@@ -5,20 +5,26 @@ Results folder semantics (the same for both executors): a run's curve is written
 ``runs/<mode>-s<seed>/curve.json`` when, and only when, the run finished. A re-run skips runs whose
 curve matches the requested budget and evaluation settings, and redoes runs that died half way
 (their folder has no curve; it is wiped first), so no result is lost or counted twice.
+
+Stopping (Ctrl-C or SIGTERM to the parent; SIGTERM to a worker too): every running training stops
+at its next env step without writing a curve, finished runs keep theirs, and ``execute`` raises
+``StoppedError``; the next run of the same study redoes only the unfinished runs.
 """
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import os
 import shutil
+import signal
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 
 LEARNED_MODES = ("residual", "prior", "scratch")
 
@@ -45,23 +51,65 @@ def curve_path(out: Path, spec: RunSpec) -> Path:
 
 
 def is_complete(out: Path, spec: RunSpec) -> bool:
+    """Whether the run has its curve, for these settings. Curves are written atomically, so a
+    corrupt one was damaged from outside: an error, not silently redone (that would wipe it)."""
     path = curve_path(out, spec)
     if not path.is_file():
         return False
-    try:
-        record = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return False
+    record = read_json(path, "curve")
+    if not isinstance(record, dict):
+        raise RunError(f"corrupt curve {path}: not a JSON object; delete it to redo the run")
     return record.get("spec") == spec.settings()
 
 
-def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
-    """One run (executed in a worker process or a Ray task). Returns its record."""
+class WorkerStop:
+    """A pool worker's stop request: the parent's event (set on the parent's Ctrl-C or SIGTERM)
+    or a SIGTERM sent to the worker itself. Ctrl-C in a terminal reaches every process of the
+    group; the workers leave it to the parent."""
+
+    def __init__(self) -> None:
+        self.event: Any = None
+        self.signalled = False
+
+    def install(self, event: Any) -> None:
+        self.event = event
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, self._handle)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.signalled = True
+
+    def requested(self) -> bool:
+        return self.signalled or (self.event is not None and self.event.is_set())
+
+
+_WORKER_STOP = WorkerStop()
+
+
+def _init_worker(event: Any) -> None:
+    _WORKER_STOP.install(event)
+
+
+def _train_in_pool(spec: RunSpec, out_text: str) -> dict[str, Any] | None:
+    """A pool worker's run; ``None`` when a stop was requested before it finished."""
+    if _WORKER_STOP.requested():
+        return None
+    return train_and_evaluate(spec, out_text, _WORKER_STOP.requested)
+
+
+def train_and_evaluate(
+    spec: RunSpec, out_text: str, stop_requested: Callable[[], bool] | None = None
+) -> dict[str, Any] | None:
+    """One run (executed in a worker process or a Ray task). Returns its record, or ``None``
+    when ``stop_requested()`` ended the training early: then no curve is written (the folder's
+    progress file marks the run as half finished, to be redone)."""
     import torch
 
     torch.set_num_threads(1)  # one run per core
+    from stable_baselines3.common.callbacks import CallbackList
+
     from agents.ppo import make_ppo, make_training_env
-    from train.common import FixedEpisodeEvaluation
+    from train.common import FixedEpisodeEvaluation, StopOnRequest
 
     out = Path(out_text)
     folder = curve_path(out, spec).parent
@@ -77,10 +125,14 @@ def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
     )
     evaluation.init_callback(model)
     evaluation.evaluate_now()  # the starting point (the pure model in residual mode)
-    model.learn(spec.budget, callback=evaluation)
-    if evaluation.history[-1]["timesteps"] < model.num_timesteps:
+    callbacks = [evaluation] + ([StopOnRequest(stop_requested)] if stop_requested else [])
+    model.learn(spec.budget, callback=CallbackList(callbacks))
+    finished = model.num_timesteps >= spec.budget  # not stopped on request
+    if finished and evaluation.history[-1]["timesteps"] < model.num_timesteps:
         evaluation.evaluate_now()
     venv.close()
+    if not finished:
+        return None
     record = {
         "spec": spec.settings(),
         "eval_seeds": [evaluation.seeds[0], evaluation.seeds[-1]],
@@ -96,11 +148,7 @@ def train_and_evaluate(spec: RunSpec, out_text: str) -> dict[str, Any]:
 
 
 def write_curve(out: Path, spec: RunSpec, record: dict[str, Any]) -> None:
-    path = curve_path(out, spec)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_suffix(".json.tmp")
-    temporary.write_text(json.dumps(record, indent=2))
-    temporary.replace(path)  # atomic: a curve is either whole or absent
+    write_json_atomic(curve_path(out, spec), record)  # a curve is either whole or absent
 
 
 def execute(
@@ -110,7 +158,8 @@ def execute(
     ray_address: str | None = None,
     on_done: Callable[[RunSpec, dict], None] | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """Run every spec not already complete; return all records (old and new) by key."""
+    """Run every spec not already complete; return all records (old and new) by key.
+    ``StoppedError`` after Ctrl-C or SIGTERM, once the finished runs' curves are saved."""
     specs = list(specs)
     keys = [spec.key for spec in specs]
     if len(set(keys)) != len(keys):
@@ -124,8 +173,16 @@ def execute(
     for spec in specs:
         if spec.key in new and not is_complete(out, spec):  # a Ray worker without shared disk
             write_curve(out, spec, new[spec.key])
-        records[spec.key] = new.get(spec.key) or json.loads(curve_path(out, spec).read_text())
+        records[spec.key] = new.get(spec.key) or read_json(curve_path(out, spec), "curve")
     return records
+
+
+def _stopped(signum: int, finished: int, todo: int) -> StoppedError:
+    return StoppedError(
+        signum,
+        f"stopped by {signal_name(signum)}: {finished} of {todo} runs finished (their curves are "
+        "saved); run the same command again to do the others",
+    )
 
 
 def _execute_local(todo, out, workers, on_done):
@@ -133,13 +190,27 @@ def _execute_local(todo, out, workers, on_done):
     if not todo:
         return results
     context = multiprocessing.get_context("spawn")  # no fork after torch/MuJoCo initialised
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=context) as pool:
-        futures = {pool.submit(train_and_evaluate, spec, str(out)): spec for spec in todo}
-        for future in as_completed(futures):
-            spec = futures[future]
-            results[spec.key] = future.result()
-            if on_done:
-                on_done(spec, results[spec.key])
+    stop_event = context.Event()
+    with StopRequest((signal.SIGTERM, signal.SIGINT), also=stop_event.set) as request:
+        with ProcessPoolExecutor(
+            max_workers=max(1, workers),
+            mp_context=context,
+            initializer=_init_worker,
+            initargs=(stop_event,),
+        ) as pool:
+            futures = {pool.submit(_train_in_pool, spec, str(out)): spec for spec in todo}
+            try:
+                for future in as_completed(futures):
+                    spec, record = futures[future], future.result()
+                    if record is not None:
+                        results[spec.key] = record
+                        if on_done:
+                            on_done(spec, record)
+            except BaseException:  # a run failed: the others stop instead of running on
+                stop_event.set()
+                raise
+    if request.requested:
+        raise _stopped(request.signum, len(results), len(todo))
     return results
 
 
@@ -147,14 +218,25 @@ def _execute_ray(todo, out, address, on_done):
     import ray
 
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        try:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        except (ConnectionError, ValueError, RuntimeError) as error:
+            raise RunError(
+                f"--ray-address {address!r}: cannot start or reach Ray: {error}"
+            ) from error
     task = ray.remote(num_cpus=1)(train_and_evaluate)
     pending = {task.remote(spec, str(out.resolve())): spec for spec in todo}
     results = {}
-    while pending:
-        done, _ = ray.wait(list(pending), num_returns=1)
-        spec = pending.pop(done[0])
-        results[spec.key] = ray.get(done[0])
-        if on_done:
-            on_done(spec, results[spec.key])
+    with StopRequest((signal.SIGTERM, signal.SIGINT)) as request:
+        while pending and not request.requested:
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
+            for ref in done:
+                spec = pending.pop(ref)
+                results[spec.key] = ray.get(ref)
+                if on_done:
+                    on_done(spec, results[spec.key])
+        for ref in pending:  # a cancelled task dies before writing its curve
+            ray.cancel(ref)
+    if request.requested:
+        raise _stopped(request.signum, len(results), len(todo))
     return results
