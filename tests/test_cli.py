@@ -138,6 +138,10 @@ PPO_CASES = {
         "is a file, not a folder",
     ),
     "finished run": lambda run, tmp: (["--out", str(run)], "already holds a finished run"),
+    "config does not grant --force": lambda run, tmp: (
+        ["--config", config(tmp, {"args": {"force": True}}), "--out", str(run)],
+        "already holds a finished run",
+    ),
 }
 
 

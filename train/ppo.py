@@ -140,7 +140,9 @@ def check_section(path: Path, name: str, values: Any, defaults: dict[str, Any]) 
 
 
 def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The ``args`` and ``ppo`` sections of a run's ``config.json``, checked key by key."""
+    """The ``args`` and ``ppo`` sections of a run's ``config.json``, checked key by key. A
+    config never grants ``--force``: repeating a run into a finished run's folder (its own
+    ``out``, say) takes the flag on the command line."""
     from agents.ppo import ppo_settings
 
     config = read_json(path, "config")
@@ -152,7 +154,7 @@ def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     defaults = {item.name: item.default for item in fields(Args)}
     args = check_section(path, "args", config.get("args", {}), defaults)
     ppo = check_section(path, "ppo", config.get("ppo") or {}, ppo_settings())
-    return args, ppo
+    return {key: value for key, value in args.items() if key != "force"}, ppo
 
 
 def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
