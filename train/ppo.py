@@ -49,6 +49,9 @@ def option(default: Any, help_text: str) -> Any:
 
 @dataclass
 class Args:
+    """A run's arguments: each field is a flag (``--total-timesteps`` ...), with its help text,
+    and ``config.json`` records them all so that ``--config`` can repeat the run."""
+
     mode: str = option(
         "residual",
         "action mode: residual (fine-tune the human prior), prior (full authority, pulled towards "
