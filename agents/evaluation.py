@@ -105,7 +105,7 @@ def run_episode(
     used, expert, prior, forces, depths = [], [], [], [], []
     total, peak = 0.0, 0.0
     while True:
-        expert.append(unwrapped.expert_stiffness)
+        expert.append(unwrapped.own_expert_stiffness)
         if keep_traces:  # the prior only feeds the figures
             prior.append(unwrapped.prior_stiffness)
         action, _ = policy.predict(obs, deterministic=True)
@@ -146,8 +146,8 @@ def evaluate(
     name: str,
     keep_traces: bool = False,
 ) -> tuple[EvaluationSummary, list[EpisodeRecord]]:
-    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v0", **env_kwargs)`` for each seed."""
-    env = gym.make("PegInHole-v0", **env_kwargs)
+    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v1", **env_kwargs)`` for each seed."""
+    env = gym.make("PegInHole-v1", **env_kwargs)
     try:
         policy = policy_factory(env)
         records = [run_episode(env, policy, seed, keep_traces) for seed in seeds]

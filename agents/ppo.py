@@ -57,7 +57,7 @@ def make_training_env(
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     vec_cls = SubprocVecEnv if subprocess else DummyVecEnv
     venv = make_vec_env(
-        "envs:PegInHole-v0", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=vec_cls
+        "envs:PegInHole-v1", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=vec_cls
     )
     return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.98)
 

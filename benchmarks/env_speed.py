@@ -1,16 +1,25 @@
-"""Environment steps per second against the raw MuJoCo rate of the same model and the same number
-of substeps, measured side by side in one run.
+"""Environment steps per second against the raw MuJoCo rate of the same model, the same episodes
+and the same number of physics steps, measured side by side in one run, resets included.
 
-Raw rate: ``mj_step(model, data, nstep=frame_skip)`` with the control held fixed, over the same
-episodes' resets (not timed). Two fixed controls are reported: the pure model's stiffness at the
-final reference (the peg is pushed into the hole: the contact-rich physics the env mostly runs)
-and the start position (free space, no contacts: the cheapest physics).
+The env runs a policy (``--policy``: expert replay in ``scratch`` mode, or random residual
+actions) over fixed episodes, recording every control step's actuator settings (gear, gain, bias,
+ctrl), the applied cable force and each episode's model changes and initial state. The raw run
+replays exactly that: per episode ``mj_resetData``, the episode's model changes and initial state,
+then per control step the recorded actuator settings and ``mj_step(model, data, nstep)`` as many
+times as the env stepped. It does what any simulation of these episodes must do and nothing more:
+no episode sampling, no observation, reward or per-physics-step checks. Env and raw episodes are
+interleaved one by one (so that both see the same machine), ``--repeats`` passes over the
+episodes; the median of the passes' ratios is reported.
 
-    python benchmarks/env_speed.py
+    python benchmarks/env_speed.py                 # expert replay
+    python benchmarks/env_speed.py --policy random
+    python benchmarks/env_speed.py --vector 2      # also gym.make_vec async over 2 processes
 """
 
 from __future__ import annotations
 
+import argparse
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -21,70 +30,146 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import envs  # noqa: E402,F401
+import envs  # noqa: E402
+from envs import physics_loop  # noqa: E402
+
+SEED0 = 2_000_000
 
 
-def env_rate(env: gym.Env, steps: int) -> float:
-    action = np.zeros(env.action_space.shape, dtype=np.float32)
-    done, seed = 0, 0
-    start = time.perf_counter()
-    while done < steps:
-        env.reset(seed=seed)
-        seed += 1
-        while done < steps:
-            *_, terminated, truncated, _ = env.step(action)
-            done += 1
-            if terminated or truncated:
-                break
-    return done / (time.perf_counter() - start)
+def make_policy(name: str, env: gym.Env):
+    unwrapped = env.unwrapped
+    if name == "expert":
+        return lambda obs, rng: unwrapped.reference_action("expert")
+    return lambda obs, rng: rng.uniform(-0.5, 0.5, env.action_space.shape).astype(np.float32)
 
 
-def raw_rate(env: gym.Env, steps: int, contact: bool) -> float:
+def env_episode(env: gym.Env, policy, seed: int, rng: np.random.Generator, record: bool):
+    """One episode: the time spent in the env's ``reset`` and ``step`` (not in the policy), the
+    number of steps and, if asked, the recording to replay."""
     unwrapped = env.unwrapped
     model, data = unwrapped.model, unwrapped.data
-    done, seed, elapsed = 0, 0, 0.0
-    while done < steps:
-        env.reset(seed=seed)
-        seed += 1
-        k = unwrapped.n_steps if contact else 0
-        episode = unwrapped.episode
-        unwrapped._apply_impedance(episode.prior_eigenvalues[k], episode.prior_axes[k], k)
-        start = time.perf_counter()
-        for _ in range(unwrapped.n_steps):
-            mujoco.mj_step(model, data, nstep=unwrapped.frame_skip)
-        elapsed += time.perf_counter() - start
-        done += unwrapped.n_steps
-    return done / elapsed
+    clock = time.perf_counter
+    start = clock()
+    obs, _ = env.reset(seed=seed) if seed is not None else env.reset()
+    elapsed = clock() - start
+    episode = {
+        "body_pos": model.body_pos.copy(),
+        "body_quat": model.body_quat.copy(),
+        "geom_pos": model.geom_pos.copy(),
+        "frictionloss": model.dof_frictionloss.copy(),
+        "qpos": data.qpos.copy(),
+        "qvel": data.qvel.copy(),
+        "xfrc": data.xfrc_applied.copy(),
+        "steps": [],
+    }
+    while True:
+        action = policy(obs, rng)
+        start = clock()
+        obs, _, terminated, truncated, _ = env.step(action)
+        elapsed += clock() - start
+        if record:
+            episode["steps"].append(
+                (
+                    model.actuator_gear.copy(),
+                    model.actuator_gainprm.copy(),
+                    model.actuator_biasprm.copy(),
+                    data.ctrl.copy(),
+                )
+            )
+        else:
+            episode["steps"].append(None)
+        if terminated or truncated:
+            return elapsed, len(episode["steps"]), episode
+
+
+def raw_episode(model: mujoco.MjModel, data: mujoco.MjData, episode: dict, nstep: int) -> float:
+    """The time of the bare physics of one recorded episode, its reset included."""
+    start = time.perf_counter()
+    mujoco.mj_resetData(model, data)
+    model.body_pos[:] = episode["body_pos"]
+    model.body_quat[:] = episode["body_quat"]
+    model.geom_pos[:] = episode["geom_pos"]
+    model.dof_frictionloss[:] = episode["frictionloss"]
+    data.qpos[:] = episode["qpos"]
+    data.qvel[:] = episode["qvel"]
+    data.xfrc_applied[:] = episode["xfrc"]
+    mujoco.mj_forward(model, data)
+    for gear, gain, bias, ctrl in episode["steps"]:
+        model.actuator_gear[:] = gear
+        model.actuator_gainprm[:] = gain
+        model.actuator_biasprm[:] = bias
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, nstep=nstep)
+    return time.perf_counter() - start
+
+
+def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[float, float]:
+    """Env and raw steps per second over the recorded episodes, interleaved episode by episode so
+    that both see the same machine."""
+    unwrapped = env.unwrapped
+    rng = np.random.default_rng(0)
+    env_time = raw_time = 0.0
+    steps = 0
+    for i, recorded in enumerate(recording):  # seeded once, as in training
+        seed = first_seed if i == 0 else None
+        elapsed, n, _ = env_episode(env, policy, seed, rng, record=False)
+        env_time += elapsed
+        steps += n
+        raw_time += raw_episode(unwrapped.model, unwrapped.data, recorded, unwrapped.frame_skip)
+    raw_steps = sum(len(r["steps"]) for r in recording)
+    return steps / env_time, raw_steps / raw_time
 
 
 def vector_rate(n_envs: int, steps: int) -> float:
-    vec = gym.make_vec("envs:PegInHole-v0", num_envs=n_envs, vectorization_mode="async")
-    vec.reset(seed=0)
-    action = np.zeros(vec.action_space.shape, dtype=np.float32)
+    vec = gym.make_vec("envs:PegInHole-v1", num_envs=n_envs, vectorization_mode="async")
+    vec.reset(seed=SEED0)
+    actions = np.zeros((n_envs, *vec.single_action_space.shape), dtype=np.float32)
     start = time.perf_counter()
     for _ in range(steps // n_envs):
-        vec.step(action)
+        vec.step(actions)
     rate = (steps // n_envs) * n_envs / (time.perf_counter() - start)
     vec.close()
     return rate
 
 
-def main(steps: int = 10_000) -> None:
-    env = gym.make("PegInHole-v0")
-    frame_skip = env.unwrapped.frame_skip
-    env_rate(env, 500)  # warm-up
-    single = env_rate(env, steps)
-    contact = raw_rate(env, steps, contact=True)
-    free = raw_rate(env, steps, contact=False)
-    vectorised = vector_rate(2, steps)
-    print(f"substeps per env step: {frame_skip}")
-    print(f"env (gym.make, residual mode, single process): {single:,.0f} steps/s")
-    print(f"env, gym.make_vec async over 2 processes:      {vectorised:,.0f} steps/s")
-    print(f"raw mj_step, fixed control, in contact:        {contact:,.0f} steps/s")
-    print(f"raw mj_step, fixed control, free space:        {free:,.0f} steps/s")
-    print(f"ratio env / raw (contact):    {single / contact:.2f}")
-    print(f"ratio env / raw (free space): {single / free:.2f}")
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--policy", choices=("expert", "random"), default="expert")
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per timed run")
+    parser.add_argument("--repeats", type=int, default=5, help="alternating env/raw pairs")
+    parser.add_argument("--vector", type=int, default=0, help="also time make_vec async")
+    args = parser.parse_args(argv)
+    if min(args.episodes, args.repeats) < 1 or args.vector < 0:
+        print("error: --episodes and --repeats must be positive, --vector >= 0", file=sys.stderr)
+        return 2
+    mode = "scratch" if args.policy == "expert" else "residual"
+    env = gym.make(envs.DEFAULT_ID, mode=mode)
+    policy = make_policy(args.policy, env)
+    unwrapped = env.unwrapped
+    rng = np.random.default_rng(0)
+    recording = [
+        env_episode(env, policy, SEED0 if i == 0 else None, rng, record=True)[2]
+        for i in range(args.episodes)
+    ]
+    pairs = [measure(env, policy, recording, SEED0) for _ in range(args.repeats)]
+    ratios = [e / r for e, r in pairs]
+    print(f"policy {args.policy} ({mode} mode), {args.episodes} episodes x {args.repeats} pairs, "
+          f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
+          f"{physics_loop.COMPILED}")
+    print("| measured | steps/s (median) |")
+    print("|---|---|")
+    print(f"| env, gym.make, resets included | {statistics.median(e for e, _ in pairs):,.0f} |")
+    print(f"| raw mj_step replay of the same episodes | "
+          f"{statistics.median(r for _, r in pairs):,.0f} |")
+    if args.vector:
+        print(f"| env, gym.make_vec async, {args.vector} processes | "
+              f"{vector_rate(args.vector, 20_000):,.0f} |")
+    print(f"\nratio env / raw: {statistics.median(ratios):.2f} "
+          f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -54,7 +54,7 @@ def main(steps: int = 20_480, n_envs: int = 4) -> None:
     null = VecNormalize(DummyVecEnv([lambda: NullEnv(*spaces)] * n_envs), gamma=0.98)
     fps_real = frames_per_second(real, steps)
     fps_null = frames_per_second(null, steps)
-    print(f"PPO on PegInHole-v0 ({n_envs} envs): {fps_real:,.0f} frames/s")
+    print(f"PPO on PegInHole-v1 ({n_envs} envs): {fps_real:,.0f} frames/s")
     print(f"PPO on a null env, same spaces:   {fps_null:,.0f} frames/s")
     print(f"ratio env / null: {fps_real / fps_null:.2f}")
 

@@ -4,6 +4,7 @@ composition of a robot (``envs.robots``), the impedance controller (``envs.imped
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -28,7 +29,7 @@ from envs.tasks.peg_in_hole import (
 from human_prior.model import compose_spd
 
 ASSETS = Path(__file__).parent / "assets"
-_TRIU = np.triu_indices(3)
+_TRIU_FLAT = np.flatnonzero(np.triu(np.ones((3, 3))))  # upper triangle of a 3x3, row-major
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -217,6 +218,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
         self._step = 0
+        self._obs = np.zeros(obs_size)
         self._last_obs = np.zeros(obs_size)
 
     def _set_action_space(self) -> spaces.Box:
@@ -266,12 +268,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     @property
     def expert_stiffness(self) -> np.ndarray:
         """``K_star`` at the current control step from the schedule in use (privileged)."""
-        return self._expert.matrix(self._k())
+        return self._expert[self._k()]
 
     @property
     def own_expert_stiffness(self) -> np.ndarray:
         """The episode's own ``K_star`` now, whatever ``stiffness_source`` (for E_K)."""
-        return self.episode.expert.matrix(self._k())
+        return self.episode.expert[self._k()]
 
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
@@ -281,7 +283,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
         if self.action_mode.observes_prior:
-            canonical = np.stack([canonical_axes(a) for a in self._prior.axes])
+            canonical = canonical_axes(self._prior.axes)
             self._prior_obs = np.concatenate(
                 (
                     np.log(self._prior.eigenvalues),
@@ -292,6 +294,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
+        self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
         self._step = 0
         # The step-0 impedance is in place before the state is set, so the sensor tare below
@@ -317,9 +320,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     def step(self, action):
         action = np.asarray(action, dtype=float).reshape(self.action_space.shape)
-        if not np.isfinite(action).all():
+        if not math.isfinite(action.sum()):  # NaN, +-inf or both
             raise ValueError(f"action must be finite, got {action}")
-        action = np.clip(action, -1.0, 1.0)
+        action = action.clip(-1.0, 1.0)
         eigenvalues, axes = self._apply(action, self._k())
         self._step += 1
         physics = self.task.advance(self.frame_skip, self.robot.tip)
@@ -328,22 +331,20 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             obs, depth = self._last_obs.copy(), self._depth
             success, failure = False, None
         else:
-            obs, depth = self._get_obs(), self.task.depth(self.robot.tip)
+            obs, depth = self._get_obs(), physics.depth
             success, failure = physics.success, physics.failure
         reward, terms = self._get_rew(depth, physics.peak_force, success, failure, eigenvalues, axes)
         self._depth, self._last_obs = depth, obs
         terminated = success or failure is not None
         truncated = unstable or (self._step >= self.n_steps and not terminated)
         info = self._info(terms)
-        info.update(
-            is_success=success,
-            failure=failure,
-            timeout=truncated and not unstable,
-            physics_unstable=unstable,
-            contact_force=physics.peak_force,
-            lateral_force=physics.peak_lateral,
-            depth=depth,
-        )
+        info["is_success"] = success
+        info["failure"] = failure
+        info["timeout"] = truncated and not unstable
+        info["physics_unstable"] = unstable
+        info["contact_force"] = physics.peak_force
+        info["lateral_force"] = physics.peak_lateral
+        info["depth"] = depth
         return obs, reward, terminated, truncated, info
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):
@@ -363,33 +364,31 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         return float(sum(terms.values())), terms
 
     def _info(self, terms: dict) -> dict:
-        return dict(terms) | {
-            "stiffness": self.controller.stiffness(),
-            "subject": self.episode.subject,
-            "step": self._step,
-        }
+        info = dict(terms)
+        info["stiffness"] = self.controller.stiffness()
+        info["subject"] = self.episode.subject
+        info["step"] = self._step
+        return info
 
     def _get_obs(self) -> np.ndarray:
+        """Filled in place (the layout is the docstring's table), returned as a copy."""
         k = self._k()
-        tip = self.robot.tip
-        parts = [
-            tip - self.episode.nominal_hole,
-            self.robot.tip_velocity(),
-            self.robot.tool_rotation(),
-            self.robot.wrench() - self._wrench_bias,
-            self._reference[k] - tip,
-            (k / self.n_steps,),
-            self.controller.log_stiffness()[_TRIU],
-        ]
+        tip, obs = self.robot.tip, self._obs
+        np.subtract(tip, self._nominal_hole, out=obs[0:3])
+        obs[3:6] = self.robot.tip_velocity()
+        obs[6:9] = self.robot.tool_rotation()
+        np.subtract(self.robot.wrench(), self._wrench_bias, out=obs[9:15])
+        np.subtract(self._reference[k], tip, out=obs[15:18])
+        obs[18] = k / self.n_steps
+        obs[19:25] = self.controller.log_stiffness().take(_TRIU_FLAT)
         if self.action_mode.observes_prior:
-            parts.append(self._prior_obs[k])
-        return np.concatenate(parts)
+            obs[25:37] = self._prior_obs[k]
+        return obs.copy()
 
     def _unstable(self) -> bool:
-        """A MuJoCo divergence warning (MuJoCo then resets the state) or a non-finite state."""
-        if any(warning.number for warning in self._warnings):
-            return True
-        return not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
+        """A MuJoCo divergence warning: MuJoCo checks every physics step for a non-finite or huge
+        state and resets it, so the warning counters are the whole test."""
+        return any(warning.number for warning in self._warnings)
 
     # -- rendering ------------------------------------------------------------------------------
     def render(self):

@@ -78,13 +78,13 @@ def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def canonical_axes(axes: np.ndarray) -> np.ndarray:
-    """Axes with a deterministic sign (non-negative z component, then y, then x) for the
-    observation: an eigenvector's sign carries no information."""
-    signs = np.ones(3)
-    for column in range(3):
-        vector = axes[:, column]
-        for component in (2, 1, 0):
-            if abs(vector[component]) > 1e-9:
-                signs[column] = np.sign(vector[component])
-                break
-    return axes * signs
+    """Axes (``(..., 3, 3)``, columns) with a deterministic sign for the observation: the first
+    component that is not zero, looking at z, then y, then x, is positive (an eigenvector's sign
+    carries no information)."""
+    axes = np.asarray(axes, dtype=float)
+    ordered = axes[..., ::-1, :]  # rows z, y, x
+    nonzero = np.abs(ordered) > 1e-9
+    first = np.argmax(nonzero, axis=-2)  # (..., 3): the row of the first non-zero component
+    leading = np.take_along_axis(ordered, first[..., None, :], axis=-2)[..., 0, :]
+    signs = np.where(leading < 0.0, -1.0, 1.0)
+    return axes * signs[..., None, :]

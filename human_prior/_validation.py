@@ -54,3 +54,11 @@ def positive_scalar(name: str, value: object) -> float:
     if number <= 0.0:
         raise ValueError(f"{name} must be positive, got {number}")
     return number
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` for ``(..., 3)`` vectors without its generic-axis overhead (the model runs it on
+    a few samples per control step as well as on millions at once)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)

@@ -74,6 +74,15 @@ class Demonstration:
         if as_finite("grip_offset", self.grip_offset).shape != (3,):
             raise ValueError("grip_offset must have shape (3,)")
 
+    @classmethod
+    def trusted(cls, **values) -> Demonstration:
+        """Build without the checks, for data valid by construction (the strategy model's; it
+        runs at every env reset)."""
+        demonstration = object.__new__(cls)
+        for name, value in values.items():
+            object.__setattr__(demonstration, name, value)
+        return demonstration
+
     @property
     def l(self) -> np.ndarray:
         """Shoulder -> hand in the shoulder frame, (T, 3)."""

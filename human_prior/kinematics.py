@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from human_prior._validation import as_finite, as_vectors, positive_scalar
+from human_prior._validation import cross
 
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -40,7 +41,7 @@ def elbow_position(
     if down_norm.size and down_norm.min() < 1e-6:
         raise ValueError("hand is straight below the shoulder; the swivel reference is undefined")
     down = down / down_norm[..., None]
-    side = np.cross(down, axis)
+    side = cross(down, axis)
     swivel = swivel[..., None]
     return along[..., None] * axis + radius[..., None] * (
         np.cos(swivel) * down + np.sin(swivel) * side

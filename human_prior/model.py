@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from human_prior._validation import as_activation, as_finite, as_vectors
+from human_prior._validation import cross
 
 MIN_SEGMENT_LENGTH = 1e-3
 """Shortest shoulder-hand or shoulder-elbow vector accepted, in metres."""
@@ -112,7 +113,7 @@ def arm_geometry(
             raise ValueError(
                 f"{name} has zero length ({length.min():.3g} m < {MIN_SEGMENT_LENGTH} m)"
             )
-    n = np.cross(r, l)
+    n = cross(r, l)
     n_norm = np.sqrt(np.einsum("...i,...i->...", n, n))
     d2 = n_norm / d1
     if d2.size and d2.min() < min_elbow_distance:
@@ -123,7 +124,7 @@ def arm_geometry(
         )
     l_hat = l / d1[..., None]
     n_hat = n / n_norm[..., None]
-    m_hat = np.cross(n_hat, l_hat)  # = (r x l) x l normalised, exactly orthogonal
+    m_hat = cross(n_hat, l_hat)  # = (r x l) x l normalised, exactly orthogonal
     axes = np.stack((l_hat, m_hat, n_hat), axis=-1)
     return ArmGeometry(axes, d1, d2)
 

@@ -163,40 +163,34 @@ class Operator:
         return SUBJECTS[self.subject]
 
 
+_UNIFORM = (
+    "trunk_yaw", "shoulder_forward", "shoulder_right", "shoulder_height", "upper_arm", "forearm",
+    "swivel", "approach_speed", "dwell", "insertion_time", "push_lean", "reaction_time",
+    "relax_time", "relaxed_activation", "load_gain", "push_gain", "load_deflection",
+    "push_deflection",
+)  # fmt: skip
+
+
 def sample_operator(rng: np.random.Generator, config: StrategyConfig = StrategyConfig()) -> Operator:
     """Draw a person (Table 1 subject, anthropometrics, stance) and their style."""
-
-    def draw(name: str) -> float:
-        return float(rng.uniform(*getattr(config, name)))
-
-    yaw = draw("trunk_yaw")
+    ranges = np.array([getattr(config, name) for name in _UNIFORM], dtype=float)
+    drawn = dict(zip(_UNIFORM, rng.uniform(ranges[:, 0], ranges[:, 1]).tolist(), strict=True))
+    yaw = drawn.pop("trunk_yaw")
     shoulder = _rotation_z(yaw) @ np.array(
-        [-draw("shoulder_forward"), draw("shoulder_right"), draw("shoulder_height")]
+        [-drawn.pop("shoulder_forward"), drawn.pop("shoulder_right"), drawn.pop("shoulder_height")]
     )
+    phases = rng.uniform(0.0, 2.0 * np.pi, size=3)
     return Operator(
         subject=config.subjects[rng.integers(len(config.subjects))],
-        upper_arm=draw("upper_arm"),
-        forearm=draw("forearm"),
         shoulder=shoulder,
         trunk_yaw=yaw,
-        swivel=draw("swivel"),
-        swivel_phase=float(rng.uniform(0, 2 * np.pi)),
-        tremor_phase=rng.uniform(0, 2 * np.pi, size=2),
-        approach_speed=draw("approach_speed"),
-        dwell=draw("dwell"),
-        insertion_time=draw("insertion_time"),
-        push_lean=draw("push_lean"),
-        reaction_time=draw("reaction_time"),
-        relax_time=draw("relax_time"),
-        relaxed_activation=draw("relaxed_activation"),
-        load_gain=draw("load_gain"),
-        push_gain=draw("push_gain"),
-        load_deflection=draw("load_deflection"),
-        push_deflection=draw("push_deflection"),
+        swivel_phase=float(phases[0]),
+        tremor_phase=phases[1:],
         deviation_log_scale=rng.normal(
             config.deviation_log_scale_mean, config.deviation_log_scale_std
         ),
         deviation_rotation=rng.normal(0.0, config.deviation_rotation_std),
+        **drawn,
     )
 
 
@@ -206,20 +200,22 @@ class StrategyDemonstration:
 
     demonstration: Demonstration
     operator: Operator
-    expert_eigenvalues: np.ndarray  # (T, 3), descending
-    expert_axes: np.ndarray  # (T, 3, 3), columns
+    expert_stiffness: np.ndarray  # (T, 3, 3) N/m, K_star(t)
+    prior_eigenvalues: np.ndarray  # (T, 3) K_hat, the model's eigenvalues, descending
+    prior_axes: np.ndarray  # (T, 3, 3) task-frame axes of K_hat
     contact_time: float  # s, the hand reaches the entry (and pauses)
     touch_time: float  # s, the path crosses the top face: the peg meets the part
     relax_time: float  # s, the operator starts relaxing
     push_time: float  # s, the push starts
 
     def prior_eig(self) -> tuple[np.ndarray, np.ndarray]:
-        """``K_hat(t)``: the model's eigenvalues and task-frame axes (equations 1-11)."""
-        return self.demonstration.model_eig(self.operator.params)
+        """``K_hat(t)``: the model's eigenvalues and task-frame axes (equations 1-11 from the
+        demonstration's posture and EMG)."""
+        return self.prior_eigenvalues, self.prior_axes
 
-    def expert_stiffness(self) -> np.ndarray:
-        """``K_star(t)`` as matrices, (T, 3, 3) N/m."""
-        return compose_spd(self.expert_eigenvalues, self.expert_axes)
+    def expert_eig(self) -> tuple[np.ndarray, np.ndarray]:
+        """``K_star(t)``'s eigenvalues (descending) and right-handed axes."""
+        return _sorted_eigh(self.expert_stiffness)
 
 
 def _rotation_z(angle: float) -> np.ndarray:
@@ -230,6 +226,10 @@ def _rotation_z(angle: float) -> np.ndarray:
 def _min_jerk(phase: np.ndarray) -> np.ndarray:
     phase = np.clip(phase, 0.0, 1.0)
     return phase**3 * (10.0 - 15.0 * phase + 6.0 * phase**2)
+
+
+_PHASE = np.linspace(0.0, 1.0, 2001)
+_MIN_JERK = _min_jerk(_PHASE)  # increasing: its inverse is an interpolation
 
 
 def rotation_matrix(rotation_vector: np.ndarray) -> np.ndarray:
@@ -264,9 +264,7 @@ def demonstrate(
     contact = 1.875 * distance / operator.approach_speed  # min-jerk: peak speed 1.875 d / T
     push = contact + operator.dwell
     # The peg meets the part when the path crosses the top face; the operator feels it then.
-    phase = np.linspace(0.0, 1.0, 2001)
-    crossing = phase[np.argmax(config.start_height - distance * _min_jerk(phase) <= top)]
-    touch = crossing * contact
+    touch = contact * float(np.interp((config.start_height - top) / distance, _MIN_JERK, _PHASE))
     relax = touch + operator.reaction_time
 
     tip = np.zeros((time.size, 3))
@@ -298,8 +296,14 @@ def demonstrate(
         0.0,
         1.0,
     )
-    demonstration = Demonstration(
-        time, shoulder, elbow, hand, activation, rotation, DEFAULT_GRIP_OFFSET.copy()
+    demonstration = Demonstration.trusted(
+        time=time,
+        shoulder=shoulder,
+        elbow=elbow,
+        hand=hand,
+        activation=activation,
+        shoulder_rotation=rotation,
+        grip_offset=DEFAULT_GRIP_OFFSET.copy(),
     )
 
     # True stiffness: the arm's (model structure, personal deviation) + the selective parts.
@@ -313,12 +317,12 @@ def demonstrate(
         selective += stiffness[:, None, None] * np.outer(direction, direction)
     push_stiffness = press / operator.push_deflection * push_level
     selective += push_stiffness[:, None, None] * np.outer(VERTICAL, VERTICAL)
-    expert_eigenvalues, expert_axes = _sorted_eigh(arm + selective)
     return StrategyDemonstration(
         demonstration=demonstration,
         operator=operator,
-        expert_eigenvalues=expert_eigenvalues,
-        expert_axes=expert_axes,
+        expert_stiffness=arm + selective,
+        prior_eigenvalues=eigenvalues,
+        prior_axes=axes,
         contact_time=contact,
         touch_time=touch,
         relax_time=relax,

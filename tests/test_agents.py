@@ -15,11 +15,11 @@ from agents.stiffness_map import stiffness_map
 
 
 def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
-    env = gym.make("PegInHole-v0")
+    env = gym.make("PegInHole-v1")
     obs, _ = env.reset(seed=0)
     action, _ = PureModelPolicy(env).predict(obs)
     np.testing.assert_array_equal(action, np.zeros(6))
-    scratch = gym.make("PegInHoleScratch-v0")
+    scratch = gym.make("PegInHoleScratch-v1")
     obs, _ = scratch.reset(seed=0)
     prior = scratch.unwrapped.prior_stiffness
     _, _, _, _, info = scratch.step(PureModelPolicy(scratch).predict(obs)[0])
@@ -27,7 +27,7 @@ def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
 
 
 def test_expert_replay_commands_k_star_exactly():
-    env = gym.make("PegInHoleScratch-v0")
+    env = gym.make("PegInHoleScratch-v1")
     obs, _ = env.reset(seed=1)
     policy = ExpertReplayPolicy(env)
     for _ in range(10):
@@ -39,7 +39,7 @@ def test_expert_replay_commands_k_star_exactly():
 
 
 def test_constant_policy_checks_its_matrix():
-    env = gym.make("PegInHoleScratch-v0")
+    env = gym.make("PegInHoleScratch-v1")
     with pytest.raises(ValueError, match="positive definite"):
         ConstantStiffnessPolicy(env, np.diag([1.0, -1.0, 1.0]))
     with pytest.raises(ValueError, match="3x3"):
@@ -64,7 +64,7 @@ def test_policies_command_their_stiffness_through_a_vec_env():
     """The VecEnv path (env_method per env): a constant full matrix is commanded exactly in every
     env, the expert replay commands each env's own K_star, and the pure model in residual mode is
     a = 0 and commands each env's K_hat."""
-    venv = make_vec_env("envs:PegInHoleScratch-v0", n_envs=2, seed=0)
+    venv = make_vec_env("envs:PegInHoleScratch-v1", n_envs=2, seed=0)
     turn = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
     wanted = turn @ np.diag([300.0, 800.0, 3000.0]) @ turn.T
     for _, _, used in command(venv, ConstantStiffnessPolicy(venv, wanted)):
@@ -72,7 +72,7 @@ def test_policies_command_their_stiffness_through_a_vec_env():
     for _, expected, used in command(venv, ExpertReplayPolicy(venv)):
         np.testing.assert_allclose(used, expected["expert"], rtol=1e-5)
         assert not np.allclose(used[0], used[1])  # two episodes, two demonstrations
-    residual = make_vec_env("envs:PegInHole-v0", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
+    residual = make_vec_env("envs:PegInHole-v1", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
     for actions, expected, used in command(residual, PureModelPolicy(residual)):
         np.testing.assert_array_equal(actions, np.zeros((2, 6)))
         np.testing.assert_allclose(used, expected["prior"], rtol=1e-5)

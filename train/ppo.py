@@ -172,7 +172,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
 
 
 def validate(args: Args) -> None:
-    from envs.stiffness import MODES
+    from envs.modes import MODES
 
     if args.mode not in MODES:
         raise RunError(f"--mode must be one of {', '.join(MODES)}, got {args.mode!r}")

@@ -30,6 +30,8 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
+from envs import physics_loop
+from human_prior.metrics import spd_log
 from human_prior.model import compose_spd
 from human_prior.strategy import (
     StrategyConfig,
@@ -99,7 +101,8 @@ class TaskConfig:
 
 @dataclass(frozen=True)
 class Schedule:
-    """A stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m)."""
+    """A prior stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m), in the
+    eigen form the residual mode and the observation use."""
 
     eigenvalues: np.ndarray  # (n+1, 3)
     axes: np.ndarray  # (n+1, 3, 3)
@@ -122,7 +125,7 @@ class Episode:
     reference: np.ndarray  # (n+1, 3) peg tip reference, task frame
     reference_velocity: np.ndarray  # (n+1, 3)
     prior: Schedule  # K_hat(t), robot units
-    expert: Schedule  # K_star(t), robot units
+    expert: np.ndarray  # (n+1, 3, 3) K_star(t), robot units
     partner_seed: int  # seeds the episode whose schedules a "shuffled" control uses
 
     @property
@@ -138,7 +141,7 @@ class Episode:
 
 def _schedules(
     demo: StrategyDemonstration, gain: float, control_dt: float, n_steps: int
-) -> tuple[Schedule, Schedule, np.ndarray, np.ndarray]:
+) -> tuple[Schedule, np.ndarray, np.ndarray, np.ndarray]:
     """K_hat, K_star, reference and its velocity at the control steps (nearest demonstration
     sample for the stiffness: interpolating eigenvectors breaks orthonormality)."""
     time = demo.demonstration.time
@@ -147,14 +150,26 @@ def _schedules(
     prior_eigenvalues, prior_axes = demo.prior_eig()
     path = demo.demonstration.peg_tip
     velocity = np.gradient(path, time, axis=0)
-    reference = np.stack([np.interp(query, time, path[:, i]) for i in range(3)], axis=1)
-    reference_velocity = np.stack([np.interp(query, time, velocity[:, i]) for i in range(3)], axis=1)
+    if np.allclose(time[nearest], query):  # recorded at the control rate: no interpolation
+        reference, reference_velocity = path[nearest], velocity[nearest]
+    else:
+        reference = np.stack([np.interp(query, time, path[:, i]) for i in range(3)], axis=1)
+        reference_velocity = np.stack(
+            [np.interp(query, time, velocity[:, i]) for i in range(3)], axis=1
+        )
     return (
         Schedule(gain * prior_eigenvalues[nearest], prior_axes[nearest]),
-        Schedule(gain * demo.expert_eigenvalues[nearest], demo.expert_axes[nearest]),
+        gain * demo.expert_stiffness[nearest],
         reference,
         reference_velocity,
     )
+
+
+@lru_cache(maxsize=8)
+def _at_control_rate(strategy: StrategyConfig, control_dt: float) -> StrategyConfig:
+    """The demonstration recorded at the control rate: what the robot replays (and 5x cheaper than
+    the 100 Hz default)."""
+    return dataclasses.replace(strategy, rate=1.0 / control_dt)
 
 
 def sample_episode(
@@ -175,7 +190,8 @@ def sample_episode(
     clearance = draw("clearance")
     joint_friction = draw("joint_friction")
     operator = sample_operator(rng, config.strategy)
-    demo = demonstrate(TaskConditions(part_height, tether, joint_friction), operator, config.strategy)
+    strategy = _at_control_rate(config.strategy, control_dt)
+    demo = demonstrate(TaskConditions(part_height, tether, joint_friction), operator, strategy)
     prior, expert, reference, reference_velocity = _schedules(
         demo, config.stiffness_gain, control_dt, n_steps
     )
@@ -195,28 +211,28 @@ def sample_episode(
     )
 
 
-def _log_mean(schedules: list[Schedule]) -> Schedule:
-    """Log-Euclidean mean per control step: ``exp(mean_i log K_i(k))``."""
-    logs = np.mean([compose_spd(np.log(s.eigenvalues), s.axes) for s in schedules], axis=0)
-    eigenvalues, axes = np.linalg.eigh(logs)
+def _log_mean(logs: list[np.ndarray]) -> Schedule:
+    """Log-Euclidean mean per control step of ``log K_i(k)``: ``exp(mean_i log K_i(k))``."""
+    eigenvalues, axes = np.linalg.eigh(np.mean(logs, axis=0))
     return Schedule(np.exp(eigenvalues[:, ::-1]), axes[:, :, ::-1])
 
 
 @lru_cache(maxsize=8)
-def population_mean(config: TaskConfig, control_dt: float, n_steps: int) -> tuple[Schedule, Schedule]:
+def population_mean(
+    config: TaskConfig, control_dt: float, n_steps: int
+) -> tuple[Schedule, np.ndarray]:
     """The population's mean ``K_hat(t)`` and ``K_star(t)`` schedules (a fixed population of
     ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
     rng = np.random.default_rng(MEAN_POPULATION_SEED)
     episodes = [sample_episode(rng, config, control_dt, n_steps) for _ in range(MEAN_POPULATION)]
-    return (
-        _log_mean([e.prior for e in episodes]),
-        _log_mean([e.expert for e in episodes]),
-    )
+    prior = _log_mean([compose_spd(np.log(e.prior.eigenvalues), e.prior.axes) for e in episodes])
+    expert = _log_mean([spd_log(e.expert) for e in episodes])
+    return prior, compose_spd(expert.eigenvalues, expert.axes)
 
 
 def stiffness_schedules(
     episode: Episode, source: str, config: TaskConfig, control_dt: float, n_steps: int
-) -> tuple[Schedule, Schedule]:
+) -> tuple[Schedule, np.ndarray]:
     """The ``(prior, expert)`` schedules an episode runs with: its own (``"own"``), those of another
     episode (``"shuffled"``: same quality, no information about this one) or the population's mean
     (``"mean"``). The reference path is always the episode's own."""
@@ -232,6 +248,9 @@ def stiffness_schedules(
     raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
 
 
+_FAILURES = {physics_loop.FORCE: "force", physics_loop.SIDE_LOAD: "side_load"}
+
+
 @dataclass
 class PhysicsOutcome:
     """What the physics did during one control step."""
@@ -241,6 +260,7 @@ class PhysicsOutcome:
     success: bool = False
     failure: str | None = None  # "force" or "side_load"
     substeps: int = 0
+    depth: float = 0.0  # m, of the tip below the top face along the hole's axis, at the end
 
 
 class PegInHoleTask:
@@ -265,6 +285,16 @@ class PegInHoleTask:
             raise ValueError("the model lacks the peg-in-hole task's bodies, geoms or sensor")
         adr = model.sensor_adr[sensor]
         self._contact = data.sensordata[adr : adr + 3]
+        self._addresses = physics_loop.addresses(model, data)
+        self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
+        self._limits = np.array(
+            [
+                config.force_limit**2,
+                config.lateral_force_limit**2,
+                config.success_depth,
+                PEG_HALF_WIDTH,
+            ]
+        )
         self._hole_pos = data.xpos[self.hole_id]
         self._hole_mat = data.xmat[self.hole_id]
 
@@ -275,6 +305,9 @@ class PegInHoleTask:
         quat = np.zeros(4)
         mujoco.mju_euler2Quat(quat, np.array([*episode.hole_tilt, 0.0]), "xyz")
         model.body_quat[self.hole_id] = quat
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, quat)
+        self._frame = physics_loop.hole_frame(episode.hole_position, rotation)
         shift = PEG_HALF_WIDTH + episode.clearance - NOMINAL_HALF_GAP
         for side, ids in self.side_geoms.items():
             direction = np.array([*SIDES[side], 0.0])
@@ -283,35 +316,17 @@ class PegInHoleTask:
     def advance(self, nstep: int, tip: np.ndarray) -> PhysicsOutcome:
         """Run ``nstep`` physics steps, checking the episode's end after each (the force limits on
         the contact force MuJoCo computed in that step, and the depth); stop at the first end."""
-        model, data, config = self.model, self.data, self.config
-        force_limit_sq = config.force_limit**2
-        lateral_limit_sq = config.lateral_force_limit**2
-        contact, hole, R = self._contact, self._hole_pos, self._hole_mat
-        success_depth = config.success_depth
-        outcome = PhysicsOutcome()
-        peak_sq = lateral_sq = 0.0
-        for substep in range(1, nstep + 1):
-            mujoco.mj_step(model, data)
-            fx, fy, fz = contact
-            total_sq = fx * fx + fy * fy + fz * fz
-            if total_sq > 0.0:
-                along = fx * R[2] + fy * R[5] + fz * R[8]
-                side_sq = total_sq - along * along
-                peak_sq = max(peak_sq, total_sq)
-                lateral_sq = max(lateral_sq, side_sq)
-                if total_sq > force_limit_sq or side_sq > lateral_limit_sq:
-                    outcome.failure = "force" if total_sq > force_limit_sq else "side_load"
-                    break
-            dx, dy, dz = tip[0] - hole[0], tip[1] - hole[1], tip[2] - hole[2]
-            if -(dx * R[2] + dy * R[5] + dz * R[8]) >= success_depth:
-                u, v = dx * R[0] + dy * R[3] + dz * R[6], dx * R[1] + dy * R[4] + dz * R[7]
-                if abs(u) < PEG_HALF_WIDTH and abs(v) < PEG_HALF_WIDTH:
-                    outcome.success = True
-                    break
-        outcome.substeps = substep
-        outcome.peak_force = math.sqrt(peak_sq)
-        outcome.peak_lateral = math.sqrt(max(lateral_sq, 0.0))
-        return outcome
+        substeps, end, peak_sq, side_sq, depth = physics_loop.advance(
+            *self._addresses, nstep, self._contact, tip, self._frame, self._limits
+        )
+        return PhysicsOutcome(
+            peak_force=math.sqrt(peak_sq),
+            peak_lateral=math.sqrt(max(side_sq, 0.0)),
+            success=end == physics_loop.SUCCESS,
+            failure=_FAILURES.get(end),
+            substeps=substeps,
+            depth=max(depth, 0.0),
+        )
 
     def hole_frame_offset(self, tip: np.ndarray) -> np.ndarray:
         """The tip in the hole's frame (m)."""
