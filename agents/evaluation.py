@@ -38,7 +38,7 @@ class Predictor(Protocol):
 class EpisodeRecord:
     seed: int
     success: bool
-    outcome: str  # "success", "force", "timeout" or "unstable"
+    outcome: str  # "success", "force", "side_load", "timeout" or "unstable"
     time_to_insert: float | None  # s, successful episodes only
     peak_force: float  # N
     final_depth: float  # m
@@ -122,7 +122,7 @@ def run_episode(
     elif info["physics_unstable"]:
         outcome = "unstable"
     else:
-        outcome = "force" if info["failure"] == "force" else "timeout"
+        outcome = info["failure"] or "timeout"  # "force" or "side_load"
     record = EpisodeRecord(
         seed=seed,
         success=bool(info["is_success"]),

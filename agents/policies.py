@@ -83,3 +83,39 @@ class LearnedPolicy:
         if self.normalizer is not None:
             observation = self.normalizer.normalize_obs(observation)
         return self.model.predict(observation, state, episode_start, deterministic)
+
+
+class ForceTriggeredSwitchPolicy(StiffnessPolicy):
+    """A control engineer's two-phase schedule without a demonstration: ``stiff`` until the wrist
+    sensor feels the part (axial force above ``threshold`` N, observation index 11), then
+    ``compliant`` for the rest of the episode (latched). From the observation alone."""
+
+    kind = "constant"
+
+    def __init__(
+        self,
+        env: Any,
+        stiff: np.ndarray = np.diag([8000.0, 8000.0, 3000.0]),
+        compliant: np.ndarray = np.diag([400.0, 400.0, 3000.0]),
+        threshold: float = 1.5,
+    ):
+        super().__init__(env)
+        self.stiff, self.compliant = np.asarray(stiff, float), np.asarray(compliant, float)
+        self.threshold = float(threshold)
+        self._touched: np.ndarray | None = None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        observation = np.atleast_2d(observation)
+        if self._touched is None or len(self._touched) != len(observation):
+            self._touched = np.zeros(len(observation), dtype=bool)
+        # A new episode starts at step 0 (phase, observation index 18, is zero).
+        self._touched &= observation[:, 18] > 0.0
+        self._touched |= np.abs(observation[:, 11]) > self.threshold
+        targets = [self.compliant if touched else self.stiff for touched in self._touched]
+        if isinstance(self.env, VecEnv):
+            actions = [
+                self.env.env_method("reference_action", "constant", K, indices=[i])[0]
+                for i, K in enumerate(targets)
+            ]
+            return np.stack(actions), state
+        return self.env.unwrapped.reference_action("constant", targets[0]), state

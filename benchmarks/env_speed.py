@@ -11,8 +11,8 @@ no episode sampling, no observation, reward or per-physics-step checks. Env and 
 interleaved one by one (so that both see the same machine), ``--repeats`` passes over the
 episodes; the median of the passes' ratios is reported.
 
-    python benchmarks/env_speed.py                 # expert replay
-    python benchmarks/env_speed.py --policy random
+    python benchmarks/env_speed.py                 # the pure model
+    python benchmarks/env_speed.py --policy random # or expert
     python benchmarks/env_speed.py --vector 2      # also gym.make_vec async over 2 processes
 """
 
@@ -40,6 +40,9 @@ def make_policy(name: str, env: gym.Env):
     unwrapped = env.unwrapped
     if name == "expert":
         return lambda obs, rng: unwrapped.reference_action("expert")
+    if name == "prior":
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        return lambda obs, rng: zero
     return lambda obs, rng: rng.uniform(-0.5, 0.5, env.action_space.shape).astype(np.float32)
 
 
@@ -136,7 +139,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--policy", choices=("expert", "random"), default="expert")
+    parser.add_argument(
+        "--policy",
+        choices=("prior", "random", "expert"),
+        default="prior",
+        help="pure model (a = 0, residual mode), random residual actions, or expert replay "
+        "(scratch mode; its eigen-decomposition per step runs between the timed calls)",
+    )
     parser.add_argument("--episodes", type=int, default=100, help="episodes per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="alternating env/raw pairs")
     parser.add_argument("--vector", type=int, default=0, help="also time make_vec async")

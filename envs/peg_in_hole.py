@@ -17,7 +17,7 @@ from envs.impedance import CartesianImpedance
 from envs.modes import make_mode
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
-from envs.stiffness import canonical_axes
+from envs.stiffness import LogEigenRange, canonical_axes
 from envs.tasks.peg_in_hole import (
     STIFFNESS_SOURCES,
     Episode,
@@ -29,6 +29,7 @@ from envs.tasks.peg_in_hole import (
 from human_prior.model import compose_spd
 
 ASSETS = Path(__file__).parent / "assets"
+XML_TIMESTEP = 0.002  # s, scene.xml's <option timestep>
 _TRIU_FLAT = np.flatnonzero(np.triu(np.ones((3, 3))))  # upper triangle of a 3x3, row-major
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -191,9 +192,13 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             failure=failure_penalty,
             prior=prior_weight,
         )
+        LogEigenRange(*stiffness_range)  # validated in every mode
         obs_size = 37 if self.action_mode.observes_prior else 25
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
-        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / control_dt))}
+        # MujocoEnv checks render_fps against the MJCF's own timestep; the physics timestep is set
+        # after loading.
+        fps = int(round(1.0 / (frame_skip * XML_TIMESTEP)))
+        self.metadata = {**self.metadata, "render_fps": fps}
         MujocoEnv.__init__(
             self,
             str(ASSETS / f"peg_in_hole_{robot}.xml"),
@@ -204,6 +209,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             height=height,
         )
         self.model.opt.timestep = physics_timestep
+        self.metadata["render_fps"] = int(round(1.0 / control_dt))
         self.robot = ROBOTS[robot](self.model, self.data)
         self.task = PegInHoleTask(self.model, self.data, self.task_config)
         self.controller = CartesianImpedance(

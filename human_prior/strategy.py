@@ -96,8 +96,8 @@ class StrategyConfig:
     relax_time: tuple[float, float] = (0.03, 0.05)  # s, time constant of relaxing and of onsets
     relaxed_activation: tuple[float, float] = (0.005, 0.025)  # MVC
     load_gain: tuple[float, float] = (0.028, 0.042)  # MVC per N of cable load
-    push_gain: tuple[float, float] = (0.015, 0.03)  # MVC per N pressed into the part
-    load_deflection: tuple[float, float] = (1.0e-3, 1.4e-3)  # m, selective stiffness = load / it
+    push_gain: tuple[float, float] = (0.008, 0.016)  # MVC per N pressed into the part
+    load_deflection: tuple[float, float] = (1.5e-3, 2.0e-3)  # m, selective stiffness = load / it
     push_deflection: tuple[float, float] = (3.5e-3, 5.0e-3)  # m
     deviation_log_scale_mean: tuple[float, float, float] = (0.0, -0.15, -0.25)  # major .. minor
     deviation_log_scale_std: tuple[float, float, float] = (0.30, 0.25, 0.25)
@@ -200,6 +200,7 @@ class StrategyDemonstration:
 
     demonstration: Demonstration
     operator: Operator
+    conditions: TaskConditions
     expert_stiffness: np.ndarray  # (T, 3, 3) N/m, K_star(t)
     prior_eigenvalues: np.ndarray  # (T, 3) K_hat, the model's eigenvalues, descending
     prior_axes: np.ndarray  # (T, 3, 3) task-frame axes of K_hat
@@ -320,6 +321,7 @@ def demonstrate(
     return StrategyDemonstration(
         demonstration=demonstration,
         operator=operator,
+        conditions=conditions,
         expert_stiffness=arm + selective,
         prior_eigenvalues=eigenvalues,
         prior_axes=axes,

@@ -11,7 +11,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from agents.evaluation import evaluate, evaluation_seeds, results_table, wilson_interval
 from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy, PureModelPolicy
 from agents.ppo import make_ppo, make_training_env
-from agents.stiffness_map import stiffness_map
+from agents.stiffness_map import evaluate_entries, grid_entries, reference_entries
 
 
 def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
@@ -112,14 +112,36 @@ def test_wilson_interval():
 
 @pytest.mark.slow
 def test_stiffness_map_calibration():
-    """The published calibration: soft fails by time-out, stiff by force, the expert succeeds in
-    at least 85% of episodes and the pure model stays at least 20 points below."""
-    summaries = {s.policy: s for s in stiffness_map(n_episodes=100, workers=2)}
-    soft = summaries["isotropic soft (100 N/m)"]
-    stiff = summaries["stiff default (8000 N/m)"]
-    expert = summaries["expert replay K_star"]
-    pure = summaries["pure model K_hat"]
-    assert soft.success_rate < 0.1 and soft.outcomes.get("timeout", 0) > 80
-    assert stiff.success_rate < 0.3 and stiff.outcomes.get("force", 0) > 70
-    assert expert.success_rate >= 0.85
-    assert pure.success_rate <= expert.success_rate - 0.20
+    """The published calibration on 100 evaluation episodes (the README's table has 200): the
+    expert near the ceiling, the pure model, the best constant of a dense grid, another episode's
+    schedule and the population-mean schedule each clearly below it; soft constants are dragged
+    off by the cable (time-out), stiff ones fail on the side load."""
+    seeds = evaluation_seeds(100)
+    entries = {e.name: e for e in reference_entries() + grid_entries()}
+    summaries = {s.policy: s for s in evaluate_entries(list(entries.values()), seeds, workers=2)}
+    expert = summaries["expert replay K_star"].success_rate
+    constants = [s for name, s in summaries.items() if entries[name].kind == "constant"]
+    assert expert >= 0.85
+    assert summaries["pure model K_hat"].success_rate <= expert - 0.20
+    assert max(s.success_rate for s in constants) <= expert - 0.15
+    assert summaries["expert replay, another episode's K_star"].success_rate <= expert - 0.10
+    assert summaries["expert replay, population-mean K_star"].success_rate <= expert - 0.10
+    soft = summaries["isotropic 300"]
+    stiff = summaries["lateral 6000 / axial 3000"]
+    assert soft.success_rate < 0.1 and soft.outcomes.get("timeout", 0) >= 50
+    assert stiff.outcomes.get("side_load", 0) >= 30
+
+
+def test_constant_search_finds_the_better_of_two_constants(monkeypatch):
+    """CMA-ES on a cheap stand-in objective: it must move towards the optimum it is given."""
+    from agents import stiffness_map as module
+
+    target = np.array([np.log(2500.0), np.log(2500.0), np.log(3000.0), 0.0, 0.0, 0.0])
+    monkeypatch.setattr(
+        module, "_success_of_parameters", lambda args: float(np.exp(-np.sum((args[0] - target) ** 2)))
+    )
+    result = module.search_constant(candidates=240, train_episodes=1, workers=1)
+    best_score, best = result.candidates[0]
+    assert result.evaluated >= 240 and best_score > 0.9
+    np.testing.assert_allclose(best[:3], target[:3], atol=0.35)
+    assert len(result.best(5)) == 5

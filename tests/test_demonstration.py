@@ -1,14 +1,18 @@
-"""Demonstrations: generator, loader (NPZ/CSV schema, bad files) and the K_hat / K_star gap."""
+"""Demonstrations: the recorded data, the loader (NPZ/CSV schema, bad files), the model along it."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from human_prior import SUBJECTS, compare_stiffness, endpoint_stiffness
-from human_prior.demonstration import Demonstration, generate_demonstration, load_demonstration
-from human_prior.expert import expert_stiffness_eig
-from human_prior.model import compose_spd
+from human_prior import SUBJECTS, endpoint_stiffness
+from human_prior.demonstration import Demonstration, load_demonstration
+from human_prior.strategy import TaskConditions, demonstrate, sample_operator
+
+
+def generate_demonstration(rng):
+    conditions = TaskConditions(0.005, np.array([2.0, -3.0, 0.0]), 0.6)
+    return demonstrate(conditions, sample_operator(rng)).demonstration
 
 
 def test_generated_demonstration_is_realistic(rng):
@@ -20,8 +24,8 @@ def test_generated_demonstration_is_realistic(rng):
     assert 0.25 < upper[0] < 0.36 and 0.29 < forearm[0] < 0.4
     tip = demo.peg_tip
     assert tip[0, 2] > 0.02 and tip[-1, 2] < -0.02  # from above the hole to inside it
-    # co-contraction rises at contact
-    assert demo.activation[-1] > demo.activation[0] + 0.03
+    # co-contraction is raised against the cable, then dropped once the part holds the peg
+    assert demo.activation[0] > demo.activation[-1]
     # elbow below the shoulder-hand line's midpoint: a natural posture
     assert np.all(demo.elbow[:, 2] < 0.5 * (demo.shoulder[:, 2] + demo.hand[:, 2]))
 
@@ -55,9 +59,9 @@ def _write_npz(path, demo, **changes):
     [
         ({"hand": None}, "missing key"),
         ({"elbow": np.zeros((5, 3))}, "elbow must have shape"),
-        ({"activation": np.full(101, np.nan)}, "activation must be finite"),
-        ({"time": np.r_[0.0, 0.1, 0.05, np.arange(3, 101) * 0.02]}, "strictly increasing"),
-        ({"activation": np.full(101, 1.5)}, r"activation must lie in \[0, 1\]"),
+        ({"activation": np.full(251, np.nan)}, "activation must be finite"),
+        ({"time": np.r_[0.0, 0.1, 0.05, np.arange(3, 251) * 0.01]}, "strictly increasing"),
+        ({"activation": np.full(251, 1.5)}, r"activation must lie in \[0, 1\]"),
     ],
 )
 def test_loader_rejects_bad_files(tmp_path, rng, change, fragment):
@@ -71,7 +75,7 @@ def test_loader_rejects_bad_files(tmp_path, rng, change, fragment):
 def test_loader_refuses_pickles_and_unknown_files(tmp_path, rng):
     path = tmp_path / "pickled.npz"
     demo = generate_demonstration(rng)
-    _write_npz(path, demo, hand=np.array([{"a": 1}] * 101, dtype=object))
+    _write_npz(path, demo, hand=np.array([{"a": 1}] * 251, dtype=object))
     with pytest.raises(ValueError):
         load_demonstration(path)
     with pytest.raises(ValueError, match="no demonstration file"):
@@ -85,43 +89,18 @@ def test_loader_refuses_pickles_and_unknown_files(tmp_path, rng):
         load_demonstration(csv)
 
 
-def test_gap_between_prior_and_expert_matches_the_paper():
-    """K_hat vs K_star over many demonstrations and the four subjects, measured with the package's
-    own metrics in the shoulder frame: the paper reports E_K ~20% (13-31%), axis errors ~0.42 rad
-    (X-Y) and ~0.66 rad (X-Z), area errors ~0.5."""
-    rng = np.random.default_rng(2024)
-    prior, expert = [], []
-    for subject in "ABCD":
-        for _ in range(40):
-            demo = generate_demonstration(rng)
-            eigenvalues, axes = demo.model_eig(SUBJECTS[subject])
-            expert_eig, expert_axes = expert_stiffness_eig(eigenvalues, axes, rng)
-            prior.append(demo.to_shoulder_frame(compose_spd(eigenvalues, axes))[::10])
-            expert.append(demo.to_shoulder_frame(compose_spd(expert_eig, expert_axes))[::10])
-    gap = compare_stiffness(np.concatenate(prior), np.concatenate(expert))
-    assert 0.13 <= gap.model_error <= 0.31
-    assert 0.30 <= gap.angle_error_xy <= 0.55
-    assert 0.50 <= gap.angle_error_xz <= 0.80
-    assert 0.30 <= gap.area_error_xy <= 0.75
-    assert 0.30 <= gap.area_error_xz <= 0.75
-
-
-def test_expert_turns_stiff_axis_towards_insertion(rng):
-    demo = generate_demonstration(rng)
-    eigenvalues, axes = demo.model_eig(SUBJECTS["AVG"])
-    _, expert_axes = expert_stiffness_eig(eigenvalues, axes, rng)
-    prior_tilt = np.arccos(np.abs(axes[:, 2, 0]))
-    expert_tilt = np.arccos(np.abs(expert_axes[:, 2, 0]))
-    assert np.all(expert_tilt <= 0.15 * prior_tilt + 1e-9)
-    np.testing.assert_allclose(
-        np.swapaxes(expert_axes, 1, 2) @ expert_axes,
-        np.broadcast_to(np.eye(3), expert_axes.shape),
-        atol=1e-12,
-    )
-
-
 def test_demonstration_validates_directly():
     t = np.linspace(0, 1, 5)
     points = np.zeros((5, 3))
     with pytest.raises(ValueError, match="shoulder_rotation"):
         Demonstration(t, points, points, points, np.zeros(5), shoulder_rotation=np.ones((3, 3)))
+
+
+def test_trusted_construction_equals_the_checked_one(rng):
+    demo = generate_demonstration(rng)
+    fields = {k: getattr(demo, k) for k in (*("time", "shoulder", "elbow", "hand", "activation"), "shoulder_rotation", "grip_offset")}
+    checked = Demonstration(**fields)
+    for name, value in fields.items():
+        np.testing.assert_array_equal(getattr(checked, name), value)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        Demonstration(**(fields | {"time": fields["time"][::-1]}))

@@ -13,38 +13,50 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 import envs
-from envs import PegInHoleEnv
-from envs.stiffness import MODES
+from envs import PegInHoleEnv, physics_loop
+from envs.modes import MODES
+from envs.tasks.peg_in_hole import replace_config
 
 MODE_IDS = {
-    "residual": "PegInHoleResidual-v0",
-    "prior": "PegInHolePrior-v0",
-    "scratch": "PegInHoleScratch-v0",
-    "diagonal": "PegInHoleDiagonal-v0",
+    "residual": "PegInHoleResidual-v1",
+    "prior": "PegInHolePrior-v1",
+    "scratch": "PegInHoleScratch-v1",
+    "diagonal": "PegInHoleDiagonal-v1",
 }
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_gymnasium_and_sb3_checkers_pass(mode):
-    env = gym.make("PegInHole-v0", mode=mode)
+    env = gym.make("PegInHole-v1", mode=mode)
     gym_check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(PegInHoleEnv(mode=mode), warn=True)
 
 
-def test_ids_are_registered_with_modes():
-    assert set(envs.ENV_IDS) >= {"PegInHole-v0", *MODE_IDS.values()}
-    assert gym.make("PegInHole-v0").unwrapped.mode == "residual"
+def test_ids_are_registered_and_the_env_owns_its_time_limit():
+    assert set(envs.ENV_IDS) >= {"PegInHole-v1", *MODE_IDS.values()}
+    assert gym.make("PegInHole-v1").unwrapped.mode == "residual"
     for mode, env_id in MODE_IDS.items():
         env = gym.make(env_id)
         assert env.unwrapped.mode == mode
-        assert env.spec.max_episode_steps == envs.MAX_EPISODE_STEPS == env.unwrapped.n_steps
+        assert env.spec.max_episode_steps is None  # no TimeLimit wrapper: one owner of the limit
+    short = gym.make("PegInHole-v1", task=envs.TaskConfig(episode_seconds=0.5))
+    short.reset(seed=0)
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = short.step(np.zeros(6, dtype=np.float32))
+        steps += 1
+        if terminated or truncated:
+            break
+    assert steps == 10 and truncated and info["timeout"]
 
 
 def test_conventions_of_gymnasium_mujoco_envs():
-    env = gym.make("PegInHole-v0").unwrapped
+    env = gym.make("PegInHole-v1").unwrapped
     assert isinstance(env.model, mujoco.MjModel) and isinstance(env.data, mujoco.MjData)
     assert env.frame_skip == 25 and env.dt == pytest.approx(0.05)
     assert env.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    halved = PegInHoleEnv(physics_timestep=0.001)
+    assert halved.frame_skip == 50 and halved.dt == pytest.approx(0.05)
 
 
 def _documented_obs_size(prior_modes: bool) -> int:
@@ -76,45 +88,63 @@ def _rollout(env, seed, actions):
 
 
 def test_same_seed_same_episode():
-    env = gym.make("PegInHoleScratch-v0")
+    env = gym.make("PegInHoleScratch-v1")
     actions = np.random.default_rng(0).uniform(-1, 1, size=(50, 6))
     first = _rollout(env, 11, actions)
     np.testing.assert_array_equal(first, _rollout(env, 11, actions))
     assert not np.array_equal(first[:40], _rollout(env, 12, actions)[:40])
 
 
-def test_episode_draws_do_not_depend_on_the_mode():
-    """The same seed gives the same hole, subject and demonstration in every mode, so modes and
-    baselines are compared on identical evaluation episodes."""
+def _draws(env: PegInHoleEnv) -> np.ndarray:
+    e = env.episode
+    return np.r_[
+        e.hole_position,
+        e.hole_tilt,
+        e.tether_force,
+        e.clearance,
+        e.joint_friction,
+        e.reference.ravel(),
+        e.prior.eigenvalues.ravel(),
+        e.expert.ravel(),
+        env.data.qpos,
+    ]
+
+
+def test_episode_draws_do_not_depend_on_the_mode_or_the_stiffness_source():
+    """The same seed gives the same part, cable, operator and demonstration in every mode and for
+    every control, so all of them are compared on identical evaluation episodes."""
     draws = []
     for mode in MODES:
-        env = PegInHoleEnv(mode=mode)
-        env.reset(seed=5)
-        e = env.episode
-        draws.append(
-            np.r_[
-                e.hole_position,
-                e.clearance,
-                e.friction,
-                e.prior_eigenvalues.ravel(),
-                e.expert_eigenvalues.ravel(),
-            ]
-        )
+        for source in ("own", "shuffled", "mean"):
+            env = PegInHoleEnv(mode=mode, stiffness_source=source)
+            env.reset(seed=5)
+            draws.append(_draws(env))
     for other in draws[1:]:
         np.testing.assert_array_equal(draws[0], other)
+
+
+def test_controls_replace_the_schedules_not_the_episode():
+    own, shuffled, mean = (PegInHoleEnv(mode="scratch", stiffness_source=s) for s in STIFFNESS)
+    for env in (own, shuffled, mean):
+        env.reset(seed=8)
+    np.testing.assert_array_equal(shuffled.own_expert_stiffness, own.expert_stiffness)
+    assert not np.allclose(shuffled.expert_stiffness, own.expert_stiffness)
+    assert not np.allclose(shuffled.prior_stiffness, own.prior_stiffness)
+    first_mean = mean.expert_stiffness
+    mean.reset(seed=9)  # another episode, the same population mean
+    np.testing.assert_array_equal(mean.expert_stiffness, first_mean)
+    np.testing.assert_array_equal(shuffled._reference, own._reference)
+
+
+STIFFNESS = ("own", "shuffled", "mean")
 
 
 def test_zero_residual_is_exactly_the_prior():
     env = PegInHoleEnv(mode="residual")
     env.reset(seed=3)
     for _ in range(10):
+        prior = env.prior_stiffness
         _, _, _, _, info = env.step(np.zeros(6, dtype=np.float32))
-        k = env._step - 1
-        prior = (
-            env.episode.prior_axes[k]
-            @ np.diag(env.episode.prior_eigenvalues[k])
-            @ env.episode.prior_axes[k].T
-        )
         np.testing.assert_allclose(info["stiffness"], prior, rtol=1e-12)
 
 
@@ -123,42 +153,64 @@ def test_residual_scales_eigenvalues_by_exp_beta_a():
     env.reset(seed=3)
     action = np.array([1.0, -0.5, 0.25], dtype=np.float32)
     _, _, _, _, info = env.step(action)
-    axes, eig = env.episode.prior_axes[0], env.episode.prior_eigenvalues[0]
+    axes, eig = env.episode.prior.axes[0], env.episode.prior.eigenvalues[0]
     np.testing.assert_allclose(
         axes.T @ info["stiffness"] @ axes, np.diag(eig * np.exp(0.7 * action)), rtol=1e-6, atol=1e-9
     )
 
 
+def test_scratch_origin_is_what_zero_commands():
+    origin = np.array([[2000.0, 300.0, 0.0], [300.0, 1500.0, -100.0], [0.0, -100.0, 3000.0]])
+    env = PegInHoleEnv(mode="scratch", origin_stiffness=origin)
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(np.zeros(6, dtype=np.float32))
+    np.testing.assert_allclose(info["stiffness"], origin, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(env.stiffness_to_action(origin), 0.0, atol=1e-7)
+
+
 def test_native_actuators_give_the_analytic_impedance_force():
     """MuJoCo's actuator force equals K (x_ref - x) + D (xdot_ref - xdot) with D critically
-    damped: D = V diag(2 sqrt(lambda m)) V^T."""
+    damped for the effective mass: D = V diag(2 sqrt(lambda m)) V^T."""
     env = PegInHoleEnv(mode="scratch")
     env.reset(seed=0)
     rng = np.random.default_rng(1)
-    for _ in range(5):
-        action = rng.uniform(-1, 1, 6)
-        eig, axes = env.action_to_stiffness(action, env._step)
+    mass = env.robot.constant_mass
+    for k in range(5):
+        eig, axes = env.action_to_stiffness(rng.uniform(-1, 1, 6), k)
         env.data.qvel[:3] = rng.normal(0, 0.05, 3)
-        env._apply_impedance(eig, axes, env._step)
+        env.controller.apply(eig, axes, env._reference[k], env._reference_velocity[k])
         mujoco.mj_forward(env.model, env.data)
         K = axes @ np.diag(eig) @ axes.T
-        D = axes @ np.diag(2 * np.sqrt(eig * env.mass)) @ axes.T
-        x = env.data.site_xpos[env.tcp_id]
-        x_ref = env.episode.reference[env._step]
-        v_ref = env.episode.reference_velocity[env._step]
-        expected = K @ (x_ref - x) + D @ (v_ref - env.data.qvel[:3])
+        D = axes @ np.diag(2 * np.sqrt(eig * mass)) @ axes.T
+        x = env.robot.tip
+        expected = K @ (env._reference[k] - x) + D @ (env._reference_velocity[k] - env.data.qvel[:3])
         np.testing.assert_allclose(env.data.qfrc_actuator[:3], expected, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(env.controller.damping_matrix(), D, rtol=1e-12)
 
 
-def test_explicit_stability_bound_for_the_stiffest_gain():
-    env = PegInHoleEnv()
-    k_max = np.exp(env.eigen_range.log_max)
-    omega = np.sqrt(k_max / env.mass)
-    assert omega * env.model.opt.timestep < 0.2  # far inside the explicit bound of 2
+def test_the_stiffest_gain_is_critically_damped_and_stable():
+    """At the top of the range (8000 N/m) a 5 mm step of the reference in free space converges
+    like a critically damped system: no overshoot beyond 1% of the step, within 3% after 5
+    time constants, no blow-up (omega dt = 0.16 at the 2 ms physics step)."""
+    env = PegInHoleEnv(mode="scratch", task=replace_config(envs.TaskConfig(), tether_force=(0, 0)))
+    env.reset(seed=0)
+    model, data = env.model, env.data
+    start = env.robot.tip.copy()
+    target = start + np.array([0.005, 0.0, 0.0])
+    env.controller.apply(np.full(3, 8000.0), np.eye(3), target, np.zeros(3))
+    omega = np.sqrt(8000.0 / env.robot.constant_mass)
+    xs = []
+    for _ in range(int(5 / omega / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        xs.append(env.robot.tip[0] - start[0])
+    xs = np.array(xs)
+    assert not env._unstable()
+    assert xs.max() < 0.005 * 1.01
+    assert abs(xs[-1] - 0.005) < 0.005 * 0.03 + 1.0 / 8000.0  # plus the joint-friction band
 
 
 def test_reward_terms_add_up_and_are_reported():
-    env = gym.make("PegInHolePrior-v0")
+    env = gym.make("PegInHolePrior-v1")
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(50):
@@ -184,19 +236,26 @@ def test_prior_penalty_vanishes_at_the_prior():
     assert info["reward_prior"] == pytest.approx(0.0, abs=1e-5)
 
 
-def test_scratch_observation_carries_no_prior():
+def test_scratch_observation_carries_no_prior_and_the_same_state():
     residual, scratch = PegInHoleEnv(mode="residual"), PegInHoleEnv(mode="scratch")
     obs_r, _ = residual.reset(seed=2)
     obs_s, _ = scratch.reset(seed=2)
-    assert obs_s.shape == (25,)
     np.testing.assert_array_equal(obs_s[:19], obs_r[:19])  # the same physics state
+    shuffled = PegInHoleEnv(mode="residual", stiffness_source="shuffled")
+    obs_shuffled, _ = shuffled.reset(seed=2)
+    assert not np.allclose(obs_shuffled[25:], obs_r[25:])  # the prior part is the prior's
+    np.testing.assert_array_equal(obs_shuffled[:19], obs_r[:19])
+    for env in (residual, scratch):  # the wrist force sees the cable's pull after the tare
+        obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        np.testing.assert_allclose(obs[9:11], -env.episode.tether_force[:2], atol=0.5)
 
 
 def test_nan_action_raises_and_out_of_range_is_clipped():
     env = PegInHoleEnv(mode="scratch")
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="action must be finite"):
-        env.step(np.array([np.nan, 0, 0, 0, 0, 0]))
+    for bad in (np.nan, np.inf):
+        with pytest.raises(ValueError, match="action must be finite"):
+            env.step(np.array([bad, 0, 0, 0, 0, 0]))
     a, b = PegInHoleEnv(mode="scratch"), PegInHoleEnv(mode="scratch")
     a.reset(seed=1)
     b.reset(seed=1)
@@ -208,10 +267,16 @@ def test_nan_action_raises_and_out_of_range_is_clipped():
     ("kwargs", "fragment"),
     [
         ({"mode": "bogus"}, "mode"),
+        ({"robot": "bogus"}, "robot"),
+        ({"stiffness_source": "bogus"}, "stiffness_source"),
         ({"stiffness_range": (10.0, 5.0)}, "stiffness_range"),
         ({"beta": -1.0}, "beta"),
-        ({"frame_skip": 0}, "frame_skip"),
+        ({"control_dt": 0.05, "physics_timestep": 0.003}, "whole number"),
+        ({"physics_timestep": 0.0}, "physics_timestep"),
+        ({"damping_ratio": 0.0}, "damping_ratio"),
         ({"render_mode": "human"}, "render_mode"),
+        ({"mode": "scratch", "origin_stiffness": np.eye(3) * 1e5}, "origin"),
+        ({"task": "config"}, "task"),
     ],
 )
 def test_bad_constructor_arguments(kwargs, fragment):
@@ -220,12 +285,18 @@ def test_bad_constructor_arguments(kwargs, fragment):
 
 
 def test_task_config_validation():
-    with pytest.raises(ValueError, match="hole_offset"):
-        envs.TaskConfig(hole_offset=(3e-3, 1e-3))
-    with pytest.raises(ValueError, match="subjects"):
-        envs.TaskConfig(subjects=("Z",))
+    with pytest.raises(ValueError, match="registration_error"):
+        envs.TaskConfig(registration_error=(3e-3, 1e-3))
     with pytest.raises(ValueError, match="force_limit"):
         envs.TaskConfig(force_limit=float("nan"))
+    with pytest.raises(ValueError, match="episode_seconds"):
+        envs.TaskConfig(episode_seconds=0.0)
+    with pytest.raises(ValueError, match="clearance"):
+        envs.TaskConfig(clearance=(0.0, 1e-3))
+    with pytest.raises(ValueError, match="subjects"):
+        replace_config(envs.TaskConfig(), strategy_subjects=("Z",))
+    from_json = envs.TaskConfig(tether_force=[1.0, 2.0])  # a list, as read from config.json
+    assert from_json.tether_force == (1.0, 2.0) and hash(from_json)
 
 
 def test_physics_blow_up_truncates_with_flag_and_finite_observation():
@@ -237,32 +308,72 @@ def test_physics_blow_up_truncates_with_flag_and_finite_observation():
     assert np.all(np.isfinite(obs)) and np.isfinite(reward)
 
 
+def _run(env, policy):
+    while True:
+        _, _, terminated, truncated, info = env.step(policy())
+        if terminated or truncated:
+            return info
+
+
 def test_success_and_failure_come_from_physics():
     env = PegInHoleEnv(mode="scratch")
-    outcomes = set()
-    for seed in range(6):
+    config = env.task_config
+    seen = set()
+    for seed in range(8):
         env.reset(seed=seed)
-        for _ in range(env.n_steps):
-            obs, _, terminated, truncated, info = env.step(
-                env.stiffness_to_action(np.diag([300.0, 300.0, 3000.0]))
-            )
-            if terminated or truncated:
-                break
+        info = _run(env, lambda: env.reference_action("expert"))
         if info["is_success"]:
-            assert info["depth"] >= env.task.success_depth
-            outcomes.add("success")
-    assert "success" in outcomes
+            assert info["depth"] >= config.success_depth
+            seen.add("success")
+    assert "success" in seen
+    for seed in range(8):  # stiff across the hole: the registration error presses on the wall
+        env.reset(seed=seed)
+        info = _run(env, lambda: env.stiffness_to_action(np.diag([8000.0, 8000.0, 3000.0])))
+        if info["failure"] == "side_load":
+            assert info["lateral_force"] > config.lateral_force_limit
+            seen.add("side_load")
+    assert "side_load" in seen
+    stiff_z = replace_config(config, force_limit=8.0)
+    env = PegInHoleEnv(mode="scratch", task=stiff_z)
     env.reset(seed=0)
-    for _ in range(env.n_steps):  # very stiff laterally: the chamfer contact exceeds the limit
-        _, _, terminated, truncated, info = env.step(env.stiffness_to_action(np.eye(3) * 8000.0))
+    info = _run(env, lambda: env.stiffness_to_action(np.eye(3) * 3000.0))
+    assert info["failure"] == "force" and info["contact_force"] > stiff_z.force_limit
+
+
+def test_limits_are_checked_at_every_physics_step():
+    """The compiled loop and the plain-Python one give the same outcome and the same peak, and the
+    peak is the maximum over the physics steps, not the value at the control step's end."""
+    env = PegInHoleEnv(mode="scratch")
+    env.reset(seed=3)
+    policy = lambda: env.reference_action("expert")  # noqa: E731
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(env.model, spec))
+    task = env.task
+    for _ in range(40):
+        action = policy()
+        eig, axes = env.action_to_stiffness(action, env._k())
+        k = env._k()
+        env.controller.apply(eig, axes, env._reference[k], env._reference_velocity[k])
+        mujoco.mj_getState(env.model, env.data, state, spec)
+        compiled = physics_loop.advance(
+            *task._addresses, env.frame_skip, task._contact, env.robot.tip, task._frame, task._limits
+        )
+        mujoco.mj_setState(env.model, env.data, state, spec)
+        forces = []
+        for _ in range(compiled[0]):
+            mujoco.mj_step(env.model, env.data)
+            forces.append(np.linalg.norm(task._contact))
+        assert compiled[2] == pytest.approx(max(forces) ** 2, rel=1e-9, abs=1e-12)
+        mujoco.mj_setState(env.model, env.data, state, spec)
+        _, _, terminated, truncated, info = env.step(action)
+        assert info["contact_force"] == pytest.approx(max(forces), rel=1e-6, abs=1e-9)
         if terminated or truncated:
             break
-    assert info["failure"] == "force" and info["contact_force"] > env.task.force_limit
 
 
 def test_vectorised_sync_async_and_subproc():
     for mode in ("sync", "async"):
-        vec = gym.make_vec("PegInHole-v0", num_envs=2, vectorization_mode=mode)
+        vec = gym.make_vec("PegInHole-v1", num_envs=2, vectorization_mode=mode)
         obs, _ = vec.reset(seed=0)
         assert obs.shape == (2, 37)
         for _ in range(3):
@@ -270,7 +381,7 @@ def test_vectorised_sync_async_and_subproc():
         assert np.all(np.isfinite(obs))
         vec.close()
     # "envs:<id>" makes the worker import envs (and so register the ids) itself
-    sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v0")] * 2)
+    sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v1")] * 2)
     sub.reset()
     obs, *_ = sub.step(np.zeros((2, 6), dtype=np.float32))
     assert obs.shape == (2, 25)
@@ -278,12 +389,9 @@ def test_vectorised_sync_async_and_subproc():
 
 
 def test_rgb_array_render_draws_the_ellipsoid():
-    env = gym.make("PegInHole-v0", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("PegInHole-v1", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
-    try:
-        frame = env.render()
-    except Exception as error:  # no EGL/OSMesa: the set-up installs one; say what is missing
-        pytest.fail(f"offscreen rendering failed (MUJOCO_GL backend missing?): {error}")
+    frame = env.render()  # a missing GL library raises a RuntimeError that says what to install
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # not a blank image
     env.close()
@@ -294,18 +402,15 @@ def test_hundred_thousand_random_steps_no_nan_no_memory_growth():
     import resource
 
     rng = np.random.default_rng(0)
-    total = 0
     rss = []
     for mode in MODES:
         env = PegInHoleEnv(mode=mode)
         env.reset(seed=int(rng.integers(1 << 30)))
-        while total < 25_000 * (MODES.index(mode) + 1):
+        for step in range(25_000):
             obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
             assert np.all(np.isfinite(obs)) and np.isfinite(reward)
-            total += 1
             if terminated or truncated:
                 env.reset()
-            if total % 10_000 == 0:
+            if step % 10_000 == 0:
                 rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
-    assert total == 100_000
     assert rss[-1] - rss[1] < 50_000  # kB: no growth beyond noise after warm-up

@@ -1,40 +1,83 @@
-"""Publish the stiffness map: constant stiffnesses and the reference policies (pure model K_hat,
-expert replay K_star, a stiff default) on the same evaluation episodes.
+"""Publish the stiffness map: on the same evaluation episodes, a dense grid of constant
+stiffnesses, the best constant SPD stiffness found by CMA-ES on training episodes (its best 5
+re-evaluated here), the pure model K_hat, the expert replay K_star, the controls that keep a
+schedule's quality but not its episode (another episode's schedule, the population-mean schedule)
+and a scripted force-triggered switch. Success rates with 95% Wilson intervals.
 
     python train/stiffness_map.py --episodes 200 --workers 2 --out results/stiffness_map
+    python train/stiffness_map.py --episodes 50 --search-candidates 24    # a quick look
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents.evaluation import results_table, write_results  # noqa: E402
-from agents.stiffness_map import stiffness_map  # noqa: E402
 from train.cli import Parser, output_folder, positive_integers, run_cli  # noqa: E402
 
 
 def run(argv: list[str] | None) -> int:
     parser = Parser(__doc__)
-    parser.add_argument("--episodes", type=int, default=200, help="evaluation episodes per entry")
+    parser.add_argument("--episodes", type=int, default=200, help="evaluation episodes per row")
     parser.add_argument("--workers", type=int, default=2, help="processes")
+    parser.add_argument(
+        "--search-candidates",
+        type=int,
+        default=360,
+        help="constant stiffnesses CMA-ES evaluates on the training episodes",
+    )
+    parser.add_argument(
+        "--search-episodes", type=int, default=40, help="training episodes per search candidate"
+    )
     parser.add_argument("--out", default="results/stiffness_map", help="output folder")
     args = parser.parse_args(argv)
-    positive_integers(args, "episodes", "workers")
+    positive_integers(args, "episodes", "workers", "search_candidates", "search_episodes")
     out = output_folder(args.out)
+
+    from agents.evaluation import evaluation_seeds, results_table, write_results
+    from agents.stiffness_map import (
+        constant_entry,
+        evaluate_entries,
+        grid_entries,
+        reference_entries,
+        search_constant,
+        stiffness_from_parameters,
+    )
+
     started = time.time()
-    summaries = stiffness_map(args.episodes, args.workers)
+    search = search_constant(args.search_candidates, args.search_episodes, args.workers)
+    best = [
+        constant_entry(f"best constant #{i + 1} (CMA-ES)", stiffness_from_parameters(x))
+        for i, x in enumerate(search.best(5))
+    ]
+    seeds = evaluation_seeds(args.episodes)
+    entries = reference_entries() + best + grid_entries()
+    summaries = evaluate_entries(entries, seeds, args.workers)
+    search_rows = [
+        {"train_success": score, "parameters": x.tolist()} for score, x in search.candidates
+    ]
+    stiffness = {entry.name: entry.stiffness for entry in entries if entry.stiffness is not None}
     write_results(
         summaries,
         out,
         stem="stiffness_map",
-        extra={"episodes": args.episodes, "wall_time_s": time.time() - started},
+        extra={
+            "episodes": args.episodes,
+            "wall_time_s": time.time() - started,
+            "search": {"candidates": search.evaluated, "episodes": args.search_episodes},
+            "stiffness": stiffness,
+        },
     )
+    (out / "constant_search.json").write_text(json.dumps(search_rows, indent=1))
     print(results_table(summaries))
-    print(f"\n{args.episodes} episodes each, {time.time() - started:.0f} s; written to {out}")
+    print(
+        f"\n{args.episodes} evaluation episodes per row; CMA-ES: {search.evaluated} candidates on "
+        f"{args.search_episodes} training episodes; {time.time() - started:.0f} s; written to {out}"
+    )
     return 0
 
 

@@ -1,0 +1,161 @@
+"""The human strategy model: what the operator does on this part, K_star against K_hat (the paper's
+error figures), and what the prior carries about the episode."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from human_prior import compare_stiffness
+from human_prior.model import compose_spd
+from human_prior.strategy import (
+    StrategyConfig,
+    TaskConditions,
+    demonstrate,
+    sample_operator,
+)
+
+
+def _conditions(rng, tether=None):
+    angle = rng.uniform(0, 2 * np.pi)
+    magnitude = rng.uniform(3.0, 6.0) if tether is None else tether
+    force = magnitude * np.array([np.cos(angle), np.sin(angle), 0.0])
+    return TaskConditions(rng.uniform(-0.015, 0.015), force, rng.uniform(0.3, 1.0))
+
+
+def _population(n=200, seed=0):
+    rng = np.random.default_rng(seed)
+    return [demonstrate(c, sample_operator(rng)) for c in (_conditions(rng) for _ in range(n))]
+
+
+@pytest.fixture(scope="module")
+def population():
+    return _population()
+
+
+def test_gap_between_prior_and_expert_matches_the_paper(population):
+    """K_hat vs K_star with the package's own metrics in the shoulder frame (every 5th sample of
+    200 demonstrations). The paper (section 4): E_K 13-31% across subjects (mean 20.7%; ours 13-21%), major-axis
+    angle errors 0.42 rad X-Y (0.29-0.64 across subjects), 0.66 rad X-Z (0.63-0.72), area errors
+    0.48 X-Y (0.41-0.56) and 0.51 X-Z (0.30-0.64). Ours (README): E_K 18%, 0.56 and 0.54 rad, areas
+    0.59 and 0.74: the X-Z area is above the paper's range (the press along the hole's axis that
+    the upper-arm EMG does not see)."""
+    prior, expert, per_subject = [], [], {}
+    for d in population:
+        shoulder = d.demonstration.to_shoulder_frame
+        Kh = shoulder(compose_spd(*d.prior_eig()))[::5]
+        Ks = shoulder(d.expert_stiffness)[::5]
+        prior.append(Kh)
+        expert.append(Ks)
+        per_subject.setdefault(d.operator.subject, ([], []))
+        per_subject[d.operator.subject][0].append(Kh)
+        per_subject[d.operator.subject][1].append(Ks)
+    gap = compare_stiffness(np.concatenate(prior), np.concatenate(expert))
+    assert 0.15 <= gap.model_error <= 0.25
+    for a, b in per_subject.values():
+        assert 0.13 <= compare_stiffness(np.concatenate(a), np.concatenate(b)).model_error <= 0.31
+    assert 0.29 <= gap.angle_error_xy <= 0.64
+    assert 0.45 <= gap.angle_error_xz <= 0.75
+    assert 0.40 <= gap.area_error_xy <= 0.65
+    assert 0.45 <= gap.area_error_xz <= 0.85
+
+
+def test_stiffening_is_along_the_cable_and_relaxed_after_the_touch(population):
+    for d in population[:40]:
+        time = d.demonstration.time
+        tether = d.expert_stiffness  # (T, 3, 3)
+        before = np.searchsorted(time, d.touch_time - 0.1)
+        after = np.searchsorted(time, d.relax_time + 0.3)
+        K_before, K_after = tether[before], tether[after]
+        # the cable's direction, from the selective stiffness itself: the largest horizontal one
+        horizontal = np.linalg.eigh(K_before[:2, :2])
+        major = horizontal[1][:, -1]
+        assert horizontal[0][-1] > 2.0 * horizontal[0][0]  # selective: along one direction
+        assert major @ K_after[:2, :2] @ major < 0.5 * horizontal[0][-1]  # relaxed across
+        assert K_after[2, 2] > K_before[2, 2]  # pressing along the hole's axis
+        assert d.touch_time < d.relax_time < d.push_time + 0.5
+
+
+def test_co_contraction_follows_the_cable():
+    rng = np.random.default_rng(1)
+    operator = sample_operator(rng)
+    weak = demonstrate(_conditions(np.random.default_rng(2), tether=3.0), operator)
+    strong = demonstrate(_conditions(np.random.default_rng(2), tether=6.0), operator)
+    loaded = weak.demonstration.time < weak.touch_time
+    assert np.all(strong.demonstration.activation[loaded] > weak.demonstration.activation[loaded])
+    k = int(np.argmax(loaded == 0)) - 1
+    assert np.trace(strong.expert_stiffness[k]) > np.trace(weak.expert_stiffness[k])
+
+
+def test_prior_is_the_model_of_the_same_posture_and_emg(population):
+    d = population[0]
+    eigenvalues, axes = d.demonstration.model_eig(d.operator.params)
+    np.testing.assert_array_equal(d.prior_eig()[0], eigenvalues)
+    np.testing.assert_array_equal(d.prior_eig()[1], axes)
+    assert np.all(np.linalg.eigvalsh(d.expert_stiffness) > 0)
+
+
+def test_the_push_leans_away_from_the_operator(population):
+    for d in population[:20]:
+        path = d.demonstration.peg_tip
+        drift = path[-1, :2] - path[np.searchsorted(d.demonstration.time, d.push_time), :2]
+        away = -d.operator.shoulder[:2] / np.linalg.norm(d.operator.shoulder[:2])
+        pushed = path[np.searchsorted(d.demonstration.time, d.push_time), 2] - path[-1, 2]
+        tremor = 2 * StrategyConfig().tremor
+        assert drift @ away == pytest.approx(np.tan(d.operator.push_lean) * pushed, abs=tremor)
+
+
+def prior_features(population) -> dict[str, np.ndarray]:
+    """What a learner can read from K_hat (and the EMG behind it) about the hidden episode."""
+    rows = []
+    for d in population:
+        eigenvalues, _ = d.prior_eig()
+        time = d.demonstration.time
+        k = np.searchsorted(time, d.touch_time - 0.1)
+        steepest_fall = int(np.argmin(np.diff(eigenvalues[:, 0])))
+        rows.append(
+            (
+                np.linalg.norm(d.conditions.tether_force),
+                d.demonstration.activation[k],
+                np.log(eigenvalues[k, 0]),
+                "ABCD".index(d.operator.subject),
+                d.touch_time,
+                time[steepest_fall],
+            )
+        )
+    names = ("load", "activation", "log_major", "subject", "touch", "drop")
+    return dict(zip(names, np.array(rows).T, strict=True))
+
+
+def test_prior_features_carry_the_episode(population):
+    """The EMG and K_hat's level before the touch rise with the cable's pull (K_hat's across
+    subjects too, but each subject's own scale dominates it), and K_hat's drop (the EMG relaxing)
+    comes with the episode's contact time."""
+    f = prior_features(population)
+    assert np.corrcoef(f["load"], f["activation"])[0, 1] > 0.6
+    within = [
+        np.corrcoef(f["load"][f["subject"] == s], f["log_major"][f["subject"] == s])[0, 1]
+        for s in range(4)
+    ]
+    assert min(within) > 0.5
+    assert np.corrcoef(f["touch"], f["drop"])[0, 1] > 0.9
+
+
+def test_operators_within_ranges_and_conditions_validated():
+    config = StrategyConfig()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        operator = sample_operator(rng, config)
+        for field in ("dwell", "approach_speed", "reaction_time", "load_gain", "push_lean"):
+            low, high = getattr(config, field)
+            assert low <= getattr(operator, field) <= high
+    with pytest.raises(ValueError, match="tether_force"):
+        TaskConditions(0.0, np.array([1.0, np.nan, 0.0]), 0.5)
+    with pytest.raises(ValueError, match="insertion_resistance"):
+        TaskConditions(0.0, np.zeros(3), -1.0)
+    with pytest.raises(ValueError, match="dwell"):
+        dataclasses.replace(config, dwell=(0.3, 0.1))
+    with pytest.raises(ValueError, match="subjects"):
+        dataclasses.replace(config, subjects=("Z",))
