@@ -85,6 +85,10 @@ class LearnedPolicy:
         return self.model.predict(observation, state, episode_start, deterministic)
 
 
+SWITCH_STIFF = np.diag([8000.0, 8000.0, 3000.0])  # N/m: holds the peg against the cable
+SWITCH_COMPLIANT = np.diag([400.0, 400.0, 3000.0])  # N/m: the part guides it, the press holds it
+
+
 class ForceTriggeredSwitchPolicy(StiffnessPolicy):
     """A control engineer's two-phase schedule without a demonstration: ``stiff`` until the wrist
     sensor feels the part (axial force above ``threshold`` N, observation index 11), then
@@ -95,8 +99,8 @@ class ForceTriggeredSwitchPolicy(StiffnessPolicy):
     def __init__(
         self,
         env: Any,
-        stiff: np.ndarray = np.diag([8000.0, 8000.0, 3000.0]),
-        compliant: np.ndarray = np.diag([400.0, 400.0, 3000.0]),
+        stiff: np.ndarray = SWITCH_STIFF,
+        compliant: np.ndarray = SWITCH_COMPLIANT,
         threshold: float = 1.5,
     ):
         super().__init__(env)

@@ -1,10 +1,12 @@
 """PPO set-up for the peg-in-hole env (stable-baselines3).
 
 Residual PPO starts exactly at the prior: the action layer's weights and bias are zeroed, so the
-initial mean action is ``a = 0`` (the pure model) for every observation, and the exploration noise
-starts small (``exp(log_std_init)``, 0.3 by default: eigenvalue factors of ``e^{+-0.3}`` and axis
-turns of about 0.18 rad at one standard deviation). The same initialisation is used in every mode
-so that the comparison between modes changes one thing only: what ``a = 0`` means.
+initial mean action is ``a = 0`` (the pure model) for every observation. The exploration noise
+starts at the same size in physical units in every mode (``noise_units="physical"``: 0.3
+log-stiffness units, eigenvalue factors of ``e^{+-0.3}``, and 0.18 rad of axis rotation at one
+standard deviation), so that the comparison between modes changes what ``a = 0`` means and what
+the action can reach, not how far the learner explores; ``noise_units="action"`` uses
+``log_std_init`` in every action dimension instead (SB3's usual set-up).
 """
 
 from __future__ import annotations
@@ -38,11 +40,17 @@ PPO_DEFAULTS: dict[str, Any] = dict(
 
 NET_ARCH: dict[str, list[int]] = dict(pi=[64, 64], vf=[64, 64])
 
+EXPLORATION: dict[str, Any] = dict(
+    noise_units="physical",  # "physical": the noise below in every mode; "action": log_std_init
+    noise_log_stiffness=0.3,  # initial std of the eigenvalue part, in log-stiffness units (e^0.3)
+    noise_rotation=0.18,  # initial std of the rotation part, rad
+)
+
 
 def ppo_settings(**overrides: Any) -> dict[str, Any]:
     """Every PPO setting of a run: the hyperparameters, the initial exploration and the network
     sizes (what a run's ``config.json`` records and :func:`make_ppo` accepts)."""
-    settings = PPO_DEFAULTS | {"log_std_init": DEFAULT_LOG_STD, "net_arch": NET_ARCH}
+    settings = PPO_DEFAULTS | EXPLORATION | {"log_std_init": DEFAULT_LOG_STD, "net_arch": NET_ARCH}
     unknown = set(overrides) - set(settings)
     if unknown:
         raise ValueError(f"unknown PPO option(s) {sorted(unknown)}; known: {sorted(settings)}")
@@ -78,6 +86,7 @@ def make_ppo(
     """PPO with :func:`ppo_settings` (``overrides`` replace single settings) and a zero initial
     mean action."""
     settings = ppo_settings(**overrides)
+    noise = {key: settings.pop(key) for key in EXPLORATION}
     policy_kwargs = {key: settings.pop(key) for key in ("log_std_init", "net_arch")}
     model = PPO(
         "MlpPolicy",
@@ -90,7 +99,31 @@ def make_ppo(
         **settings,
     )
     zero_initial_action(model)
+    if noise["noise_units"] == "physical":
+        set_physical_noise(model, venv, noise["noise_log_stiffness"], noise["noise_rotation"])
+    elif noise["noise_units"] != "action":
+        raise ValueError(
+            f"noise_units must be 'physical' or 'action', got {noise['noise_units']!r}"
+        )
     return model
+
+
+def initial_noise(scale: np.ndarray, log_stiffness: float, rotation: float) -> np.ndarray:
+    """Per-action-dimension std that gives ``log_stiffness`` (eigenvalue dimensions, the first 3)
+    and ``rotation`` rad (the others) of noise, given what one action unit is worth
+    (``ActionMode.exploration_scale``)."""
+    physical = np.where(np.arange(len(scale)) < 3, log_stiffness, rotation)
+    return physical / np.asarray(scale, dtype=float)
+
+
+def set_physical_noise(model: PPO, venv: VecEnv, log_stiffness: float, rotation: float) -> None:
+    """Start every mode with the same exploration in stiffness units: the residual's action unit
+    is beta log-units, scratch's half the range's log-span (2.8), so equal action noise would give
+    scratch 2.8x the residual's exploration."""
+    scale = venv.get_attr("action_mode")[0].exploration_scale()
+    std = initial_noise(scale, log_stiffness, rotation)
+    with torch.no_grad():
+        model.policy.log_std.copy_(torch.as_tensor(np.log(std), dtype=model.policy.log_std.dtype))
 
 
 def observation_signature(env: gym.Env | VecEnv) -> dict[str, Any]:

@@ -48,7 +48,9 @@ def grid_entries() -> list[MapEntry]:
         for k in (300, 700, 1000, 1500, 2000, 2500, 3000, 4000, 5500, 8000)
     ]
     entries += [
-        constant_entry(f"lateral {lateral:.0f} / axial {axial:.0f}", np.diag([lateral, lateral, axial]))
+        constant_entry(
+            f"lateral {lateral:.0f} / axial {axial:.0f}", np.diag([lateral, lateral, axial])
+        )
         for lateral in (1000, 1500, 2000, 2500, 3000, 4000, 6000)
         for axial in (700, 1500, 3000, 6000)
     ]
@@ -58,7 +60,9 @@ def grid_entries() -> list[MapEntry]:
 def reference_entries() -> list[MapEntry]:
     return [
         MapEntry("pure model K_hat", "prior", mode="residual"),
-        MapEntry("pure model, another episode's K_hat", "prior", mode="residual", source="shuffled"),
+        MapEntry(
+            "pure model, another episode's K_hat", "prior", mode="residual", source="shuffled"
+        ),
         MapEntry("pure model, population-mean K_hat", "prior", mode="residual", source="mean"),
         MapEntry("expert replay K_star", "expert"),
         MapEntry("expert replay, another episode's K_star", "expert", source="shuffled"),
@@ -151,7 +155,11 @@ def search_constant(
         while len(history) < candidates:
             xs = strategy.ask()
             jobs = [(np.asarray(x), seeds) for x in xs]
-            scores = list(pool.map(_success_of_parameters, jobs) if pool else map(_success_of_parameters, jobs))
+            scores = list(
+                pool.map(_success_of_parameters, jobs)
+                if pool
+                else map(_success_of_parameters, jobs)
+            )
             strategy.tell(xs, [-s for s in scores])
             history.extend(zip(scores, map(np.asarray, xs), strict=True))
     finally:

@@ -164,19 +164,27 @@ def main(argv: list[str] | None = None) -> int:
     ]
     pairs = [measure(env, policy, recording, SEED0) for _ in range(args.repeats)]
     ratios = [e / r for e, r in pairs]
-    print(f"policy {args.policy} ({mode} mode), {args.episodes} episodes x {args.repeats} pairs, "
-          f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
-          f"{physics_loop.COMPILED}")
+    print(
+        f"policy {args.policy} ({mode} mode), {args.episodes} episodes x {args.repeats} pairs, "
+        f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
+        f"{physics_loop.COMPILED}"
+    )
     print("| measured | steps/s (median) |")
     print("|---|---|")
     print(f"| env, gym.make, resets included | {statistics.median(e for e, _ in pairs):,.0f} |")
-    print(f"| raw mj_step replay of the same episodes | "
-          f"{statistics.median(r for _, r in pairs):,.0f} |")
+    print(
+        f"| raw mj_step replay of the same episodes | "
+        f"{statistics.median(r for _, r in pairs):,.0f} |"
+    )
     if args.vector:
-        print(f"| env, gym.make_vec async, {args.vector} processes | "
-              f"{vector_rate(args.vector, 20_000):,.0f} |")
-    print(f"\nratio env / raw: {statistics.median(ratios):.2f} "
-          f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})")
+        print(
+            f"| env, gym.make_vec async, {args.vector} processes | "
+            f"{vector_rate(args.vector, 20_000):,.0f} |"
+        )
+    print(
+        f"\nratio env / raw: {statistics.median(ratios):.2f} "
+        f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})"
+    )
     return 0
 
 

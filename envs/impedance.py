@@ -10,7 +10,8 @@ drives a floating peg or an arm.
 
 Damping is critical along each principal axis for the effective mass there,
 ``m_i = 1 / (v_i^T Lambda^-1 v_i)`` with ``Lambda^-1 = J M^-1 J^T`` the inverse operational-space
-inertia that the robot provides (constant for the floating peg): ``c_i = 2 zeta sqrt(lambda_i m_i)``.
+inertia that the robot provides (constant for the floating peg):
+``c_i = 2 zeta sqrt(lambda_i m_i)``.
 """
 
 from __future__ import annotations

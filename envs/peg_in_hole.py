@@ -339,7 +339,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         else:
             obs, depth = self._get_obs(), physics.depth
             success, failure = physics.success, physics.failure
-        reward, terms = self._get_rew(depth, physics.peak_force, success, failure, eigenvalues, axes)
+        reward, terms = self._get_rew(
+            depth, physics.peak_force, success, failure, eigenvalues, axes
+        )
         self._depth, self._last_obs = depth, obs
         terminated = success or failure is not None
         truncated = unstable or (self._step >= self.n_steps and not terminated)

@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from human_prior._validation import as_finite, as_vectors, positive_scalar
-from human_prior._validation import cross
+from human_prior._validation import as_finite, as_vectors, cross, positive_scalar
 
 DOWN = np.array([0.0, 0.0, -1.0])
 

@@ -19,8 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from human_prior._validation import as_activation, as_finite, as_vectors
-from human_prior._validation import cross
+from human_prior._validation import as_activation, as_finite, as_vectors, cross
 
 MIN_SEGMENT_LENGTH = 1e-3
 """Shortest shoulder-hand or shoulder-elbow vector accepted, in metres."""

@@ -95,9 +95,9 @@ class StrategyConfig:
     reaction_time: tuple[float, float] = (0.0, 0.04)  # s, from meeting the part to relaxing
     relax_time: tuple[float, float] = (0.03, 0.05)  # s, time constant of relaxing and of onsets
     relaxed_activation: tuple[float, float] = (0.005, 0.025)  # MVC
-    load_gain: tuple[float, float] = (0.028, 0.042)  # MVC per N of cable load
+    load_gain: tuple[float, float] = (0.10, 0.14)  # MVC per N of cable load
     push_gain: tuple[float, float] = (0.008, 0.016)  # MVC per N pressed into the part
-    load_deflection: tuple[float, float] = (1.5e-3, 2.0e-3)  # m, selective stiffness = load / it
+    load_deflection: tuple[float, float] = (2.5e-3, 3.5e-3)  # m, selective stiffness = load / it
     push_deflection: tuple[float, float] = (3.5e-3, 5.0e-3)  # m
     deviation_log_scale_mean: tuple[float, float, float] = (0.0, -0.15, -0.25)  # major .. minor
     deviation_log_scale_std: tuple[float, float, float] = (0.30, 0.25, 0.25)
@@ -127,7 +127,9 @@ class StrategyConfig:
             if not np.all(np.isfinite(values)):
                 raise ValueError(f"StrategyConfig.{item.name} must be finite, got {value}")
             if values.size == 2 and values[0] > values[1]:
-                raise ValueError(f"StrategyConfig.{item.name} must be a (low, high) range, got {value}")
+                raise ValueError(
+                    f"StrategyConfig.{item.name} must be a (low, high) range, got {value}"
+                )
         if self.rate <= 0 or self.duration <= 0:
             raise ValueError("StrategyConfig.rate and duration must be positive")
 
@@ -171,7 +173,9 @@ _UNIFORM = (
 )  # fmt: skip
 
 
-def sample_operator(rng: np.random.Generator, config: StrategyConfig = StrategyConfig()) -> Operator:
+def sample_operator(
+    rng: np.random.Generator, config: StrategyConfig = StrategyConfig()
+) -> Operator:
     """Draw a person (Table 1 subject, anthropometrics, stance) and their style."""
     ranges = np.array([getattr(config, name) for name in _UNIFORM], dtype=float)
     drawn = dict(zip(_UNIFORM, rng.uniform(ranges[:, 0], ranges[:, 1]).tolist(), strict=True))

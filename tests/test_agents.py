@@ -33,7 +33,7 @@ def test_expert_replay_commands_k_star_exactly():
     for _ in range(10):
         expected = env.unwrapped.expert_stiffness
         obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
-        np.testing.assert_allclose(info["stiffness"], expected, rtol=1e-5)
+        np.testing.assert_allclose(info["stiffness"], expected, rtol=1e-5, atol=1e-2)  # float32
         if terminated or truncated:
             break
 
@@ -138,7 +138,9 @@ def test_constant_search_finds_the_better_of_two_constants(monkeypatch):
 
     target = np.array([np.log(2500.0), np.log(2500.0), np.log(3000.0), 0.0, 0.0, 0.0])
     monkeypatch.setattr(
-        module, "_success_of_parameters", lambda args: float(np.exp(-np.sum((args[0] - target) ** 2)))
+        module,
+        "_success_of_parameters",
+        lambda args: float(np.exp(-np.sum((args[0] - target) ** 2))),
     )
     result = module.search_constant(candidates=240, train_episodes=1, workers=1)
     best_score, best = result.candidates[0]

@@ -14,7 +14,7 @@ from train import benchmark
 from train.statistics import analyse, steps_to_target
 from train.study import RunSpec, curve_path, execute, is_complete
 
-TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, n_envs=2)
+TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, final_episodes=4, n_envs=2)
 
 
 def test_steps_to_target():
@@ -25,23 +25,41 @@ def test_steps_to_target():
 
 def test_statistics_on_known_scores():
     records = {}
-    for mode, level in (("residual", 0.9), ("scratch", 0.3)):
+    levels = {"residual": 0.9, "scratch": 0.3, "residual-shuffled": 0.3}
+    for learner, level in levels.items():
         for seed in range(5):
-            records[f"{mode}-s{seed}"] = {
-                "spec": {"mode": mode},
+            final = level + 0.01 * seed
+            records[f"{learner}-s{seed}"] = {
+                "spec": {"learner": learner},
                 "timesteps": [0, 100, 200],
-                "success_rate": [0.2, 0.5 * level + 0.1 * seed / 5, level + 0.01 * seed],
+                "success_rate": [0.2, 0.5 * level + 0.1 * seed / 5, final],
+                "final": {"success_rate": final},
             }
-    report = analyse(
-        records, {"pure model": 0.5, "expert replay": 0.95}, ("residual", "scratch"), reps=500
-    )
+    report = analyse(records, {"pure model": 0.5, "expert replay": 0.95}, tuple(levels), reps=500)
     assert report["final_iqm"]["residual"]["iqm"] == pytest.approx(0.92, abs=0.02)
     low, high = report["final_iqm"]["residual"]["ci"]
     assert low <= 0.92 <= high
-    assert report["probability_of_improvement"]["residual > scratch"]["p"] == 1.0
-    assert report["probability_of_improvement"]["residual > pure model"]["p"] == 1.0
-    assert report["steps_to_target"]["residual"]["runs_reaching"] == 5
-    assert report["steps_to_target"]["scratch"]["iqm_curve"] is None
+    poi = report["probability_of_improvement"]
+    assert poi["residual > scratch"]["p"] == 1.0
+    assert poi["residual > residual-shuffled"]["p"] == 1.0
+    assert "information" in poi["residual > residual-shuffled"]["question"]
+    assert poi["residual > pure model"]["p"] == 1.0
+    assert "residual > prior" not in poi  # only the pairs whose two learners ran
+    assert report["steps_to_target"]["residual"]["0.8"]["runs_reaching"] == 5
+    assert report["steps_to_target"]["scratch"]["0.8"]["iqm_curve"] is None
+    assert report["steps_to_target"]["scratch"]["0.5"]["iqm_curve"] is None
+
+
+def test_learners_set_up_their_controls():
+    from train.study import BEST_CONSTANT, LEARNERS
+
+    assert LEARNERS["residual-shuffled"].env_kwargs()["stiffness_source"] == "shuffled"
+    assert LEARNERS["residual-mean"].env_kwargs()["stiffness_source"] == "mean"
+    origin = np.array(LEARNERS["scratch-best-constant"].env_kwargs()["origin_stiffness"])
+    np.testing.assert_array_equal(origin, BEST_CONSTANT)
+    assert dict(LEARNERS["scratch-action-noise"].ppo) == {"noise_units": "action"}
+    with pytest.raises(Exception, match="learner"):
+        RunSpec("bogus", 0, **TINY)
 
 
 def test_rerun_skips_complete_runs_and_redoes_half_finished_ones(tmp_path):
@@ -70,8 +88,15 @@ def test_smoke_study_end_to_end(tmp_path):
     assert (
         benchmark.main(
             [
+                "--learners",
+                "residual",
+                "scratch",
+                "residual-shuffled",
+                "scratch-best-constant",
                 "--seeds",
                 "2",
+                "--final-episodes",
+                "4",
                 "--budget",
                 "1024",
                 "--eval-interval",
@@ -89,8 +114,17 @@ def test_smoke_study_end_to_end(tmp_path):
         == 0
     )
     study = json.loads((out / "study.json").read_text())
-    assert len(study["runs"]) == 6
-    assert set(study["statistics"]["final_iqm"]) == {"residual", "prior", "scratch"}
+    assert len(study["runs"]) == 8
+    assert set(study["statistics"]["final_iqm"]) == {
+        "residual",
+        "scratch",
+        "residual-shuffled",
+        "scratch-best-constant",
+    }
+    assert all(r["timesteps"][0] == 0 and "final" in r for r in study["runs"].values())
+    assert {"pure model", "expert replay", "best constant (stiffness map)"} <= set(
+        study["statistics"]["references"]
+    )
     for name in (
         "report.md",
         "final_iqm.png",
@@ -109,8 +143,9 @@ def test_sigterm_keeps_finished_runs_and_the_rerun_redoes_the_half_finished_one(
     command then skips the first run and redoes the second."""
     out = tmp_path / "study"
     argv = [
-        *("--modes", "residual", "--seeds", "2", "--budget", "4096", "--eval-interval", "2048"),
-        *("--eval-episodes", "3", "--reps", "200", "--workers", "1", "--out", str(out)),
+        *("--learners", "residual", "--seeds", "2", "--budget", "4096", "--eval-interval", "2048"),
+        *("--eval-episodes", "3", "--final-episodes", "3", "--reps", "200", "--workers", "1"),
+        *("--out", str(out)),
     ]
     first, second = (out / "runs" / key for key in ("residual-s0", "residual-s1"))
     child = start_script("benchmark.py", argv, tmp_path, own_group=to_group)

@@ -210,8 +210,8 @@ def test_stiffness_map_bad_inputs_fail_in_one_line(argv, fragment, tmp_path, cap
         (["--seeds", "0"], "--seeds must be a positive integer, got 0"),
         (["--budget", "-1"], "--budget must be a positive integer, got -1"),
         (["--budget", "1000", "--eval-interval", "5000"], "must not exceed --budget (1000)"),
-        (["--modes", "bogus"], "invalid choice: 'bogus'"),
-        (["--modes", "residual", "residual"], "--modes must not repeat a mode"),
+        (["--learners", "bogus"], "invalid choice: 'bogus'"),
+        (["--learners", "residual", "residual"], "--learners must not repeat a learner"),
         (["--reps", "x"], "invalid int value: 'x'"),
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--out", "FILE"], "is a file, not a folder"),
@@ -225,6 +225,6 @@ def test_benchmark_refuses_a_corrupt_curve_instead_of_wiping_it(tmp_path, capsys
     curve = tmp_path / "runs" / "residual-s0" / "curve.json"
     curve.parent.mkdir(parents=True)
     curve.write_bytes(GARBAGE)
-    argv = ["--modes", "residual", "--seeds", "1", "--budget", "512", "--eval-interval", "512"]
+    argv = ["--learners", "residual", "--seeds", "1", "--budget", "512", "--eval-interval", "512"]
     fails_in_one_line(benchmark.main, [*argv, "--out", str(tmp_path)], "corrupt curve", capsys)
     assert curve.read_bytes() == GARBAGE

@@ -98,7 +98,14 @@ def test_demonstration_validates_directly():
 
 def test_trusted_construction_equals_the_checked_one(rng):
     demo = generate_demonstration(rng)
-    fields = {k: getattr(demo, k) for k in (*("time", "shoulder", "elbow", "hand", "activation"), "shoulder_rotation", "grip_offset")}
+    fields = {
+        k: getattr(demo, k)
+        for k in (
+            *("time", "shoulder", "elbow", "hand", "activation"),
+            "shoulder_rotation",
+            "grip_offset",
+        )
+    }
     checked = Demonstration(**fields)
     for name, value in fields.items():
         np.testing.assert_array_equal(getattr(checked, name), value)

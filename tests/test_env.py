@@ -183,7 +183,9 @@ def test_native_actuators_give_the_analytic_impedance_force():
         K = axes @ np.diag(eig) @ axes.T
         D = axes @ np.diag(2 * np.sqrt(eig * mass)) @ axes.T
         x = env.robot.tip
-        expected = K @ (env._reference[k] - x) + D @ (env._reference_velocity[k] - env.data.qvel[:3])
+        expected = K @ (env._reference[k] - x) + D @ (
+            env._reference_velocity[k] - env.data.qvel[:3]
+        )
         np.testing.assert_allclose(env.data.qfrc_actuator[:3], expected, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(env.controller.damping_matrix(), D, rtol=1e-12)
 
@@ -356,7 +358,12 @@ def test_limits_are_checked_at_every_physics_step():
         env.controller.apply(eig, axes, env._reference[k], env._reference_velocity[k])
         mujoco.mj_getState(env.model, env.data, state, spec)
         compiled = physics_loop.advance(
-            *task._addresses, env.frame_skip, task._contact, env.robot.tip, task._frame, task._limits
+            *task._addresses,
+            env.frame_skip,
+            task._contact,
+            env.robot.tip,
+            task._frame,
+            task._limits,
         )
         mujoco.mj_setState(env.model, env.data, state, spec)
         forces = []

@@ -1,12 +1,16 @@
 """The study: human-prior vs from-scratch impedance learning.
 
-Modes (residual, prior, scratch) x seeds x a fixed budget of env steps, each run evaluated at
-regular intervals on the fixed evaluation episodes, with the pure model and the expert replay as
-references; statistics with rliable (IQM, stratified bootstrap CIs, probability of improvement,
-sample-efficiency curves, steps to 80% success).
+Learners (the four modes, the controls that separate what the prior informs from where it starts
+a learner, two experiments) x seeds x a fixed budget of env steps; each run's learning curve on
+fixed evaluation episodes and its final evaluation on more of them; the non-learned rows (pure
+model, expert replay, another episode's and the population-mean expert schedule, the best
+constant, a scripted force-triggered switch) on the same final episodes; statistics with rliable
+(IQM, stratified bootstrap CIs, probability of improvement for the pairs that answer a question,
+sample-efficiency curves, steps to 50% and 80% success).
 
-    python train/benchmark.py --seeds 10 --budget 200000 --out results/benchmark
-    python train/benchmark.py --seeds 2 --budget 4096 --eval-interval 2048 --eval-episodes 10
+    python train/benchmark.py --out results/benchmark            # the whole study (README)
+    python train/benchmark.py --learners residual scratch --seeds 2 --seeds-extra 1 \
+        --budget 4096 --eval-interval 2048 --eval-episodes 10 --final-episodes 10
     python train/benchmark.py --ray-address auto        # every run becomes a Ray task
 
 Re-running with the same --out skips finished runs and redoes runs that died half way.
@@ -34,25 +38,43 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.study import LEARNED_MODES, RunSpec, execute  # noqa: E402
+from train.study import LEARNERS, RunSpec, execute  # noqa: E402
+
+MAIN = ("residual", "prior", "scratch", "diagonal")
+CONTROLS = ("scratch-best-constant", "residual-shuffled")
+EXTRA = ("residual-mean", "scratch-action-noise", "residual-beta2")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = Parser(__doc__)
     parser.add_argument(
-        "--modes",
+        "--learners",
         nargs="+",
-        default=list(LEARNED_MODES),
-        choices=LEARNED_MODES,
-        help="learned modes to compare",
+        default=list(MAIN + CONTROLS + EXTRA),
+        choices=sorted(LEARNERS),
+        help="what to train: the modes "
+        + ", ".join(MAIN)
+        + "; the controls "
+        + ", ".join(CONTROLS)
+        + "; the experiments "
+        + ", ".join(EXTRA),
     )
-    parser.add_argument("--seeds", type=int, default=10, help="seeds per mode (0 .. N-1)")
-    parser.add_argument("--budget", type=int, default=200_000, help="env steps per run")
+    parser.add_argument("--seeds", type=int, default=10, help="seeds per learner (0 .. N-1)")
     parser.add_argument(
-        "--eval-interval", type=int, default=25_000, help="env steps between evaluations"
+        "--seeds-extra",
+        type=int,
+        default=5,
+        help="seeds of the experiments (" + ", ".join(EXTRA) + ")",
+    )
+    parser.add_argument("--budget", type=int, default=300_000, help="env steps per run")
+    parser.add_argument(
+        "--eval-interval", type=int, default=25_000, help="env steps between curve evaluations"
     )
     parser.add_argument(
-        "--eval-episodes", type=int, default=50, help="fixed evaluation episodes per evaluation"
+        "--eval-episodes", type=int, default=50, help="fixed evaluation episodes per curve point"
+    )
+    parser.add_argument(
+        "--final-episodes", type=int, default=200, help="fixed evaluation episodes at the end"
     )
     parser.add_argument(
         "--workers",
@@ -69,9 +91,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
     parser.add_argument("--out", default="results/benchmark", help="results folder")
     args = parser.parse_args(argv)
-    positive_integers(args, "seeds", "budget", "eval_interval", "eval_episodes", "workers", "reps")
-    if len(set(args.modes)) != len(args.modes):
-        raise RunError(f"--modes must not repeat a mode, got {' '.join(args.modes)}")
+    positive_integers(
+        args,
+        "seeds",
+        "seeds_extra",
+        "budget",
+        "eval_interval",
+        "eval_episodes",
+        "final_episodes",
+        "workers",
+        "reps",
+    )
+    if len(set(args.learners)) != len(args.learners):
+        raise RunError(f"--learners must not repeat a learner, got {' '.join(args.learners)}")
     if args.eval_interval > args.budget:
         raise RunError(
             f"--eval-interval ({args.eval_interval}) must not exceed --budget ({args.budget})"
@@ -79,27 +111,48 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def references(eval_episodes: int) -> dict[str, float]:
-    from agents.evaluation import evaluation_seeds
-    from train.common import reference_summaries
+def references(episodes: int, workers: int) -> dict[str, float]:
+    """The non-learned rows on the final evaluation's episodes."""
+    import numpy as np
 
-    pure, expert = reference_summaries(evaluation_seeds(eval_episodes))
-    return {"pure model": pure.success_rate, "expert replay": expert.success_rate}
+    from agents.evaluation import evaluation_seeds
+    from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries
+    from train.study import BEST_CONSTANT
+
+    names = {
+        "pure model K_hat": "pure model",
+        "expert replay K_star": "expert replay",
+        "expert replay, another episode's K_star": "expert, another episode's K_star",
+        "expert replay, population-mean K_star": "expert, population-mean K_star",
+        "scripted force-triggered switch": "scripted force-triggered switch",
+    }
+    entries = [e for e in reference_entries() if e.name in names]
+    entries.append(constant_entry("best constant", np.array(BEST_CONSTANT)))
+    names["best constant"] = "best constant (stiffness map)"
+    summaries = evaluate_entries(entries, evaluation_seeds(episodes), workers)
+    return {names[s.policy]: s.success_rate for s in summaries}
 
 
 def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     out = output_folder(args.out)
     specs = [
-        RunSpec(mode, seed, args.budget, args.eval_interval, args.eval_episodes)
-        for mode in args.modes
-        for seed in range(args.seeds)
+        RunSpec(
+            learner,
+            seed,
+            args.budget,
+            args.eval_interval,
+            args.eval_episodes,
+            args.final_episodes,
+        )
+        for learner in args.learners
+        for seed in range(args.seeds_extra if learner in EXTRA else args.seeds)
     ]
     started = time.time()
 
     def report_progress(spec, record):
         print(
-            f"  {spec.key}: final success {record['success_rate'][-1]:.2f} "
+            f"  {spec.key}: final success {record['final']['success_rate']:.2f} "
             f"({record['wall_time_s']:.0f} s)",
             flush=True,
         )
@@ -114,8 +167,8 @@ def run(argv: list[str] | None) -> int:
 
     from train.statistics import analyse, markdown_report, write_figures
 
-    refs = references(args.eval_episodes)
-    report = analyse(records, refs, tuple(args.modes), args.reps)
+    refs = references(args.final_episodes, args.workers)
+    report = analyse(records, refs, tuple(args.learners), args.reps)
     settings = vars(args) | {"wall_time_s": time.time() - started}
     write_json_atomic(
         out / "study.json", {"settings": settings, "statistics": report, "runs": records}

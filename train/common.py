@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -332,6 +333,7 @@ def train_with_checkpoints(
 ) -> tuple[PPO, VecNormalize, int | None]:
     """Train (or continue) PPO; returns ``(model, venv, stopped_by)``: the signal (SIGINT for
     Ctrl-C, SIGTERM) that stopped training early, after a checkpoint was saved, or ``None``."""
+    torch.set_num_threads(1)  # PPO's 64-unit networks: more threads only contend with the envs
     env_kwargs = env_kwargs_of(args)
     out.mkdir(parents=True, exist_ok=True)
     if resume is None:

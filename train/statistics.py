@@ -2,9 +2,10 @@
 probability of improvement, sample-efficiency curves, steps to reach a success rate.
 
 Scores are success rates on the fixed evaluation episodes, one "task" (this env), one score per
-run. The non-learned references (pure model, expert replay) are deterministic on those episodes;
-for the probability of improvement over the pure model its score is repeated once per run, so
-``P(residual > pure)`` is the fraction of residual runs above it (ties count one half).
+run: the final evaluation (200 episodes by default) for the final scores, the learning curve's
+evaluations (50 episodes) for the sample-efficiency curves. Each pair in ``PAIRS`` answers one
+question; its probability of improvement ``P(a > b)`` is the chance that a random run of ``a``
+beats a random run of ``b`` (ties count one half).
 """
 
 from __future__ import annotations
@@ -20,6 +21,19 @@ from train.plotting import (
 )
 
 TARGET_SUCCESS = 0.8
+TARGETS = (0.5, 0.8)  # success rates whose first crossing the report gives
+
+PAIRS = (
+    ("residual", "scratch", "does the human prior help against learning from nothing?"),
+    ("residual", "residual-shuffled", "information: this episode's prior, or another's?"),
+    ("residual", "residual-mean", "information: this episode's prior, or the population's mean?"),
+    ("residual", "scratch-best-constant", "the prior, or an engineer's best constant as start?"),
+    ("residual", "prior", "residual, or full authority pulled towards the prior?"),
+    ("prior", "scratch", "does observing the prior help a full-authority learner?"),
+    ("residual", "diagonal", "the prior, or the gains most users would try first?"),
+    ("scratch-action-noise", "scratch", "exploration: 2.8x more noise in stiffness units"),
+    ("residual-beta2", "residual", "plateau: does a wider residual go further?"),
+)
 
 
 def _rliable():
@@ -34,15 +48,17 @@ def iqm(scores: np.ndarray) -> np.ndarray:
     return np.array([metrics.aggregate_iqm(scores)])
 
 
-def final_scores(records: dict[str, dict], mode: str) -> np.ndarray:
-    """(n_runs, 1) final success rates of one mode."""
-    values = [r["success_rate"][-1] for r in records.values() if r["spec"]["mode"] == mode]
+def final_scores(records: dict[str, dict], learner: str) -> np.ndarray:
+    """(n_runs, 1) success rates of one learner's runs at their final evaluation."""
+    values = [
+        r["final"]["success_rate"] for r in records.values() if r["spec"]["learner"] == learner
+    ]
     return np.array(values)[:, None]
 
 
-def curves(records: dict[str, dict], mode: str) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluation steps and the (n_runs, 1, n_steps) success-rate curves of one mode."""
-    runs = [r for r in records.values() if r["spec"]["mode"] == mode]
+def curves(records: dict[str, dict], learner: str) -> tuple[np.ndarray, np.ndarray]:
+    """Evaluation steps and the (n_runs, 1, n_steps) success-rate curves of one learner."""
+    runs = [r for r in records.values() if r["spec"]["learner"] == learner]
     steps = np.array(runs[0]["timesteps"])
     length = min(len(r["success_rate"]) for r in runs)
     scores = np.array([r["success_rate"][:length] for r in runs])[:, None, :]
@@ -58,38 +74,39 @@ def steps_to_target(steps: np.ndarray, curve: np.ndarray, target: float = TARGET
 def analyse(
     records: dict[str, dict],
     references: dict[str, float],
-    modes: tuple[str, ...],
+    learners: tuple[str, ...],
     reps: int,
     seed: int = 0,
 ) -> dict[str, Any]:
+    """Final-score IQMs with 95% stratified-bootstrap CIs, probabilities of improvement for the
+    pairs whose two learners ran, IQM learning curves with CIs, steps to the targets."""
     rly, metrics = _rliable()
     state = np.random.RandomState(seed)
-    scores = {mode: final_scores(records, mode) for mode in modes}
+    scores = {name: final_scores(records, name) for name in learners}
     point, interval = rly.get_interval_estimates(scores, iqm, reps=reps, random_state=state)
-    n_runs = {mode: len(scores[mode]) for mode in modes}
     report: dict[str, Any] = {
         "final_iqm": {},
         "probability_of_improvement": {},
         "steps_to_target": {},
         "curves": {},
         "references": references,
-        "n_runs": n_runs,
-        "target_success": TARGET_SUCCESS,
+        "n_runs": {name: len(scores[name]) for name in learners},
+        "targets": list(TARGETS),
     }
-    for mode in modes:
-        report["final_iqm"][mode] = {
-            "iqm": float(point[mode][0]),
-            "ci": interval[mode][:, 0].tolist(),
-            "mean": float(scores[mode].mean()),
+    for name in learners:
+        report["final_iqm"][name] = {
+            "iqm": float(point[name][0]),
+            "ci": interval[name][:, 0].tolist(),
+            "mean": float(scores[name].mean()),
         }
-    pairs = {}
-    if "residual" in modes and "scratch" in modes:
-        pairs["residual > scratch"] = (scores["residual"], scores["scratch"])
-    if "residual" in modes and "prior" in modes:
-        pairs["residual > prior"] = (scores["residual"], scores["prior"])
-    if "residual" in modes and "pure model" in references:
+    pairs = {
+        f"{a} > {b}": (scores[a], scores[b]) for a, b, _ in PAIRS if a in scores and b in scores
+    }
+    if "residual" in scores and "pure model" in references:
         pure = np.full_like(scores["residual"], references["pure model"])
         pairs["residual > pure model"] = (scores["residual"], pure)
+    questions = {f"{a} > {b}": question for a, b, question in PAIRS}
+    questions["residual > pure model"] = "does fine-tuning improve on the model as it is?"
     if pairs:
         poi, poi_ci = rly.get_interval_estimates(
             pairs, metrics.probability_of_improvement, reps=reps, random_state=state
@@ -98,30 +115,33 @@ def analyse(
             report["probability_of_improvement"][name] = {
                 "p": float(np.squeeze(poi[name])),
                 "ci": np.squeeze(poi_ci[name]).tolist(),
+                "question": questions[name],
             }
 
     def iqm_per_step(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x[..., j]) for j in range(x.shape[-1])])
 
-    for mode in modes:
-        steps, curve = curves(records, mode)
+    for name in learners:
+        steps, curve = curves(records, name)
         p, ci = rly.get_interval_estimates(
-            {mode: curve}, iqm_per_step, reps=max(reps // 10, 200), random_state=state
+            {name: curve}, iqm_per_step, reps=max(reps // 10, 200), random_state=state
         )
-        per_run = [steps_to_target(steps, run[0]) for run in curve]
-        report["curves"][mode] = {
+        report["curves"][name] = {
             "steps": steps.tolist(),
-            "iqm": p[mode].tolist(),
-            "ci_low": ci[mode][0].tolist(),
-            "ci_high": ci[mode][1].tolist(),
+            "iqm": p[name].tolist(),
+            "ci_low": ci[name][0].tolist(),
+            "ci_high": ci[name][1].tolist(),
         }
-        reached = [s for s in per_run if s is not None]
-        report["steps_to_target"][mode] = {
-            "iqm_curve": steps_to_target(steps, p[mode]),
-            "runs_reaching": len(reached),
-            "median_over_runs_reaching": float(np.median(reached)) if reached else None,
-            "per_run": per_run,
-        }
+        report["steps_to_target"][name] = {}
+        for target in TARGETS:
+            per_run = [steps_to_target(steps, run[0], target) for run in curve]
+            reached = [s for s in per_run if s is not None]
+            report["steps_to_target"][name][str(target)] = {
+                "iqm_curve": steps_to_target(steps, p[name], target),
+                "runs_reaching": len(reached),
+                "median_over_runs_reaching": float(np.median(reached)) if reached else None,
+                "per_run": per_run,
+            }
     return report
 
 
@@ -129,34 +149,40 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
     lines = [
         "# Benchmark: human prior vs from-scratch impedance learning",
         "",
-        f"Budget {settings['budget']:,} env steps per run, evaluation every "
+        f"Budget {settings['budget']:,} env steps per run; learning curve every "
         f"{settings['eval_interval']:,} steps on {settings['eval_episodes']} fixed evaluation "
-        f"episodes; runs per mode: "
+        f"episodes, final evaluation on {settings['final_episodes']}; runs: "
         + ", ".join(f"{m} {n}" for m, n in report["n_runs"].items())
         + f"; bootstrap repetitions {settings['reps']:,}.",
         "",
-        "| mode | IQM final success (95% CI) | mean | env steps to 80% (IQM curve) | "
-        "runs reaching 80% | median steps to 80% (those runs) |",
+        "| learner | IQM final success (95% CI) | mean | steps to 50% (IQM curve) | "
+        "steps to 80% (IQM curve) | runs reaching 80% |",
         "|---|---|---|---|---|---|",
     ]
-    for mode, value in report["final_iqm"].items():
-        target = report["steps_to_target"][mode]
-        iqm_steps = target["iqm_curve"]
-        median = target["median_over_runs_reaching"]
+
+    def steps(value) -> str:
+        return "not reached" if value is None else f"{value:,}"
+
+    for name, value in report["final_iqm"].items():
+        half, high = (report["steps_to_target"][name][str(t)] for t in (0.5, 0.8))
         lines.append(
-            f"| {mode} | {100 * value['iqm']:.1f}% ({100 * value['ci'][0]:.1f}-"
+            f"| {name} | {100 * value['iqm']:.1f}% ({100 * value['ci'][0]:.1f}-"
             f"{100 * value['ci'][1]:.1f}) | {100 * value['mean']:.1f}% | "
-            f"{'not reached' if iqm_steps is None else f'{iqm_steps:,}'} | "
-            f"{target['runs_reaching']}/{report['n_runs'][mode]} | "
-            f"{'-' if median is None else f'{median:,.0f}'} |"
+            f"{steps(half['iqm_curve'])} | {steps(high['iqm_curve'])} | "
+            f"{high['runs_reaching']}/{report['n_runs'][name]} |"
         )
     for name, value in report["references"].items():
-        lines.append(
-            f"| {name} (not learned) | {100 * value:.1f}% | {100 * value:.1f}% | - | - | - |"
-        )
-    lines += ["", "| probability of improvement | P (95% CI) |", "|---|---|"]
+        lines.append(f"| {name} (not learned) | {100 * value:.1f}% | - | - | - | - |")
+    lines += [
+        "",
+        "| probability of improvement | P (95% CI) | question |",
+        "|---|---|---|",
+    ]
     for name, value in report["probability_of_improvement"].items():
-        lines.append(f"| {name} | {value['p']:.2f} ({value['ci'][0]:.2f}-{value['ci'][1]:.2f}) |")
+        lines.append(
+            f"| {name} | {value['p']:.2f} ({value['ci'][0]:.2f}-{value['ci'][1]:.2f}) | "
+            f"{value['question']} |"
+        )
     lines += [
         "",
         "Figures: `final_iqm.png`, `sample_efficiency.png`, `probability_of_improvement.png`.",

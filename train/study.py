@@ -1,9 +1,12 @@
-"""The benchmark's runs: one PPO training per (mode, seed), evaluated at regular intervals on the
-fixed evaluation episodes, executed in a local process pool or as Ray tasks.
+"""The benchmark's runs: one PPO training per (learner, seed), evaluated at regular intervals on the
+fixed evaluation episodes (the learning curve) and once at the end on more of them, executed in a
+local process pool or as Ray tasks. A learner (``LEARNERS``) is an action mode with env and PPO
+options: the four modes, and the controls that separate what the prior informs from where it
+starts a learner.
 
 Results folder semantics (the same for both executors): a run's curve is written atomically to
-``runs/<mode>-s<seed>/curve.json`` when, and only when, the run finished. A re-run skips runs whose
-curve matches the requested budget and evaluation settings, and redoes runs that died half way
+``runs/<learner>-s<seed>/curve.json`` when, and only when, the run finished. A re-run skips runs
+whose curve matches the requested budget and evaluation settings, and redoes runs that died half way
 (their folder has no curve; it is wiped first), so no result is lost or counted twice.
 
 Stopping (Ctrl-C or SIGTERM to the parent; SIGTERM to a worker too): every running training stops
@@ -26,21 +29,95 @@ from typing import Any
 
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 
-LEARNED_MODES = ("residual", "prior", "scratch")
+# The best constant of the stiffness map (N/m): CMA-ES's best on its training episodes ("best
+# constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2`, 69% on the 200
+# evaluation episodes; README). The start of "scratch from the best constant": a well-tuned
+# engineer's starting point.
+BEST_CONSTANT = (
+    (2120.8, -56.3, -215.2),
+    (-56.3, 2181.8, 273.7),
+    (-215.2, 273.7, 3590.7),
+)
+
+
+@dataclass(frozen=True)
+class Learner:
+    """A PPO set-up of the study: an action mode, env options and PPO options, and the question
+    it answers."""
+
+    name: str
+    mode: str
+    env: tuple = ()  # (key, value) pairs for the env
+    ppo: tuple = ()  # (key, value) pairs for agents.ppo.ppo_settings
+    role: str = ""
+
+    def env_kwargs(self) -> dict[str, Any]:
+        kwargs = {"mode": self.mode} | dict(self.env)
+        if "origin_stiffness" in kwargs:
+            kwargs["origin_stiffness"] = [list(row) for row in kwargs["origin_stiffness"]]
+        return kwargs
+
+
+LEARNERS = {
+    learner.name: learner
+    for learner in (
+        Learner("residual", "residual", role="fine-tunes the human prior K_hat(t)"),
+        Learner("prior", "prior", role="full authority, observes and is pulled towards K_hat"),
+        Learner("scratch", "scratch", role="full authority, no prior"),
+        Learner("diagonal", "diagonal", role="task-frame diagonal gains (robosuite variable_kp)"),
+        Learner(
+            "scratch-best-constant",
+            "scratch",
+            env=(("origin_stiffness", BEST_CONSTANT),),
+            role="control: scratch started at the best constant (an engineer's start)",
+        ),
+        Learner(
+            "residual-shuffled",
+            "residual",
+            env=(("stiffness_source", "shuffled"),),
+            role="control: residual on another episode's prior (same quality, no information)",
+        ),
+        Learner(
+            "residual-mean",
+            "residual",
+            env=(("stiffness_source", "mean"),),
+            role="control: residual on the population-mean prior",
+        ),
+        Learner(
+            "scratch-action-noise",
+            "scratch",
+            ppo=(("noise_units", "action"),),
+            role="exploration: scratch with the same noise per action unit as the residual "
+            "(2.8x more in stiffness units)",
+        ),
+        Learner(
+            "residual-beta2",
+            "residual",
+            env=(("beta", 2.0),),
+            role="plateau: the residual with eigenvalue factors up to e^2",
+        ),
+    )
+}
+LEARNED_MODES = ("residual", "prior", "scratch", "diagonal")
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    mode: str
+    learner: str
     seed: int
     budget: int  # env steps
-    eval_interval: int  # env steps between evaluations
-    eval_episodes: int
+    eval_interval: int  # env steps between the learning curve's evaluations
+    eval_episodes: int  # episodes of each learning-curve evaluation
+    final_episodes: int = 200  # episodes of the final evaluation
     n_envs: int = 4
+
+    def __post_init__(self) -> None:
+        if self.learner not in LEARNERS:
+            raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {self.learner!r}")
 
     @property
     def key(self) -> str:
-        return f"{self.mode}-s{self.seed}"
+        return f"{self.learner}-s{self.seed}"
 
     def settings(self) -> dict[str, Any]:
         return asdict(self)
@@ -117,9 +194,10 @@ def train_and_evaluate(
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     started = time.time()
-    env_kwargs = {"mode": spec.mode}
+    learner = LEARNERS[spec.learner]
+    env_kwargs = learner.env_kwargs()
     venv = make_training_env(env_kwargs, spec.n_envs, spec.seed)
-    model = make_ppo(venv, spec.seed)
+    model = make_ppo(venv, spec.seed, **dict(learner.ppo))
     evaluation = FixedEpisodeEvaluation(
         spec.eval_interval, env_kwargs, spec.eval_episodes, folder / "progress.json"
     )
@@ -133,6 +211,7 @@ def train_and_evaluate(
     venv.close()
     if not finished:
         return None
+    final = final_evaluation(model, env_kwargs, spec.final_episodes)
     record = {
         "spec": spec.settings(),
         "eval_seeds": [evaluation.seeds[0], evaluation.seeds[-1]],
@@ -140,11 +219,28 @@ def train_and_evaluate(
         "success_rate": [entry["success_rate"] for entry in evaluation.history],
         "stiffness_error": [entry["stiffness_error"] for entry in evaluation.history],
         "peak_force": [entry["peak_force"] for entry in evaluation.history],
+        "final": final,
         "wall_time_s": time.time() - started,
         "pid": os.getpid(),
     }
     write_curve(out, spec, record)
     return record
+
+
+def final_evaluation(model: Any, env_kwargs: dict[str, Any], episodes: int) -> dict[str, Any]:
+    """The trained policy on ``episodes`` fixed evaluation episodes (the same for every run)."""
+    from agents.evaluation import evaluate, evaluation_seeds
+    from agents.policies import LearnedPolicy
+
+    normalizer = model.get_vec_normalize_env()
+    normalizer.training = False
+    summary, _ = evaluate(
+        lambda env: LearnedPolicy(model, normalizer),
+        env_kwargs,
+        evaluation_seeds(episodes),
+        "final",
+    )
+    return asdict(summary)
 
 
 def write_curve(out: Path, spec: RunSpec, record: dict[str, Any]) -> None:

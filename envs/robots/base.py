@@ -32,7 +32,9 @@ class Robot:
     def _id(self, kind: mujoco.mjtObj, name: str) -> int:
         index = mujoco.mj_name2id(self.model, kind, name)
         if index < 0:
-            raise ValueError(f"robot {self.name!r}: the model has no {kind.name[6:].lower()} {name!r}")
+            raise ValueError(
+                f"robot {self.name!r}: the model has no {kind.name[6:].lower()} {name!r}"
+            )
         return index
 
     def wrench(self) -> np.ndarray:
@@ -46,7 +48,9 @@ class Robot:
         """Rotation vector of the tool from its nominal (upright) orientation, rad."""
         raise NotImplementedError
 
-    def place(self, tip_position: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    def place(
+        self, tip_position: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(qpos, qvel)`` at rest with the tool tip at ``tip_position`` (task frame)."""
         raise NotImplementedError
 

@@ -98,7 +98,6 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.clearance must lie in (0, 10 mm), got {self.clearance}")
 
 
-
 @dataclass(frozen=True)
 class Schedule:
     """A prior stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m), in the
