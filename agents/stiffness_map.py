@@ -82,20 +82,27 @@ def policy_factory(entry: MapEntry):
     return lambda env: ConstantStiffnessPolicy(env, stiffness)
 
 
-def evaluate_entry(entry: MapEntry, seeds: list[int]) -> EvaluationSummary:
-    env_kwargs = {"mode": entry.mode, "stiffness_source": entry.source}
+def evaluate_entry(
+    entry: MapEntry, seeds: list[int], env_overrides: dict | None = None
+) -> EvaluationSummary:
+    env_kwargs = {"mode": entry.mode, "stiffness_source": entry.source} | (env_overrides or {})
     summary, _ = evaluate(policy_factory(entry), env_kwargs, seeds, entry.name)
     return summary
 
 
 def evaluate_entries(
-    entries: list[MapEntry], seeds: list[int], workers: int = 1
+    entries: list[MapEntry],
+    seeds: list[int],
+    workers: int = 1,
+    env_overrides: dict | None = None,
 ) -> list[EvaluationSummary]:
-    """Every entry on the same episodes, in a process pool when ``workers > 1``."""
+    """Every entry on the same episodes (``env_overrides``: env options for all, such as another
+    ``task`` or ``physics_timestep``), in a process pool when ``workers > 1``."""
+    n = len(entries)
     if workers <= 1:
-        return [evaluate_entry(entry, seeds) for entry in entries]
+        return [evaluate_entry(entry, seeds, env_overrides) for entry in entries]
     with ProcessPoolExecutor(workers) as pool:
-        return list(pool.map(evaluate_entry, entries, [seeds] * len(entries)))
+        return list(pool.map(evaluate_entry, entries, [seeds] * n, [env_overrides] * n))
 
 
 def stiffness_from_parameters(x: np.ndarray) -> np.ndarray:

@@ -62,3 +62,25 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+def check_config_ranges(config: object, skip: tuple[str, ...] = (), signed: tuple[str, ...] = ()):
+    """The checks a frozen config dataclass of constants and ``(low, high)`` ranges needs: JSON
+    lists become tuples (so that configs hash), every value is finite, ranges are ordered, and
+    values are non-negative except the fields in ``signed``; ``skip`` fields are the caller's."""
+    from dataclasses import fields
+
+    cls = type(config).__name__
+    for item in fields(config):
+        value = getattr(config, item.name)
+        if isinstance(value, list):
+            value = tuple(value)
+            object.__setattr__(config, item.name, value)
+        if item.name in skip:
+            continue
+        values = np.atleast_1d(np.asarray(value, dtype=float))
+        if not np.all(np.isfinite(values)) or (item.name not in signed and np.any(values < 0)):
+            sign = "" if item.name in signed else " and >= 0"
+            raise ValueError(f"{cls}.{item.name} must be finite{sign}, got {value}")
+        if values.size == 2 and not values[0] <= values[1]:
+            raise ValueError(f"{cls}.{item.name} must be a (low, high) range, got {value}")

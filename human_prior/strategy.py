@@ -46,10 +46,11 @@ the paper's section 4 (``tests/test_strategy.py``; README).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
+from human_prior._validation import check_config_ranges
 from human_prior.demonstration import DEFAULT_GRIP_OFFSET, Demonstration
 from human_prior.kinematics import elbow_position
 from human_prior.model import SUBJECTS, ArmModelParams, compose_spd
@@ -113,23 +114,13 @@ class StrategyConfig:
     subjects: tuple[str, ...] = ("A", "B", "C", "D")
 
     def __post_init__(self) -> None:
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if isinstance(value, list):  # from JSON: ranges as tuples, so configs hash
-                value = tuple(value)
-                object.__setattr__(self, item.name, value)
-            if item.name == "subjects":
-                unknown = [s for s in value if s not in SUBJECTS]
-                if not value or unknown:
-                    raise ValueError(f"subjects must be names from {sorted(SUBJECTS)}, got {value}")
-                continue
-            values = np.atleast_1d(np.asarray(value, dtype=float))
-            if not np.all(np.isfinite(values)):
-                raise ValueError(f"StrategyConfig.{item.name} must be finite, got {value}")
-            if values.size == 2 and values[0] > values[1]:
-                raise ValueError(
-                    f"StrategyConfig.{item.name} must be a (low, high) range, got {value}"
-                )
+        subjects = tuple(self.subjects)
+        object.__setattr__(self, "subjects", subjects)
+        unknown = [s for s in subjects if s not in SUBJECTS]
+        if not subjects or unknown:
+            raise ValueError(f"subjects must be names from {sorted(SUBJECTS)}, got {subjects}")
+        signed = ("trunk_yaw", "swivel", "deviation_log_scale_mean")
+        check_config_ranges(self, skip=("subjects",), signed=signed)
         if self.rate <= 0 or self.duration <= 0:
             raise ValueError("StrategyConfig.rate and duration must be positive")
 
@@ -334,3 +325,30 @@ def demonstrate(
         relax_time=relax,
         push_time=push,
     )
+
+
+PRIOR_FEATURES = ("load", "activation", "log_major", "subject", "touch", "drop")
+
+
+def prior_features(demonstrations: list[StrategyDemonstration]) -> dict[str, np.ndarray]:
+    """What a learner can read from ``K_hat`` (and the EMG behind it) about each demonstration's
+    hidden episode, next to the episode's truth: the cable's pull (``load``, N) and the upper-arm
+    co-contraction and K_hat's major eigenvalue (log N/m) 0.1 s before the peg meets the part; the
+    time it meets the part (``touch``, s) and the time of K_hat's steepest drop (``drop``, s);
+    the subject's index."""
+    rows = []
+    for d in demonstrations:
+        eigenvalues, _ = d.prior_eig()
+        time = d.demonstration.time
+        k = np.searchsorted(time, d.touch_time - 0.1)
+        rows.append(
+            (
+                np.linalg.norm(d.conditions.tether_force),
+                d.demonstration.activation[k],
+                np.log(eigenvalues[k, 0]),
+                "ABCD".find(d.operator.subject),
+                d.touch_time,
+                time[int(np.argmin(np.diff(eigenvalues[:, 0])))],
+            )
+        )
+    return dict(zip(PRIOR_FEATURES, np.array(rows, dtype=float).T, strict=True))

@@ -14,6 +14,7 @@ from human_prior.strategy import (
     StrategyConfig,
     TaskConditions,
     demonstrate,
+    prior_features,
     sample_operator,
 )
 
@@ -111,28 +112,6 @@ def test_the_push_leans_away_from_the_operator(population):
         pushed = path[np.searchsorted(d.demonstration.time, d.push_time), 2] - path[-1, 2]
         tremor = 2 * StrategyConfig().tremor
         assert drift @ away == pytest.approx(np.tan(d.operator.push_lean) * pushed, abs=tremor)
-
-
-def prior_features(population) -> dict[str, np.ndarray]:
-    """What a learner can read from K_hat (and the EMG behind it) about the hidden episode."""
-    rows = []
-    for d in population:
-        eigenvalues, _ = d.prior_eig()
-        time = d.demonstration.time
-        k = np.searchsorted(time, d.touch_time - 0.1)
-        steepest_fall = int(np.argmin(np.diff(eigenvalues[:, 0])))
-        rows.append(
-            (
-                np.linalg.norm(d.conditions.tether_force),
-                d.demonstration.activation[k],
-                np.log(eigenvalues[k, 0]),
-                "ABCD".index(d.operator.subject),
-                d.touch_time,
-                time[steepest_fall],
-            )
-        )
-    names = ("load", "activation", "log_major", "subject", "touch", "drop")
-    return dict(zip(names, np.array(rows).T, strict=True))
 
 
 def test_prior_features_carry_the_episode(population):

@@ -24,13 +24,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import mujoco
 import numpy as np
 
 from envs import physics_loop
+from human_prior._validation import check_config_ranges
 from human_prior.metrics import spd_log
 from human_prior.model import compose_spd
 from human_prior.strategy import (
@@ -68,22 +69,9 @@ class TaskConfig:
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
 
     def __post_init__(self) -> None:
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if isinstance(value, list):  # from JSON: ranges as tuples, so configs hash
-                value = tuple(value)
-                object.__setattr__(self, item.name, value)
-            if item.name == "strategy":
-                if not isinstance(value, StrategyConfig):
-                    raise ValueError(f"TaskConfig.strategy must be a StrategyConfig, got {value!r}")
-                continue
-            values = np.atleast_1d(np.asarray(value, dtype=float))
-            if item.name != "part_height" and (
-                not np.all(np.isfinite(values)) or np.any(values < 0)
-            ):
-                raise ValueError(f"TaskConfig.{item.name} must be finite and >= 0, got {value}")
-            if values.size == 2 and not values[0] <= values[1]:
-                raise ValueError(f"TaskConfig.{item.name} must be a (low, high) range, got {value}")
+        if not isinstance(self.strategy, StrategyConfig):
+            raise ValueError(f"TaskConfig.strategy must be a StrategyConfig, got {self.strategy!r}")
+        check_config_ranges(self, skip=("strategy",), signed=("part_height",))
         for name in ("success_depth", "force_limit", "lateral_force_limit", "episode_seconds"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"TaskConfig.{name} must be > 0, got {getattr(self, name)}")

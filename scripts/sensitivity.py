@@ -1,0 +1,71 @@
+"""Sensitivity of the task's calibration without training: the non-learned rows (pure model,
+expert replay, another episode's and the population-mean expert schedule, the best constant of
+the stiffness map, the scripted switch) at other human-to-robot stiffness gains and with the
+physics timestep halved, on the same evaluation episodes.
+
+    python scripts/sensitivity.py --episodes 200 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from agents.evaluation import evaluation_seeds  # noqa: E402
+from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
+from train.study import BEST_CONSTANT  # noqa: E402
+
+ROWS = (
+    "pure model K_hat",
+    "expert replay K_star",
+    "expert replay, another episode's K_star",
+    "expert replay, population-mean K_star",
+    "scripted force-triggered switch",
+    "best constant",
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.workers < 1:
+        print("error: --episodes and --workers must be positive", file=sys.stderr)
+        return 2
+    entries = [e for e in reference_entries() if e.name in ROWS]
+    entries.append(constant_entry("best constant", np.array(BEST_CONSTANT)))
+    seeds = evaluation_seeds(args.episodes)
+    default = TaskConfig()
+    settings = {
+        f"gain {default.stiffness_gain} (default)": {},
+        "gain 1.5": {"task": replace_config(default, stiffness_gain=1.5)},
+        "gain 2.5": {"task": replace_config(default, stiffness_gain=2.5)},
+        "gain 4": {"task": replace_config(default, stiffness_gain=4.0)},
+        "physics timestep 1 ms": {"physics_timestep": 0.001},
+    }
+    table = {}
+    for name, overrides in settings.items():
+        for summary in evaluate_entries(entries, seeds, args.workers, overrides):
+            table.setdefault(summary.policy, {})[name] = summary
+    print(f"success on {args.episodes} evaluation episodes (95% Wilson CI)\n")
+    print("| policy | " + " | ".join(settings) + " |")
+    print("|---|" + "---|" * len(settings))
+    for policy, row in table.items():
+        cells = [
+            f"{100 * s.success_rate:.0f}% "
+            f"({100 * s.success_ci_low:.0f}-{100 * s.success_ci_high:.0f})"
+            for s in row.values()
+        ]
+        print(f"| {policy} | " + " | ".join(cells) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
