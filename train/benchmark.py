@@ -42,7 +42,13 @@ from train.study import LEARNERS, RunSpec, execute  # noqa: E402
 
 MAIN = ("residual", "prior", "scratch", "diagonal")
 CONTROLS = ("scratch-best-constant", "residual-shuffled")
-EXTRA = ("residual-mean", "scratch-action-noise", "residual-beta2")
+EXTRA = (
+    "residual-mean",
+    "scratch-action-noise",
+    "residual-beta2",
+    "residual-noise2",
+    "residual-no-rotation",
+)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

@@ -32,7 +32,9 @@ PAIRS = (
     ("prior", "scratch", "does observing the prior help a full-authority learner?"),
     ("residual", "diagonal", "the prior, or the gains most users would try first?"),
     ("scratch-action-noise", "scratch", "exploration: 2.8x more noise in stiffness units"),
-    ("residual-beta2", "residual", "plateau: does a wider residual go further?"),
+    ("residual-beta2", "residual", "plateau (bounds): does a wider residual go further?"),
+    ("residual-noise2", "residual", "plateau (exploration): does more initial noise help?"),
+    ("residual-no-rotation", "residual", "plateau (axes): does turning the axes help or hurt?"),
 )
 
 

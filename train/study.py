@@ -94,7 +94,19 @@ LEARNERS = {
             "residual-beta2",
             "residual",
             env=(("beta", 2.0),),
-            role="plateau: the residual with eigenvalue factors up to e^2",
+            role="plateau (bounds): the residual with eigenvalue factors up to e^2",
+        ),
+        Learner(
+            "residual-noise2",
+            "residual",
+            ppo=(("noise_log_stiffness", 0.6), ("noise_rotation", 0.36)),
+            role="plateau (exploration): the residual with twice the initial noise",
+        ),
+        Learner(
+            "residual-no-rotation",
+            "residual",
+            env=(("residual_rotation", False),),
+            role="plateau (time-varying axes): eigenvalue factors only, on the prior's axes",
         ),
     )
 }
