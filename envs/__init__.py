@@ -20,6 +20,7 @@ ENV_IDS = {
     "PegInHolePrior-v1": {"mode": "prior"},
     "PegInHoleScratch-v1": {"mode": "scratch"},
     "PegInHoleDiagonal-v1": {"mode": "diagonal"},
+    "PegInHoleArm-v1": {"robot": "arm"},
 }
 DEFAULT_ID = "PegInHole-v1"
 

@@ -303,11 +303,13 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
         self._step = 0
-        # The step-0 impedance is in place before the state is set, so the sensor tare below
-        # depends on this episode only; the cable pulls from the first step on (after the tare).
-        self._apply(np.zeros(self.action_space.shape), 0)
+        # The state first (an arm's damping needs its inertia there), then the step-0 impedance,
+        # then the sensors: the tare depends on this episode only; the cable pulls from the first
+        # step on (after the tare).
         self.data.xfrc_applied[self.robot.tool_id, :] = 0.0
         self.set_state(qpos, qvel)
+        self._apply(np.zeros(self.action_space.shape), 0)
+        mujoco.mj_forward(self.model, self.data)
         self._wrench_bias = self.robot.wrench().copy()
         self.data.xfrc_applied[self.robot.tool_id, :3] = episode.tether_force
         self._depth = self.task.depth(self.robot.tip)
@@ -331,6 +333,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         action = action.clip(-1.0, 1.0)
         eigenvalues, axes = self._apply(action, self._k())
         self._step += 1
+        self.robot.before_physics()
         physics = self.task.advance(self.frame_skip, self.robot.tip)
         unstable = self._unstable()
         if unstable:
@@ -353,6 +356,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         info["contact_force"] = physics.peak_force
         info["lateral_force"] = physics.peak_lateral
         info["depth"] = depth
+        info["torque_saturated"] = self.robot.torque_saturated()
         return obs, reward, terminated, truncated, info
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):

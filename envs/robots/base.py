@@ -63,5 +63,9 @@ class Robot:
         raise NotImplementedError
 
     def torque_saturated(self) -> bool:
-        """Whether an actuator torque was clamped at the last physics step."""
+        """Whether a joint's actuator torque is at its limit (MuJoCo clamped it)."""
         return False
+
+    def before_physics(self) -> None:
+        """Called once per control step, after the impedance is set, before the physics steps
+        (the arm's null-space posture torque)."""

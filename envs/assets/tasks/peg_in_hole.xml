@@ -22,10 +22,10 @@
          10 N, whatever the friction coefficient), which would turn the side-load limit into a
          speed limit; without friction the side load is what pushes the peg sideways. -->
     <default class="wall">
-      <geom type="box" material="fixture" priority="1" condim="1"/>
+      <geom type="box" material="fixture" priority="1" condim="1" conaffinity="3"/>
     </default>
     <default class="edge">
-      <geom type="capsule" material="fixture" priority="1" condim="1"/>
+      <geom type="capsule" material="fixture" priority="1" condim="1" conaffinity="3"/>
     </default>
   </default>
 
