@@ -111,10 +111,10 @@ def stiffness_from_parameters(x: np.ndarray) -> np.ndarray:
     return (axes * np.exp(np.clip(x[:3], *LOG_RANGE))) @ axes.T
 
 
-def _success_of_parameters(args: tuple[np.ndarray, list[int]]) -> float:
-    x, seeds = args
-    summary = evaluate_entry(constant_entry("candidate", stiffness_from_parameters(x)), seeds)
-    return summary.success_rate
+def _success_of_parameters(args: tuple[np.ndarray, list[int], dict | None]) -> float:
+    x, seeds, env_overrides = args
+    candidate = constant_entry("candidate", stiffness_from_parameters(x))
+    return evaluate_entry(candidate, seeds, env_overrides).success_rate
 
 
 @dataclass
@@ -139,9 +139,11 @@ def search_constant(
     workers: int = 1,
     seed: int = 0,
     popsize: int = 12,
+    env_overrides: dict | None = None,
 ) -> SearchResult:
     """CMA-ES (``cma``) over constant SPD stiffnesses: maximise the success rate on
-    ``train_episodes`` training episodes (``TRAIN_SEED_OFFSET + i``), ``candidates`` evaluations.
+    ``train_episodes`` training episodes (``TRAIN_SEED_OFFSET + i``), ``candidates`` evaluations
+    (``env_overrides``: env options, such as another robot).
     Starts at isotropic 2000 N/m with a step of 0.7 log-units and 0.5 rad."""
     import cma
 
@@ -161,7 +163,7 @@ def search_constant(
     try:
         while len(history) < candidates:
             xs = strategy.ask()
-            jobs = [(np.asarray(x), seeds) for x in xs]
+            jobs = [(np.asarray(x), seeds, env_overrides) for x in xs]
             scores = list(
                 pool.map(_success_of_parameters, jobs)
                 if pool

@@ -1,19 +1,20 @@
 """Environment steps per second against the raw MuJoCo rate of the same model, the same episodes
 and the same number of physics steps, measured side by side in one run, resets included.
 
-The env runs a policy (``--policy``: expert replay in ``scratch`` mode, or random residual
-actions) over fixed episodes, recording every control step's actuator settings (gear, gain, bias,
-ctrl), the applied cable force and each episode's model changes and initial state. The raw run
-replays exactly that: per episode ``mj_resetData``, the episode's model changes and initial state,
-then per control step the recorded actuator settings and ``mj_step(model, data, nstep)`` as many
-times as the env stepped. It does what any simulation of these episodes must do and nothing more:
-no episode sampling, no observation, reward or per-physics-step checks. Env and raw episodes are
-interleaved one by one (so that both see the same machine), ``--repeats`` passes over the
-episodes; the median of the passes' ratios is reported.
+The env runs a policy (``--policy``: expert replay in ``scratch`` mode, or random residual actions)
+over fixed episodes, recording every control step's actuator settings (gear, gain, bias, ctrl) and
+applied joint torques (the arm's null-space term), the applied cable force and each episode's model
+changes and initial state. The raw run replays exactly that: per episode ``mj_resetData``, the
+episode's model changes and initial state, then per control step the recorded actuator settings and
+``mj_step(model, data, nstep)`` as many times as the env stepped. It does what any simulation of
+these episodes must do and nothing more: no episode sampling, no observation, reward or per-
+physics-step checks. Env and raw episodes are interleaved one by one (so that both see the same
+machine), ``--repeats`` passes over the episodes; the median of the passes' ratios is reported.
 
     python benchmarks/env_speed.py                 # the pure model
     python benchmarks/env_speed.py --policy random # or expert
     python benchmarks/env_speed.py --vector 2      # also gym.make_vec async over 2 processes
+    python benchmarks/env_speed.py --robot arm     # the 7-DoF arm
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402
 from envs import physics_loop  # noqa: E402
+from envs.robots import ROBOTS  # noqa: E402
 
 SEED0 = 2_000_000
 
@@ -77,6 +79,7 @@ def env_episode(env: gym.Env, policy, seed: int, rng: np.random.Generator, recor
                     model.actuator_gainprm.copy(),
                     model.actuator_biasprm.copy(),
                     data.ctrl.copy(),
+                    data.qfrc_applied.copy(),  # the arm's null-space posture torque
                 )
             )
         else:
@@ -97,11 +100,12 @@ def raw_episode(model: mujoco.MjModel, data: mujoco.MjData, episode: dict, nstep
     data.qvel[:] = episode["qvel"]
     data.xfrc_applied[:] = episode["xfrc"]
     mujoco.mj_forward(model, data)
-    for gear, gain, bias, ctrl in episode["steps"]:
+    for gear, gain, bias, ctrl, applied in episode["steps"]:
         model.actuator_gear[:] = gear
         model.actuator_gainprm[:] = gain
         model.actuator_biasprm[:] = bias
         data.ctrl[:] = ctrl
+        data.qfrc_applied[:] = applied
         mujoco.mj_step(model, data, nstep=nstep)
     return time.perf_counter() - start
 
@@ -123,8 +127,10 @@ def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[flo
     return steps / env_time, raw_steps / raw_time
 
 
-def vector_rate(n_envs: int, steps: int) -> float:
-    vec = gym.make_vec("envs:PegInHole-v1", num_envs=n_envs, vectorization_mode="async")
+def vector_rate(n_envs: int, steps: int, robot: str) -> float:
+    vec = gym.make_vec(
+        "envs:PegInHole-v1", num_envs=n_envs, vectorization_mode="async", robot=robot
+    )
     vec.reset(seed=SEED0)
     actions = np.zeros((n_envs, *vec.single_action_space.shape), dtype=np.float32)
     start = time.perf_counter()
@@ -146,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         help="pure model (a = 0, residual mode), random residual actions, or expert replay "
         "(scratch mode; its eigen-decomposition per step runs between the timed calls)",
     )
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default="floating_peg")
     parser.add_argument("--episodes", type=int, default=100, help="episodes per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="alternating env/raw pairs")
     parser.add_argument("--vector", type=int, default=0, help="also time make_vec async")
@@ -154,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --episodes and --repeats must be positive, --vector >= 0", file=sys.stderr)
         return 2
     mode = "scratch" if args.policy == "expert" else "residual"
-    env = gym.make(envs.DEFAULT_ID, mode=mode)
+    env = gym.make(envs.DEFAULT_ID, mode=mode, robot=args.robot)
     policy = make_policy(args.policy, env)
     unwrapped = env.unwrapped
     rng = np.random.default_rng(0)
@@ -165,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     pairs = [measure(env, policy, recording, SEED0) for _ in range(args.repeats)]
     ratios = [e / r for e, r in pairs]
     print(
-        f"policy {args.policy} ({mode} mode), {args.episodes} episodes x {args.repeats} pairs, "
+        f"robot {args.robot}, policy {args.policy} ({mode} mode), "
+        f"{args.episodes} episodes x {args.repeats} pairs, "
         f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
         f"{physics_loop.COMPILED}"
     )
@@ -179,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.vector:
         print(
             f"| env, gym.make_vec async, {args.vector} processes | "
-            f"{vector_rate(args.vector, 20_000):,.0f} |"
+            f"{vector_rate(args.vector, 20_000, args.robot):,.0f} |"
         )
     print(
         f"\nratio env / raw: {statistics.median(ratios):.2f} "

@@ -33,6 +33,7 @@ class CartesianImpedance:
         damping_ratio: float = 1.0,
         actuators: tuple[str, str, str] = ("k1", "k2", "k3"),
         constant_mass: float | None = None,
+        compensates_inertia: bool = False,
     ):
         if not (np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"damping_ratio must be positive, got {damping_ratio}")
@@ -46,6 +47,7 @@ class CartesianImpedance:
         self._ctrl = data.ctrl[rows]
         self.inverse_inertia = inverse_inertia
         self.damping_ratio = float(damping_ratio)
+        self.compensates_inertia = compensates_inertia
         # For a constant isotropic mass the damping gain is a constant: c_i = gain sqrt(lambda_i).
         self._constant_gain = (
             None if constant_mass is None else 2.0 * damping_ratio * np.sqrt(constant_mass)
@@ -54,10 +56,10 @@ class CartesianImpedance:
         self.axes = np.eye(3)
         self.damping = np.zeros(3)
 
-    def effective_masses(self, axes: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def effective_masses(axes: np.ndarray, inverse_inertia: np.ndarray) -> np.ndarray:
         """``m_i = 1 / (v_i^T Lambda^-1 v_i)`` along each column of ``axes`` (kg)."""
-        inverse = self.inverse_inertia()
-        return 1.0 / np.einsum("ji,jk,ki->i", axes, inverse, axes)
+        return 1.0 / np.einsum("ji,jk,ki->i", axes, inverse_inertia, axes)
 
     def apply(
         self,
@@ -65,17 +67,29 @@ class CartesianImpedance:
         axes: np.ndarray,
         reference: np.ndarray,
         reference_velocity: np.ndarray,
+        reference_acceleration: np.ndarray | None = None,
     ) -> None:
-        """Command ``K = axes diag(eigenvalues) axes^T`` around the reference (task frame, SI)."""
+        """Command ``K = axes diag(eigenvalues) axes^T`` around the reference (task frame, SI).
+        With ``compensates_inertia``, the feedforward force ``Lambda(q) xddot_ref`` enters as an
+        offset of the actuators' control (held over the control step), so that a heavy arm's tip
+        follows the reference instead of lagging behind it and meeting the part late and fast."""
         if self._constant_gain is not None:
             damping = self._constant_gain * np.sqrt(eigenvalues)
+            inverse = None
         else:
-            damping = 2.0 * self.damping_ratio * np.sqrt(eigenvalues * self.effective_masses(axes))
+            inverse = self.inverse_inertia()
+            masses = self.effective_masses(axes, inverse)
+            damping = 2.0 * self.damping_ratio * np.sqrt(eigenvalues * masses)
         self._gear[:, :3] = axes.T
         self._gain[:, 0] = eigenvalues
         self._bias[:, 1] = -eigenvalues
         self._bias[:, 2] = -damping
         self._ctrl[:] = axes.T @ reference + damping / eigenvalues * (axes.T @ reference_velocity)
+        if self.compensates_inertia and reference_acceleration is not None:
+            if inverse is None:
+                inverse = self.inverse_inertia()
+            feedforward = np.linalg.solve(inverse, reference_acceleration)
+            self._ctrl += (axes.T @ feedforward) / eigenvalues
         self.eigenvalues, self.axes, self.damping = eigenvalues, axes, damping
 
     def stiffness(self) -> np.ndarray:

@@ -218,6 +218,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             self.robot.inverse_inertia,
             damping_ratio,
             constant_mass=self.robot.constant_mass,
+            compensates_inertia=self.robot.compensates_inertia,
         )
         self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
         self._renderer: mujoco.Renderer | None = None
@@ -300,6 +301,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
+        self._reference_acceleration = np.gradient(episode.reference_velocity, self.dt, axis=0)
         self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
         self._step = 0
@@ -319,7 +321,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         eigenvalues, axes = self.action_to_stiffness(action, step)
         self.controller.apply(
-            eigenvalues, axes, self._reference[step], self._reference_velocity[step]
+            eigenvalues,
+            axes,
+            self._reference[step],
+            self._reference_velocity[step],
+            self._reference_acceleration[step],
         )
         return eigenvalues, axes
 
@@ -334,7 +340,10 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         eigenvalues, axes = self._apply(action, self._k())
         self._step += 1
         self.robot.before_physics()
-        physics = self.task.advance(self.frame_skip, self.robot.tip)
+        robot = self.robot
+        physics = self.task.advance(
+            self.frame_skip, robot.tip, robot.actuator_torque, robot.torque_limit
+        )
         unstable = self._unstable()
         if unstable:
             obs, depth = self._last_obs.copy(), self._depth
@@ -356,7 +365,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         info["contact_force"] = physics.peak_force
         info["lateral_force"] = physics.peak_lateral
         info["depth"] = depth
-        info["torque_saturated"] = self.robot.torque_saturated()
+        info["torque_saturated"] = physics.saturated_substeps > 0
         return obs, reward, terminated, truncated, info
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):

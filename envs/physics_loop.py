@@ -41,17 +41,24 @@ COMPILED = numba is not None and _ctypes_step is not None
 _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
 
 
-def _advance(model_ref, data_ref, nstep, contact, tip, frame, limits):
+def _advance(model_ref, data_ref, nstep, contact, tip, frame, limits, torque, torque_limit):
     """``frame``: hole position (3) and rotation matrix, row-major (9); ``limits``: squared force
-    limit, squared side-load limit, success depth, half width of the peg. Returns
-    ``(substeps, end, peak_force_sq, peak_side_sq, depth)``, the depth of the tip along the hole's
-    axis at the last step."""
+    limit, squared side-load limit, success depth, half width of the peg; ``torque``: the joint
+    torques the actuators apply (a view, empty for a robot without torque limits) and their
+    ``torque_limit``. Returns ``(substeps, end, peak_force_sq, peak_side_sq, depth, saturated)``:
+    the depth of the tip along the hole's axis at the last step and the number of steps in which
+    MuJoCo clamped a joint torque at its limit."""
     force_sq, side_sq_limit, success_depth, half_width = limits[0], limits[1], limits[2], limits[3]
     peak = 0.0
     side_peak = 0.0
     depth = 0.0
+    saturated = 0
     for substep in range(1, nstep + 1):
         _mj_step(model_ref, data_ref)
+        for j in range(torque.shape[0]):
+            if abs(torque[j]) >= torque_limit[j] - 1e-9:
+                saturated += 1
+                break
         fx, fy, fz = contact[0], contact[1], contact[2]
         total = fx * fx + fy * fy + fz * fz
         side = 0.0
@@ -65,15 +72,15 @@ def _advance(model_ref, data_ref, nstep, contact, tip, frame, limits):
         dx, dy, dz = tip[0] - frame[0], tip[1] - frame[1], tip[2] - frame[2]
         depth = -(dx * frame[5] + dy * frame[8] + dz * frame[11])
         if total > force_sq:
-            return substep, FORCE, peak, side_peak, depth
+            return substep, FORCE, peak, side_peak, depth, saturated
         if side > side_sq_limit:
-            return substep, SIDE_LOAD, peak, side_peak, depth
+            return substep, SIDE_LOAD, peak, side_peak, depth, saturated
         if depth >= success_depth:
             u = dx * frame[3] + dy * frame[6] + dz * frame[9]
             v = dx * frame[4] + dy * frame[7] + dz * frame[10]
             if abs(u) < half_width and abs(v) < half_width:
-                return substep, SUCCESS, peak, side_peak, depth
-    return nstep, NO_END, peak, side_peak, depth
+                return substep, SUCCESS, peak, side_peak, depth, saturated
+    return nstep, NO_END, peak, side_peak, depth, saturated
 
 
 advance = numba.njit(nogil=True)(_advance) if COMPILED else _advance

@@ -364,6 +364,8 @@ def test_limits_are_checked_at_every_physics_step():
             env.robot.tip,
             task._frame,
             task._limits,
+            env.robot.actuator_torque,
+            env.robot.torque_limit,
         )
         mujoco.mj_setState(env.model, env.data, state, spec)
         forces = []

@@ -12,6 +12,8 @@ sample-efficiency curves, steps to 50% and 80% success).
     python train/benchmark.py --learners residual scratch --seeds 2 --seeds-extra 1 \
         --budget 4096 --eval-interval 2048 --eval-episodes 10 --final-episodes 10
     python train/benchmark.py --ray-address auto        # every run becomes a Ray task
+    python train/benchmark.py --robot arm --learners residual scratch --seeds 5 \
+        --budget 150000 --out results/benchmark-arm     # the arm's short study
 
 Re-running with the same --out skips finished runs and redoes runs that died half way.
 Writes ``study.json`` (every run's curve and the statistics), ``report.md`` and PNG figures.
@@ -88,6 +90,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="run every training as a Ray task on this cluster ('auto', "
         "'ray://host:10001', or 'local' to start one here)",
     )
+    parser.add_argument(
+        "--robot",
+        default="floating_peg",
+        choices=("floating_peg", "arm"),
+        help="the robot that holds the peg (the arm: the 7-DoF Panda model)",
+    )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
     parser.add_argument("--out", default="results/benchmark", help="results folder")
     args = parser.parse_args(argv)
@@ -111,13 +119,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def references(episodes: int, workers: int) -> dict[str, float]:
+def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict[str, float]:
     """The non-learned rows on the final evaluation's episodes."""
     import numpy as np
 
     from agents.evaluation import evaluation_seeds
     from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries
-    from train.study import BEST_CONSTANT
+    from train.study import BEST_CONSTANTS
 
     names = {
         "pure model K_hat": "pure model",
@@ -127,9 +135,12 @@ def references(episodes: int, workers: int) -> dict[str, float]:
         "scripted force-triggered switch": "scripted force-triggered switch",
     }
     entries = [e for e in reference_entries() if e.name in names]
-    entries.append(constant_entry("best constant", np.array(BEST_CONSTANT)))
-    names["best constant"] = "best constant (stiffness map)"
-    summaries = evaluate_entries(entries, evaluation_seeds(episodes), workers)
+    if robot in BEST_CONSTANTS:
+        entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[robot])))
+        names["best constant"] = "best constant (stiffness map)"
+    summaries = evaluate_entries(
+        entries, evaluation_seeds(episodes), workers, env_overrides={"robot": robot}
+    )
     return {names[s.policy]: s.success_rate for s in summaries}
 
 
@@ -144,6 +155,7 @@ def run(argv: list[str] | None) -> int:
             args.eval_interval,
             args.eval_episodes,
             args.final_episodes,
+            robot=args.robot,
         )
         for learner in args.learners
         for seed in range(args.seeds_extra if learner in EXTRA else args.seeds)
@@ -167,7 +179,7 @@ def run(argv: list[str] | None) -> int:
 
     from train.statistics import analyse, markdown_report, write_figures
 
-    refs = references(args.final_episodes, args.workers)
+    refs = references(args.final_episodes, args.workers, args.robot)
     report = analyse(records, refs, tuple(args.learners), args.reps)
     settings = vars(args) | {"wall_time_s": time.time() - started}
     write_json_atomic(

@@ -6,6 +6,7 @@ and a scripted force-triggered switch. Success rates with 95% Wilson intervals.
 
     python train/stiffness_map.py --episodes 200 --workers 2 --out results/stiffness_map
     python train/stiffness_map.py --episodes 50 --search-candidates 24    # a quick look
+    python train/stiffness_map.py --robot arm --out results/stiffness_map_arm
 """
 
 from __future__ import annotations
@@ -33,6 +34,12 @@ def run(argv: list[str] | None) -> int:
     parser.add_argument(
         "--search-episodes", type=int, default=40, help="training episodes per search candidate"
     )
+    parser.add_argument(
+        "--robot",
+        default="floating_peg",
+        choices=("floating_peg", "arm"),
+        help="the robot that holds the peg",
+    )
     parser.add_argument("--out", default="results/stiffness_map", help="output folder")
     args = parser.parse_args(argv)
     positive_integers(args, "episodes", "workers", "search_candidates", "search_episodes")
@@ -49,14 +56,17 @@ def run(argv: list[str] | None) -> int:
     )
 
     started = time.time()
-    search = search_constant(args.search_candidates, args.search_episodes, args.workers)
+    overrides = {"robot": args.robot}
+    search = search_constant(
+        args.search_candidates, args.search_episodes, args.workers, env_overrides=overrides
+    )
     best = [
         constant_entry(f"best constant #{i + 1} (CMA-ES)", stiffness_from_parameters(x))
         for i, x in enumerate(search.best(5))
     ]
     seeds = evaluation_seeds(args.episodes)
     entries = reference_entries() + best + grid_entries()
-    summaries = evaluate_entries(entries, seeds, args.workers)
+    summaries = evaluate_entries(entries, seeds, args.workers, env_overrides=overrides)
     search_rows = [
         {"train_success": score, "parameters": x.tolist()} for score, x in search.candidates
     ]
@@ -67,6 +77,7 @@ def run(argv: list[str] | None) -> int:
         stem="stiffness_map",
         extra={
             "episodes": args.episodes,
+            "robot": args.robot,
             "wall_time_s": time.time() - started,
             "search": {"candidates": search.evaluated, "episodes": args.search_episodes},
             "stiffness": stiffness,

@@ -29,15 +29,18 @@ from typing import Any
 
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 
-# The best constant of the stiffness map (N/m): CMA-ES's best on its training episodes ("best
-# constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2`, 69% on the 200
-# evaluation episodes; README). The start of "scratch from the best constant": a well-tuned
-# engineer's starting point.
-BEST_CONSTANT = (
-    (2120.8, -56.3, -215.2),
-    (-56.3, 2181.8, 273.7),
-    (-215.2, 273.7, 3590.7),
-)
+# The best constant of each robot's stiffness map (N/m): CMA-ES's best on its training episodes
+# ("best constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2 [--robot arm]`;
+# README). The start of "scratch from the best constant" (a well-tuned engineer's starting point)
+# and the study's best-constant row.
+BEST_CONSTANTS = {
+    "floating_peg": (
+        (2120.8, -56.3, -215.2),
+        (-56.3, 2181.8, 273.7),
+        (-215.2, 273.7, 3590.7),
+    ),
+}
+BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]
 
 
 @dataclass(frozen=True)
@@ -110,10 +113,19 @@ class RunSpec:
     eval_episodes: int  # episodes of each learning-curve evaluation
     final_episodes: int = 200  # episodes of the final evaluation
     n_envs: int = 4
+    robot: str = "floating_peg"
 
     def __post_init__(self) -> None:
         if self.learner not in LEARNERS:
             raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {self.learner!r}")
+        if self.robot != "floating_peg" and "origin_stiffness" in dict(LEARNERS[self.learner].env):
+            raise RunError(
+                f"learner {self.learner!r} starts at the floating peg's best constant; it is not "
+                f"defined for robot {self.robot!r}"
+            )
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return LEARNERS[self.learner].env_kwargs() | {"robot": self.robot}
 
     @property
     def key(self) -> str:
@@ -136,7 +148,10 @@ def is_complete(out: Path, spec: RunSpec) -> bool:
     record = read_json(path, "curve")
     if not isinstance(record, dict):
         raise RunError(f"corrupt curve {path}: not a JSON object; delete it to redo the run")
-    return record.get("spec") == spec.settings()
+    recorded = record.get("spec")
+    if isinstance(recorded, dict):
+        recorded = {"robot": "floating_peg"} | recorded  # curves written before the arm existed
+    return recorded == spec.settings()
 
 
 class WorkerStop:
@@ -195,7 +210,7 @@ def train_and_evaluate(
     folder.mkdir(parents=True)
     started = time.time()
     learner = LEARNERS[spec.learner]
-    env_kwargs = learner.env_kwargs()
+    env_kwargs = spec.env_kwargs()
     venv = make_training_env(env_kwargs, spec.n_envs, spec.seed)
     model = make_ppo(venv, spec.seed, **dict(learner.ppo))
     evaluation = FixedEpisodeEvaluation(

@@ -6,8 +6,8 @@ space. The impedance actuators' site transmission maps their Cartesian force thr
 damping is critical for the operational-space inertia ``Lambda(q) = (J M^-1 J^T)^-1`` along each
 principal axis (``inverse_inertia``); a null-space posture term pulls the joints towards a
 comfortable posture without touching the tip (``before_physics``); gravity is compensated through
-the actuators, and MuJoCo clamps each joint's total actuator torque at its limit
-(``torque_saturated`` says when it did).
+the actuators, and MuJoCo clamps each joint's total actuator torque at its limit (the physics
+loop counts the steps in which it did: ``info["torque_saturated"]``).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ def rotation_vector(R: np.ndarray) -> np.ndarray:
 class Arm(Robot):
     name = "arm"
     constant_mass = None
+    compensates_inertia = True
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         super().__init__(model, data)
@@ -44,19 +45,22 @@ class Arm(Robot):
         if list(self.qpos_adr) != list(range(7)) or list(self.dof_adr) != list(range(7)):
             raise ValueError("arm expects joint1..joint7 first in the model")
         self.torque_limit = model.jnt_actfrcrange[ids, 1].copy()
+        self.actuator_torque = data.qfrc_actuator[self.dof_adr[0] : self.dof_adr[-1] + 1]
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self._inverse_mass = np.zeros((model.nv, model.nv))
+        self.control_id = self._id(mujoco.mjtObj.mjOBJ_SITE, "tcp_ctrl")
         self._tcp_xmat = data.site_xmat[self.tcp_id]
 
     # -- the robot's state ----------------------------------------------------------------------
-    def jacobian(self) -> np.ndarray:
-        """Translational Jacobian of the tool tip, (3, nv)."""
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_id)
+    def jacobian(self, site: int | None = None) -> np.ndarray:
+        """Translational Jacobian of the controlled point (or ``site``), (3, nv)."""
+        site = self.control_id if site is None else site
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, site)
         return self._jacp
 
     def tip_velocity(self) -> np.ndarray:
-        return self.jacobian() @ self.data.qvel
+        return self.jacobian(self.tcp_id) @ self.data.qvel
 
     def tool_rotation(self) -> np.ndarray:
         """The tool's rotation from pointing straight down (the tip frame = the world frame)."""
@@ -68,10 +72,6 @@ class Arm(Robot):
         solved = np.empty_like(J)
         mujoco.mj_solveM(self.model, self.data, solved, J)  # M^-1 J^T, row by row
         return J @ solved.T
-
-    def torque_saturated(self) -> bool:
-        torque = self.data.qfrc_actuator[self.dof_adr]
-        return bool(np.any(np.abs(torque) >= self.torque_limit - 1e-9))
 
     # -- set-up and control ------------------------------------------------------------------------
     def place(self, tip_position, rng):
@@ -102,13 +102,12 @@ class Arm(Robot):
 
     def before_physics(self) -> None:
         """The null-space posture torque, held over the control step:
-        ``(I - J^T Jbar^T) (k (q0 - q) - d qdot)`` with the dynamically consistent inverse
-        ``Jbar = M^-1 J^T Lambda``, which changes no tip acceleration."""
-        model, data = self.model, self.data
-        J = self.jacobian()[:, :7]
-        M_inv_JT = np.empty((3, model.nv))
-        mujoco.mj_solveM(model, data, M_inv_JT, self._jacp)
-        Lambda = np.linalg.inv(self._jacp @ M_inv_JT.T)
-        J_bar = M_inv_JT.T[:7] @ Lambda  # (7, 3)
+        ``(I - J^T J^+T) (k (q0 - q) - d qdot)`` with the full (translation and rotation) tool
+        Jacobian and its pseudo-inverse ``J^+ = J^T (J J^T)^-1``: the torque is orthogonal to every
+        torque a tool wrench makes, so it moves the elbow, not the tool (translational or
+        rotational impedance)."""
+        data = self.data
+        self.jacobian()
+        J = np.vstack((self._jacp, self._jacr))[:, :7]
         posture = NULL_STIFFNESS * (POSTURE - data.qpos[:7]) - NULL_DAMPING * data.qvel[:7]
-        data.qfrc_applied[:7] = posture - J.T @ (J_bar.T @ posture)
+        data.qfrc_applied[:7] = posture - J.T @ np.linalg.solve(J @ J.T, J @ posture)

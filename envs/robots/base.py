@@ -2,8 +2,8 @@
 
 A robot is an MJCF file in ``envs/assets/robots/`` that provides a tool body ``peg``, the sites
 ``tcp`` (tool tip) and ``ft`` (wrist force/torque sensor, sensors ``ft_force`` and ``ft_torque``),
-the three impedance actuators ``k1 k2 k3`` (site transmission from ``tcp`` to the world site
-``ref``), and this Python class: ids looked up once, the robot part of the observation, the
+the three impedance actuators ``k1 k2 k3`` (site transmission to the world site ``ref``), and
+this Python class: ids looked up once, the robot part of the observation, the
 initial state, and the inverse operational-space inertia for the damping.
 """
 
@@ -16,6 +16,13 @@ import numpy as np
 class Robot:
     name: str = ""
     constant_mass: float | None = None  # kg when the effective mass is constant and isotropic
+    # Whether the controller adds the inertia feedforward Lambda(q) xddot_ref (operational-space
+    # control, Khatib 1987): for a robot whose inertia is not the floating peg's.
+    compensates_inertia: bool = False
+    # The joint torques the actuators apply (a view of qfrc_actuator) and their limits; empty for
+    # a robot without torque limits.
+    actuator_torque: np.ndarray = np.zeros(0)
+    torque_limit: np.ndarray = np.zeros(0)
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         self.model, self.data = model, data
@@ -61,10 +68,6 @@ class Robot:
     def inverse_inertia(self) -> np.ndarray:
         """``Lambda^-1 = J M^-1 J^T`` at the tool tip, translational (3, 3), 1/kg."""
         raise NotImplementedError
-
-    def torque_saturated(self) -> bool:
-        """Whether a joint's actuator torque is at its limit (MuJoCo clamped it)."""
-        return False
 
     def before_physics(self) -> None:
         """Called once per control step, after the impedance is set, before the physics steps

@@ -248,6 +248,7 @@ class PhysicsOutcome:
     failure: str | None = None  # "force" or "side_load"
     substeps: int = 0
     depth: float = 0.0  # m, of the tip below the top face along the hole's axis, at the end
+    saturated_substeps: int = 0  # physics steps in which a joint torque sat at its limit
 
 
 class PegInHoleTask:
@@ -300,11 +301,22 @@ class PegInHoleTask:
             direction = np.array([*SIDES[side], 0.0])
             model.geom_pos[ids] = self.nominal_geom_pos[side] + shift * direction
 
-    def advance(self, nstep: int, tip: np.ndarray) -> PhysicsOutcome:
+    def advance(
+        self, nstep: int, tip: np.ndarray, torque: np.ndarray, torque_limit: np.ndarray
+    ) -> PhysicsOutcome:
         """Run ``nstep`` physics steps, checking the episode's end after each (the force limits on
-        the contact force MuJoCo computed in that step, and the depth); stop at the first end."""
-        substeps, end, peak_sq, side_sq, depth = physics_loop.advance(
-            *self._addresses, nstep, self._contact, tip, self._frame, self._limits
+        the contact force MuJoCo computed in that step, and the depth); stop at the first end.
+        ``torque`` (a view of the robot's actuator joint torques) and ``torque_limit``: the steps
+        in which a torque sat at its limit are counted."""
+        substeps, end, peak_sq, side_sq, depth, saturated = physics_loop.advance(
+            *self._addresses,
+            nstep,
+            self._contact,
+            tip,
+            self._frame,
+            self._limits,
+            torque,
+            torque_limit,
         )
         return PhysicsOutcome(
             peak_force=math.sqrt(peak_sq),
@@ -313,6 +325,7 @@ class PegInHoleTask:
             failure=_FAILURES.get(end),
             substeps=substeps,
             depth=max(depth, 0.0),
+            saturated_substeps=saturated,
         )
 
     def hole_frame_offset(self, tip: np.ndarray) -> np.ndarray:

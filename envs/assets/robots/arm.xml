@@ -79,7 +79,13 @@
                     <!-- The flange, 0.107 m along link 7's z axis; the sensor, then the peg. -->
                     <body name="flange" pos="0 0 0.107" gravcomp="1">
                       <site name="ft" pos="0 0 0" size="0.003"/>
+                      <!-- The controlled point: where the tip would be on a rigid tool. -->
+                      <site name="tcp_ctrl" pos="0 0 0.06" quat="0 1 0 0" size="0.002"
+                            rgba="0 1 0 0.5"/>
                       <body name="peg" pos="0 0 0" gravcomp="1">
+                        <!-- A passive axial compliance in the tool mount (a sprung slide). -->
+                        <joint name="wrist_z" type="slide" axis="0 0 1" stiffness="8000" damping="40"
+                               armature="1e-3"/>
                         <geom name="peg" type="box" size="0.01 0.01 0.03" pos="0 0 0.03"
                               mass="0.2" material="peg"/>
                         <!-- The tip, 60 mm out; its frame is the world frame when the peg points
@@ -99,17 +105,17 @@
   </worldbody>
 
   <actuator>
-    <general name="k1" site="tcp" refsite="ref" gear="1 0 0 0 0 0" gaintype="fixed"
+    <general name="k1" site="tcp_ctrl" refsite="ref" gear="1 0 0 0 0 0" gaintype="fixed"
              biastype="affine" gainprm="500" biasprm="0 -500 -50"/>
-    <general name="k2" site="tcp" refsite="ref" gear="0 1 0 0 0 0" gaintype="fixed"
+    <general name="k2" site="tcp_ctrl" refsite="ref" gear="0 1 0 0 0 0" gaintype="fixed"
              biastype="affine" gainprm="500" biasprm="0 -500 -50"/>
-    <general name="k3" site="tcp" refsite="ref" gear="0 0 1 0 0 0" gaintype="fixed"
+    <general name="k3" site="tcp_ctrl" refsite="ref" gear="0 0 1 0 0 0" gaintype="fixed"
              biastype="affine" gainprm="500" biasprm="0 -500 -50"/>
-    <general name="r1" site="tcp" refsite="ref" gear="0 0 0 1 0 0" gaintype="fixed"
+    <general name="r1" site="tcp_ctrl" refsite="ref" gear="0 0 0 1 0 0" gaintype="fixed"
              biastype="affine" gainprm="0" biasprm="0 -150 -4"/>
-    <general name="r2" site="tcp" refsite="ref" gear="0 0 0 0 1 0" gaintype="fixed"
+    <general name="r2" site="tcp_ctrl" refsite="ref" gear="0 0 0 0 1 0" gaintype="fixed"
              biastype="affine" gainprm="0" biasprm="0 -150 -4"/>
-    <general name="r3" site="tcp" refsite="ref" gear="0 0 0 0 0 1" gaintype="fixed"
+    <general name="r3" site="tcp_ctrl" refsite="ref" gear="0 0 0 0 0 1" gaintype="fixed"
              biastype="affine" gainprm="0" biasprm="0 -150 -4"/>
   </actuator>
 

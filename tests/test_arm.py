@@ -1,0 +1,166 @@
+"""The 7-DoF arm: the impedance law through J^T, gravity compensation, the null-space posture
+term, torque limits, and the same env API as the floating peg."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import envs
+from envs import PegInHoleEnv
+from envs.robots.arm import POSTURE
+from envs.tasks.peg_in_hole import replace_config
+
+NO_CABLE = replace_config(envs.TaskConfig(), tether_force=(0, 0))
+
+
+def _arm(**kwargs) -> PegInHoleEnv:
+    env = PegInHoleEnv(mode="scratch", robot="arm", **kwargs)
+    env.reset(seed=0)
+    return env
+
+
+def _tool_jacobian(env: PegInHoleEnv) -> np.ndarray:
+    """The 6 x nv Jacobian of the controlled point (translation, then rotation)."""
+    jacp, jacr = np.zeros((3, env.model.nv)), np.zeros((3, env.model.nv))
+    mujoco.mj_jacSite(env.model, env.data, jacp, jacr, env.robot.control_id)
+    return np.vstack((jacp, jacr))
+
+
+def test_registered_id_and_checkers_pass():
+    env = gym.make("PegInHoleArm-v1")
+    assert env.unwrapped.robot.name == "arm" and env.unwrapped.mode == "residual"
+    gym_check_env(env.unwrapped, skip_render_check=True)
+    for mode in ("residual", "scratch"):
+        sb3_check_env(PegInHoleEnv(mode=mode, robot="arm"), warn=True)
+
+
+def test_joint_torques_are_j_transpose_of_the_impedance_force():
+    """With gravity compensation and the rotational impedance switched off, the actuators' joint
+    torques are ``J^T (K e + D e_dot)`` (the controlled point's Jacobian) to 1e-9, D critical for
+    the operational-space inertia ``Lambda = (J M^-1 J^T)^-1`` along each principal axis."""
+    env = _arm()
+    model, data = env.model, env.data
+    model.jnt_actgravcomp[:] = 0
+    model.jnt_actfrclimited[:] = 0
+    for name in ("r1", "r2", "r3"):
+        model.actuator_biasprm[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)] = 0
+    rng = np.random.default_rng(3)
+    for k in range(5):
+        data.qvel[:7] = rng.normal(0.0, 0.2, 7)
+        eig, axes = env.action_to_stiffness(rng.uniform(-1, 1, 6), k)
+        mujoco.mj_forward(model, data)
+        reference, velocity = env._reference[k], env._reference_velocity[k]
+        env.controller.apply(eig, axes, reference, velocity)
+        mujoco.mj_forward(model, data)
+        J = _tool_jacobian(env)[:3]
+        Lambda = np.linalg.inv(J @ np.linalg.solve(_dense_mass(env), J.T))
+        masses = 1.0 / np.einsum("ji,jk,ki->i", axes, np.linalg.inv(Lambda), axes)
+        K = axes @ np.diag(eig) @ axes.T
+        D = axes @ np.diag(2.0 * np.sqrt(eig * masses)) @ axes.T
+        x = data.site_xpos[env.robot.control_id]
+        force = K @ (reference - x) + D @ (velocity - J @ data.qvel)
+        np.testing.assert_allclose(data.qfrc_actuator, J.T @ force, rtol=1e-9, atol=1e-9)
+
+
+def _dense_mass(env: PegInHoleEnv) -> np.ndarray:
+    M = np.zeros((env.model.nv, env.model.nv))
+    mujoco.mj_fullM(env.model, env.data, M)
+    return M
+
+
+def test_gravity_compensated_arm_holds_its_pose_at_rest():
+    """Reference at the tip, no cable, peg in free space: two seconds later the tip has moved
+    less than 0.05 mm and the tool turned less than 1 mrad (gravity fully compensated, the
+    null-space term does not push the tip)."""
+    env = _arm(task=NO_CABLE)
+    model, data = env.model, env.data
+    hold = env.robot.tip.copy() + np.array([0.0, 0.0, 0.05])  # above the part
+    data.qpos[:], data.qvel[:] = env.robot.place(hold, env.np_random)
+    mujoco.mj_forward(model, data)
+    data.xfrc_applied[:] = 0.0
+    start = env.robot.tip.copy()
+    env.controller.apply(np.full(3, 1000.0), np.eye(3), start, np.zeros(3))
+    for _ in range(40):  # 2 s of control steps
+        env.robot.before_physics()
+        mujoco.mj_step(model, data, nstep=env.frame_skip)
+    assert np.linalg.norm(env.robot.tip - start) < 5e-5
+    assert np.linalg.norm(env.robot.tool_rotation()) < 1e-3
+
+
+def test_null_space_torque_makes_no_tool_wrench():
+    """The posture torque is orthogonal to every torque a tool wrench makes (``J^T W``), so its
+    statically equivalent tool wrench ``J^+T tau`` is zero, while it does pull the elbow."""
+    env = _arm()
+    data = env.data
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        data.qpos[:7] = POSTURE + rng.normal(0.0, 0.2, 7)
+        data.qvel[:7] = rng.normal(0.0, 0.3, 7)
+        mujoco.mj_forward(env.model, data)
+        env.robot.before_physics()
+        tau = data.qfrc_applied[:7].copy()
+        J = _tool_jacobian(env)[:, :7]
+        assert np.linalg.norm(tau) > 0.1
+        wrench = np.linalg.pinv(J.T) @ tau
+        assert np.abs(wrench).max() < 1e-9
+        assert abs(J.T @ rng.normal(size=6) @ tau) < 1e-9
+
+
+def test_torque_limits_are_never_exceeded_and_saturation_is_reported():
+    """A reference 10 cm away at the stiffest gain asks for far more than the joints give:
+    every physics step's actuator torque stays within its limit and ``info["torque_saturated"]``
+    says MuJoCo clamped it; the expert's own episodes never saturate."""
+    env = _arm(task=NO_CABLE)
+    limit = env.robot.torque_limit
+    far = env.robot.tip + np.array([0.1, 0.1, 0.0])
+    env.controller.apply(np.full(3, 8000.0), np.eye(3), far, np.zeros(3))
+    saturated = 0
+    for _ in range(env.frame_skip):
+        mujoco.mj_step(env.model, env.data)
+        torque = env.robot.actuator_torque
+        assert np.all(np.abs(torque) <= limit + 1e-9)
+        saturated += bool(np.any(np.abs(torque) >= limit - 1e-9))
+    assert saturated > 0
+    env.reset(seed=0)
+    env._reference = env._reference + np.array([0.1, 0.1, 0.0])  # the same, through step()
+    _, _, _, _, info = env.step(env.stiffness_to_action(np.eye(3) * 8000.0))
+    assert info["torque_saturated"]
+    env = _arm()
+    while True:
+        _, _, terminated, truncated, info = env.step(env.reference_action("expert"))
+        assert not info["torque_saturated"]
+        if terminated or truncated:
+            break
+
+
+def test_same_seed_same_episode_on_the_arm():
+    a, b = _arm(), _arm()
+    for _ in range(10):
+        action = a.reference_action("expert")
+        obs_a, *_ = a.step(action)
+        obs_b, *_ = b.step(action)
+        np.testing.assert_array_equal(obs_a, obs_b)
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_episode_is_the_same_whatever_the_robot(robot):
+    """The episode (part, cable, demonstration) is drawn from the seed, not from the robot."""
+    floating = PegInHoleEnv(robot="floating_peg")
+    other = PegInHoleEnv(robot=robot)
+    floating.reset(seed=7)
+    other.reset(seed=7)
+    np.testing.assert_array_equal(floating.episode.hole_position, other.episode.hole_position)
+    np.testing.assert_array_equal(floating.episode.reference, other.episode.reference)
+
+
+def test_rgb_array_shows_the_arm():
+    env = gym.make("PegInHoleArm-v1", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.std() > 5
+    env.close()
