@@ -417,7 +417,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             return None
         if self._renderer is None:
             self._renderer = make_renderer(self.model, self.height, self.width)
-        self._renderer.update_scene(self.data, camera="side")
+        self._renderer.update_scene(self.data, camera=self.robot.camera)
         add_stiffness_ellipsoid(
             self._renderer.scene, self.robot.tip, self.controller.eigenvalues, self.controller.axes
         )

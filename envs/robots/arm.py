@@ -36,6 +36,7 @@ class Arm(Robot):
     name = "arm"
     constant_mass = None
     compensates_inertia = True
+    camera = "overview"
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         super().__init__(model, data)
@@ -50,6 +51,10 @@ class Arm(Robot):
         self._jacr = np.zeros((3, model.nv))
         self._inverse_mass = np.zeros((model.nv, model.nv))
         self.control_id = self._id(mujoco.mjtObj.mjOBJ_SITE, "tcp_ctrl")
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        if floor >= 0:  # visual only: the arm stands on the floor, the part on its stand
+            base = self._id(mujoco.mjtObj.mjOBJ_BODY, "link0")
+            model.geom_pos[floor, 2] = model.body_pos[base][2]
         self._tcp_xmat = data.site_xmat[self.tcp_id]
 
     # -- the robot's state ----------------------------------------------------------------------

@@ -33,6 +33,12 @@
   </default>
 
   <worldbody>
+    <camera name="overview" pos="0.7 -1.3 0.6" xyaxes="0.793 0.61 0 -0.171 0.223 0.96"
+            fovy="40"/>
+    <!-- A stand that lifts the part (visual only): the arm stands on the floor, which the Arm
+         class moves down to the arm's base. -->
+    <geom name="stand" type="box" pos="0 0 -0.15" size="0.07 0.07 0.09" rgba="0.5 0.45 0.4 1"
+          contype="0" conaffinity="0" group="1"/>
     <body name="link0" pos="-0.56 0 -0.24" gravcomp="1">
       <inertial pos="-0.041018 -0.00014 0.049974" mass="0.629769"
                 fullinertia="0.00315 0.00388 0.004285 8.2904e-07 0.00015 8.2299e-06"/>
@@ -52,10 +58,12 @@
                       fullinertia="0.037242 0.036155 0.01083 -0.004761 -0.011396 -0.012805"/>
             <joint name="joint3" class="link" range="-2.8973 2.8973" actuatorfrcrange="-87 87"/>
             <geom class="link" fromto="0 0 -0.12 0 0 0" size="0.055"/>
+            <geom class="link" fromto="0 0 0 0.0825 0 0" size="0.055"/>
             <body name="link4" pos="0.0825 0 0" quat="0.70710678 0.70710678 0 0" gravcomp="1">
               <inertial pos="-0.05317 0.104419 0.027454" mass="3.587895"
                         fullinertia="0.025853 0.019552 0.028323 0.007796 -0.001332 0.008641"/>
               <joint name="joint4" class="link" range="-3.0718 -0.0698" actuatorfrcrange="-87 87"/>
+              <geom class="link" fromto="0 0 0 -0.0825 0.1 0" size="0.055"/>
               <geom class="link" fromto="-0.0825 0.1 0 -0.0825 0.3 0" size="0.055"/>
               <body name="link5" pos="-0.0825 0.384 0" quat="0.70710678 -0.70710678 0 0"
                     gravcomp="1">
