@@ -301,7 +301,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
-        self._reference_acceleration = np.gradient(episode.reference_velocity, self.dt, axis=0)
+        self._reference_acceleration = (
+            np.gradient(episode.reference_velocity, self.dt, axis=0)
+            if self.robot.compensates_inertia
+            else None
+        )
         self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
         self._step = 0
@@ -325,7 +329,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             axes,
             self._reference[step],
             self._reference_velocity[step],
-            self._reference_acceleration[step],
+            None if self._reference_acceleration is None else self._reference_acceleration[step],
         )
         return eigenvalues, axes
 
