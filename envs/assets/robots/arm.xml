@@ -17,11 +17,16 @@
   * collision: one capsule per link (contype 2) that touches the fixture but neither the other
     links nor the peg; the peg (contype 1) touches the fixture.
 
+  * the tool: the peg hangs from the flange on a sprung axial slide (joint wrist_z, 8000 N/m,
+    damping 40 N s/m), a compliant mount as on real insertion tools; it softens the arm's axial
+    impact on the part, which the floating peg's light body does not need.
+
   Contract with the tasks and the controller: bodies peg; sites tcp (peg tip, frame = world frame
-  when the peg points straight down), ft (wrist force/torque sensor, sensors ft_force ft_torque);
-  joints joint1..joint7; actuators k1 k2 k3 (the Cartesian impedance: `general` actuators with site
-  transmission tcp -> ref, rewritten every control step, mapped to joint torques by J^T) and
-  r1 r2 r3 (a fixed rotational impedance of the tool, 150 N m/rad).
+  when the peg points straight down), tcp_ctrl (the controlled point on the flange: where the tip
+  is when the mount spring is at rest), ft (wrist force/torque sensor, sensors ft_force
+  ft_torque); joints joint1..joint7 first; actuators k1 k2 k3 (the Cartesian impedance: `general`
+  actuators with site transmission tcp_ctrl -> ref, rewritten every control step, mapped to joint
+  torques by J^T) and r1 r2 r3 (a fixed rotational impedance of the tool, 150 N m/rad, 4 N m s/rad).
 -->
 <mujoco model="arm">
   <default>
