@@ -34,6 +34,7 @@ class CartesianImpedance:
         actuators: tuple[str, str, str] = ("k1", "k2", "k3"),
         constant_mass: float | None = None,
         compensates_inertia: bool = False,
+        interpolates_reference: bool = False,
     ):
         if not (np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"damping_ratio must be positive, got {damping_ratio}")
@@ -45,9 +46,15 @@ class CartesianImpedance:
         self._gain = model.actuator_gainprm[rows]
         self._bias = model.actuator_biasprm[rows]
         self._ctrl = data.ctrl[rows]
+        self.ctrl = self._ctrl  # a view, for the physics loop
         self.inverse_inertia = inverse_inertia
         self.damping_ratio = float(damping_ratio)
         self.compensates_inertia = compensates_inertia
+        self.interpolates_reference = interpolates_reference
+        self.physics_timestep = model.opt.timestep
+        # What the physics loop adds to the controls after each physics step: the reference
+        # moving at its velocity within the control step (empty: held, a zero-order hold).
+        self.ctrl_step = np.zeros(3 if interpolates_reference else 0)
         # For a constant isotropic mass the damping gain is a constant: c_i = gain sqrt(lambda_i).
         self._constant_gain = (
             None if constant_mass is None else 2.0 * damping_ratio * np.sqrt(constant_mass)
@@ -84,7 +91,10 @@ class CartesianImpedance:
         self._gain[:, 0] = eigenvalues
         self._bias[:, 1] = -eigenvalues
         self._bias[:, 2] = -damping
-        self._ctrl[:] = axes.T @ reference + damping / eigenvalues * (axes.T @ reference_velocity)
+        along_velocity = axes.T @ reference_velocity
+        self._ctrl[:] = axes.T @ reference + damping / eigenvalues * along_velocity
+        if self.interpolates_reference:
+            self.ctrl_step[:] = along_velocity * self.physics_timestep
         if self.compensates_inertia and reference_acceleration is not None:
             if inverse is None:
                 inverse = self.inverse_inertia()

@@ -219,6 +219,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             damping_ratio,
             constant_mass=self.robot.constant_mass,
             compensates_inertia=self.robot.compensates_inertia,
+            interpolates_reference=self.robot.interpolates_reference,
         )
         self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
         self._renderer: mujoco.Renderer | None = None
@@ -346,7 +347,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.robot.before_physics()
         robot = self.robot
         physics = self.task.advance(
-            self.frame_skip, robot.tip, robot.actuator_torque, robot.torque_limit
+            self.frame_skip,
+            robot.tip,
+            robot.actuator_torque,
+            robot.torque_limit,
+            self.controller.ctrl,
+            self.controller.ctrl_step,
         )
         unstable = self._unstable()
         if unstable:

@@ -41,13 +41,17 @@ COMPILED = numba is not None and _ctypes_step is not None
 _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
 
 
-def _advance(model_ref, data_ref, nstep, contact, tip, frame, limits, torque, torque_limit):
+def _advance(
+    model_ref, data_ref, nstep, contact, tip, frame, limits, torque, torque_limit, ctrl, ctrl_step
+):
     """``frame``: hole position (3) and rotation matrix, row-major (9); ``limits``: squared force
     limit, squared side-load limit, success depth, half width of the peg; ``torque``: the joint
     torques the actuators apply (a view, empty for a robot without torque limits) and their
-    ``torque_limit``. Returns ``(substeps, end, peak_force_sq, peak_side_sq, depth, saturated)``:
-    the depth of the tip along the hole's axis at the last step and the number of steps in which
-    MuJoCo clamped a joint torque at its limit."""
+    ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view) and ``ctrl_step``
+    what to add to them after every physics step (the reference moving at its velocity; empty:
+    the reference is held over the control step). Returns ``(substeps, end, peak_force_sq,
+    peak_side_sq, depth, saturated)``: the depth of the tip along the hole's axis at the last step
+    and the number of steps in which MuJoCo clamped a joint torque at its limit."""
     force_sq, side_sq_limit, success_depth, half_width = limits[0], limits[1], limits[2], limits[3]
     peak = 0.0
     side_peak = 0.0
@@ -55,6 +59,8 @@ def _advance(model_ref, data_ref, nstep, contact, tip, frame, limits, torque, to
     saturated = 0
     for substep in range(1, nstep + 1):
         _mj_step(model_ref, data_ref)
+        for i in range(ctrl_step.shape[0]):
+            ctrl[i] += ctrl_step[i]
         for j in range(torque.shape[0]):
             if abs(torque[j]) >= torque_limit[j] - 1e-9:
                 saturated += 1

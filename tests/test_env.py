@@ -366,6 +366,8 @@ def test_limits_are_checked_at_every_physics_step():
             task._limits,
             env.robot.actuator_torque,
             env.robot.torque_limit,
+            env.controller.ctrl,
+            env.controller.ctrl_step,
         )
         mujoco.mj_setState(env.model, env.data, state, spec)
         forces = []

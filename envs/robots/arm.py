@@ -36,6 +36,7 @@ class Arm(Robot):
     name = "arm"
     constant_mass = None
     compensates_inertia = True
+    interpolates_reference = True
     camera = "overview"
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):

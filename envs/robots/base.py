@@ -19,6 +19,9 @@ class Robot:
     # Whether the controller adds the inertia feedforward Lambda(q) xddot_ref (operational-space
     # control, Khatib 1987): for a robot whose inertia is not the floating peg's.
     compensates_inertia: bool = False
+    # Whether the controller moves the reference within the control step (at the physics rate, as
+    # a real 1 kHz torque controller does) instead of holding it.
+    interpolates_reference: bool = False
     camera: str = "side"  # the camera rgb_array renders from
     # The joint torques the actuators apply (a view of qfrc_actuator) and their limits; empty for
     # a robot without torque limits.

@@ -302,12 +302,19 @@ class PegInHoleTask:
             model.geom_pos[ids] = self.nominal_geom_pos[side] + shift * direction
 
     def advance(
-        self, nstep: int, tip: np.ndarray, torque: np.ndarray, torque_limit: np.ndarray
+        self,
+        nstep: int,
+        tip: np.ndarray,
+        torque: np.ndarray,
+        torque_limit: np.ndarray,
+        ctrl: np.ndarray,
+        ctrl_step: np.ndarray,
     ) -> PhysicsOutcome:
         """Run ``nstep`` physics steps, checking the episode's end after each (the force limits on
         the contact force MuJoCo computed in that step, and the depth); stop at the first end.
         ``torque`` (a view of the robot's actuator joint torques) and ``torque_limit``: the steps
-        in which a torque sat at its limit are counted."""
+        in which a torque sat at its limit are counted. ``ctrl`` (a view of the impedance
+        actuators' controls) moves by ``ctrl_step`` after each step (empty: held)."""
         substeps, end, peak_sq, side_sq, depth, saturated = physics_loop.advance(
             *self._addresses,
             nstep,
@@ -317,6 +324,8 @@ class PegInHoleTask:
             self._limits,
             torque,
             torque_limit,
+            ctrl,
+            ctrl_step,
         )
         return PhysicsOutcome(
             peak_force=math.sqrt(peak_sq),

@@ -17,9 +17,12 @@
   * collision: one capsule per link (contype 2) that touches the fixture but neither the other
     links nor the peg; the peg (contype 1) touches the fixture.
 
-  * the tool: the peg hangs from the flange on a sprung axial slide (joint wrist_z, 8000 N/m,
-    damping 40 N s/m), a compliant mount as on real insertion tools; it softens the arm's axial
-    impact on the part, which the floating peg's light body does not need.
+  * the tool: the peg hangs from the flange on a compliant mount, three sprung slides (joints
+    wrist_x, wrist_y: 12000 N/m; wrist_z: 8000 N/m; damping 40 N s/m), the translational part of
+    the remote-centre-compliance devices real insertion tools carry. It decouples the 0.2 kg peg
+    from the arm's 2-9 kg of operational-space inertia when it meets the part: without it the
+    arm's impacts broke the 10 N side-load limit whatever the stiffness (the expert replay
+    inserted 31% of 200 episodes, the best constant 38-42%).
 
   Contract with the tasks and the controller: bodies peg; sites tcp (peg tip, frame = world frame
   when the peg points straight down), tcp_ctrl (the controlled point on the flange: where the tip
@@ -96,9 +99,13 @@
                       <site name="tcp_ctrl" pos="0 0 0.06" quat="0 1 0 0" size="0.002"
                             rgba="0 1 0 0.5"/>
                       <body name="peg" pos="0 0 0" gravcomp="1">
-                        <!-- A passive axial compliance in the tool mount (a sprung slide). -->
-                        <joint name="wrist_z" type="slide" axis="0 0 1" stiffness="8000" damping="40"
-                               armature="1e-3"/>
+                        <!-- The compliant tool mount: three sprung slides. -->
+                        <joint name="wrist_x" type="slide" axis="1 0 0" stiffness="12000"
+                               damping="40" armature="1e-3"/>
+                        <joint name="wrist_y" type="slide" axis="0 1 0" stiffness="12000"
+                               damping="40" armature="1e-3"/>
+                        <joint name="wrist_z" type="slide" axis="0 0 1" stiffness="8000"
+                               damping="40" armature="1e-3"/>
                         <geom name="peg" type="box" size="0.01 0.01 0.03" pos="0 0 0.03"
                               mass="0.2" material="peg"/>
                         <!-- The tip, 60 mm out; its frame is the world frame when the peg points
