@@ -164,3 +164,36 @@ def test_rgb_array_shows_the_arm():
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.std() > 5
     env.close()
+
+
+def test_the_arm_reference_moves_within_the_control_step():
+    """The arm's controller adds the inertia feedforward ``Lambda xddot_ref`` and moves the
+    reference at its velocity after every physics step (as a real torque controller interpolates
+    it); the floating peg holds the reference over the control step."""
+    env = _arm()
+    k = 10
+    for _ in range(k):
+        env.step(env.reference_action("expert"))
+    eig, axes = env._apply(env.reference_action("expert"), k)
+    start = env.controller.ctrl.copy()
+    reference, velocity = env._reference[k], env._reference_velocity[k]
+    inverse = env.robot.inverse_inertia()
+    feedforward = np.linalg.solve(inverse, env._reference_acceleration[k])
+    damping = env.controller.damping
+    expected = axes.T @ reference + damping / eig * (axes.T @ velocity) + axes.T @ feedforward / eig
+    np.testing.assert_allclose(start, expected, rtol=1e-12, atol=1e-12)
+    outcome = env.task.advance(
+        env.frame_skip,
+        env.robot.tip,
+        env.robot.actuator_torque,
+        env.robot.torque_limit,
+        env.controller.ctrl,
+        env.controller.ctrl_step,
+    )
+    dt = env.model.opt.timestep
+    np.testing.assert_allclose(
+        env.controller.ctrl, start + outcome.substeps * dt * (axes.T @ velocity), atol=1e-12
+    )
+    floating = PegInHoleEnv(mode="scratch")
+    floating.reset(seed=0)
+    assert floating.controller.ctrl_step.size == 0
