@@ -39,6 +39,12 @@ BEST_CONSTANTS = {
         (-56.3, 2181.8, 273.7),
         (-215.2, 273.7, 3590.7),
     ),
+    # `train/stiffness_map.py --robot arm`: best #1 of 240 CMA-ES candidates, 60% on 200 episodes
+    "arm": (
+        (2460.5, 287.0, 417.3),
+        (287.0, 2793.3, 415.9),
+        (417.3, 415.9, 2720.4),
+    ),
 }
 BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]
 
