@@ -218,6 +218,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             self.robot.inverse_inertia,
             damping_ratio,
             constant_mass=self.robot.constant_mass,
+            compensates_inertia=self.robot.compensates_inertia,
+            interpolates_reference=self.robot.interpolates_reference,
         )
         self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
         self._renderer: mujoco.Renderer | None = None
@@ -300,14 +302,21 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
+        self._reference_acceleration = (
+            np.gradient(episode.reference_velocity, self.dt, axis=0)
+            if self.robot.compensates_inertia
+            else None
+        )
         self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
         self._step = 0
-        # The step-0 impedance is in place before the state is set, so the sensor tare below
-        # depends on this episode only; the cable pulls from the first step on (after the tare).
-        self._apply(np.zeros(self.action_space.shape), 0)
+        # The state first (an arm's damping needs its inertia there), then the step-0 impedance,
+        # then the sensors: the tare depends on this episode only; the cable pulls from the first
+        # step on (after the tare).
         self.data.xfrc_applied[self.robot.tool_id, :] = 0.0
         self.set_state(qpos, qvel)
+        self._apply(np.zeros(self.action_space.shape), 0)
+        mujoco.mj_forward(self.model, self.data)
         self._wrench_bias = self.robot.wrench().copy()
         self.data.xfrc_applied[self.robot.tool_id, :3] = episode.tether_force
         self._depth = self.task.depth(self.robot.tip)
@@ -317,7 +326,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         eigenvalues, axes = self.action_to_stiffness(action, step)
         self.controller.apply(
-            eigenvalues, axes, self._reference[step], self._reference_velocity[step]
+            eigenvalues,
+            axes,
+            self._reference[step],
+            self._reference_velocity[step],
+            None if self._reference_acceleration is None else self._reference_acceleration[step],
         )
         return eigenvalues, axes
 
@@ -331,7 +344,16 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         action = action.clip(-1.0, 1.0)
         eigenvalues, axes = self._apply(action, self._k())
         self._step += 1
-        physics = self.task.advance(self.frame_skip, self.robot.tip)
+        self.robot.before_physics()
+        robot = self.robot
+        physics = self.task.advance(
+            self.frame_skip,
+            robot.tip,
+            robot.actuator_torque,
+            robot.torque_limit,
+            self.controller.ctrl,
+            self.controller.ctrl_step,
+        )
         unstable = self._unstable()
         if unstable:
             obs, depth = self._last_obs.copy(), self._depth
@@ -353,6 +375,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         info["contact_force"] = physics.peak_force
         info["lateral_force"] = physics.peak_lateral
         info["depth"] = depth
+        info["torque_saturated"] = physics.saturated_substeps > 0
         return obs, reward, terminated, truncated, info
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):
@@ -404,7 +427,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             return None
         if self._renderer is None:
             self._renderer = make_renderer(self.model, self.height, self.width)
-        self._renderer.update_scene(self.data, camera="side")
+        self._renderer.update_scene(self.data, camera=self.robot.camera)
         add_stiffness_ellipsoid(
             self._renderer.scene, self.robot.tip, self.controller.eigenvalues, self.controller.axes
         )
