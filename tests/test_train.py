@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import os
 import shutil
 import signal
 from dataclasses import asdict, fields
@@ -200,6 +201,23 @@ def test_sigterm_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path)
     last = json.loads((out / "results.json").read_text())["timesteps"]
     assert last >= total
     assert evaluated_steps(out) == checkpointed_steps(out) == schedule(last)
+
+
+def test_sigterm_during_the_final_evaluation_waits_for_the_results(tmp_path, monkeypatch):
+    """A real SIGTERM while the finished run is being evaluated: the results are still written and
+    the run exits 143 (without the guard the default handler killed it with no results)."""
+    original = ppo.evaluate_run
+
+    def evaluate_then_signalled(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(ppo, "evaluate_run", evaluate_then_signalled)
+    out = tmp_path / "run"
+    assert ppo.main([*TINY_RUN, "--out", str(out)]) == 143
+    results = json.loads((out / "results.json").read_text())
+    assert results["timesteps"] >= 2048 and results["summaries"]
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 def test_config_repeats_the_run(tiny_run, tmp_path):

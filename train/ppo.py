@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
+    StopRequest,
     flag,
     output_folder,
     positive,
@@ -202,7 +203,12 @@ def run(argv: list[str] | None) -> int:
     output_folder(str(out))
     started = time.time()
     model, venv, stopped_by = train_with_checkpoints(args, out, resume, ppo)
-    summaries = evaluate_run(model, venv, args, out, stopped_by, time.time() - started)
+    # A SIGTERM during the final evaluation (a few seconds) waits for it: the results are written,
+    # then the run exits as stopped, instead of dying with its checkpoint but no results.
+    with StopRequest() as late:
+        summaries = evaluate_run(model, venv, args, out, stopped_by, time.time() - started)
+    if stopped_by is None and late.requested:
+        stopped_by = late.signum
     from agents.evaluation import results_table
 
     print()
