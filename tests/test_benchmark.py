@@ -11,7 +11,7 @@ import pytest
 
 from tests.conftest import start_script
 from train import benchmark
-from train.statistics import analyse, steps_to_target
+from train.statistics import analyse, late_gain, steps_to_target
 from train.study import RunSpec, curve_path, execute, is_complete
 
 TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, final_episodes=4, n_envs=2)
@@ -21,6 +21,13 @@ def test_steps_to_target():
     steps = np.array([0, 10, 20, 30])
     assert steps_to_target(steps, np.array([0.1, 0.5, 0.85, 0.9])) == 20
     assert steps_to_target(steps, np.array([0.1, 0.5, 0.6, 0.7])) is None
+
+
+def test_late_gain_is_the_rise_over_the_last_window():
+    curve = {"steps": [0, 100, 200, 300, 301], "iqm": [0.1, 0.3, 0.5, 0.55, 0.56]}
+    assert late_gain(curve, 100) == pytest.approx(0.06)  # 301 vs 200
+    assert late_gain(curve, 200) == pytest.approx(0.26)  # 301 vs 100
+    assert np.isnan(late_gain(curve, 1000))
 
 
 def test_statistics_on_known_scores():

@@ -147,7 +147,16 @@ def analyse(
     return report
 
 
+def late_gain(curve: dict[str, list], window: int) -> float:
+    """How much the IQM curve still rose over its last ``window`` steps: near 0 when it has
+    flattened (the issue's "show it")."""
+    steps, values = np.array(curve["steps"]), np.array(curve["iqm"])
+    earlier = np.nonzero(steps <= steps[-1] - window)[0]
+    return float(values[-1] - values[earlier[-1]]) if earlier.size else float("nan")
+
+
 def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
+    window = settings["budget"] // 3
     lines = [
         "# Benchmark: human prior vs from-scratch impedance learning",
         "",
@@ -158,8 +167,9 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
         + f"; bootstrap repetitions {settings['reps']:,}.",
         "",
         "| learner | IQM final success (95% CI) | mean | steps to 50% (IQM curve) | "
-        "steps to 80% (IQM curve) | runs reaching 80% |",
-        "|---|---|---|---|---|---|",
+        "steps to 80% (IQM curve) | runs reaching 80% | "
+        f"IQM curve's rise over the last {window:,} steps |",
+        "|---|---|---|---|---|---|---|",
     ]
 
     def steps(value) -> str:
@@ -171,10 +181,11 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
             f"| {name} | {100 * value['iqm']:.1f}% ({100 * value['ci'][0]:.1f}-"
             f"{100 * value['ci'][1]:.1f}) | {100 * value['mean']:.1f}% | "
             f"{steps(half['iqm_curve'])} | {steps(high['iqm_curve'])} | "
-            f"{high['runs_reaching']}/{report['n_runs'][name]} |"
+            f"{high['runs_reaching']}/{report['n_runs'][name]} | "
+            f"{100 * late_gain(report['curves'][name], window):+.1f} points |"
         )
     for name, value in report["references"].items():
-        lines.append(f"| {name} (not learned) | {100 * value:.1f}% | - | - | - | - |")
+        lines.append(f"| {name} (not learned) | {100 * value:.1f}% | - | - | - | - | - |")
     lines += [
         "",
         "| probability of improvement | P (95% CI) | question |",
