@@ -376,6 +376,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         info["lateral_force"] = physics.peak_lateral
         info["depth"] = depth
         info["torque_saturated"] = physics.saturated_substeps > 0
+        info["joint_speed_ratio"] = robot.joint_speed_ratio()
         return obs, reward, terminated, truncated, info
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):

@@ -111,6 +111,23 @@ def test_null_space_torque_makes_no_tool_wrench():
         assert abs(J.T @ rng.normal(size=6) @ tau) < 1e-9
 
 
+def test_joint_speed_is_reported_against_the_datasheet_limits():
+    """``info["joint_speed_ratio"]`` is the fastest joint's |qdot| over its limit (2.175 rad/s for
+    joints 1-4, 2.61 for 5-7) at the end of the step; the floating peg has none."""
+    env = _arm()
+    speeds = []
+    for _ in range(10):
+        _, _, _, _, info = env.step(env.reference_action("expert"))
+        qdot = np.abs(env.data.qvel[:7])
+        limit = np.array([2.175] * 4 + [2.61] * 3)
+        assert info["joint_speed_ratio"] == pytest.approx(np.max(qdot / limit), rel=1e-12)
+        speeds.append(info["joint_speed_ratio"])
+    assert 0.0 < max(speeds) < 1.0
+    peg = gym.make("PegInHole-v1").unwrapped
+    peg.reset(seed=0)
+    assert peg.step(np.zeros(6))[4]["joint_speed_ratio"] == 0.0
+
+
 def test_torque_limits_are_never_exceeded_and_saturation_is_reported():
     """A reference 10 cm away at the stiffest gain asks for far more than the joints give:
     every physics step's actuator torque stays within its limit and ``info["torque_saturated"]``

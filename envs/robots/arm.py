@@ -19,6 +19,7 @@ from envs.robots.base import Robot
 
 JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 POSTURE = np.array([0.0, 0.2, 0.0, -2.0, 0.0, 2.2, 0.785])  # rad, peg down above the hole
+VELOCITY_LIMIT = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])  # rad/s, datasheet
 NULL_STIFFNESS = 5.0  # N m/rad, posture spring in the null space
 NULL_DAMPING = 1.0  # N m s/rad
 
@@ -71,6 +72,9 @@ class Arm(Robot):
     def tool_rotation(self) -> np.ndarray:
         """The tool's rotation from pointing straight down (the tip frame = the world frame)."""
         return rotation_vector(self._tcp_xmat.reshape(3, 3))
+
+    def joint_speed_ratio(self) -> float:
+        return float(np.max(np.abs(self.data.qvel[:7]) / VELOCITY_LIMIT))
 
     def inverse_inertia(self) -> np.ndarray:
         """``J M^-1 J^T`` at the tip, (3, 3) 1/kg."""

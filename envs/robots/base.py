@@ -73,6 +73,11 @@ class Robot:
         """``Lambda^-1 = J M^-1 J^T`` at the tool tip, translational (3, 3), 1/kg."""
         raise NotImplementedError
 
+    def joint_speed_ratio(self) -> float:
+        """The fastest joint's speed as a fraction of its limit (0 for a robot without joint
+        speed limits). MuJoCo has no joint velocity limit: the env reports it instead."""
+        return 0.0
+
     def before_physics(self) -> None:
         """Called once per control step, after the impedance is set, before the physics steps
         (the arm's null-space posture torque)."""
