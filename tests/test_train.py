@@ -213,11 +213,12 @@ def test_sigterm_during_the_final_evaluation_waits_for_the_results(tmp_path, mon
         return original(*args, **kwargs)
 
     monkeypatch.setattr(ppo, "evaluate_run", evaluate_then_signalled)
+    before = signal.getsignal(signal.SIGTERM)  # SIG_DFL, or what an earlier test (Ray) installed
     out = tmp_path / "run"
     assert ppo.main([*TINY_RUN, "--out", str(out)]) == 143
     results = json.loads((out / "results.json").read_text())
     assert results["timesteps"] >= 2048 and results["summaries"]
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert signal.getsignal(signal.SIGTERM) is before  # the guard is removed again
 
 
 def test_config_repeats_the_run(tiny_run, tmp_path):
