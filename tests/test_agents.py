@@ -147,3 +147,29 @@ def test_constant_search_finds_the_better_of_two_constants(monkeypatch):
     assert result.evaluated >= 240 and best_score > 0.9
     np.testing.assert_allclose(best[:3], target[:3], atol=0.35)
     assert len(result.best(5)) == 5
+
+
+def test_the_residual_reaches_the_expert_only_on_the_priors_axes(capsys):
+    """``scripts/residual_reach.py``'s premise: the residual's projection of ``K_star`` keeps
+    ``K_hat``'s axes (the two commute) and scratch commands ``K_star`` itself; the script prints
+    one row per action space."""
+    from scripts import residual_reach
+
+    env = gym.make("PegInHole-v1").unwrapped
+    env.reset(seed=1_000_000)
+    for _ in range(20):
+        prior = env.prior_stiffness
+        _, _, terminated, truncated, info = env.step(env.reference_action("expert"))
+        K = info["stiffness"]
+        assert np.allclose(K @ prior, prior @ K, rtol=0, atol=1e-6 * np.abs(K @ prior).max())
+        if terminated or truncated:
+            break
+    scratch = gym.make("PegInHole-v1", mode="scratch").unwrapped
+    scratch.reset(seed=1_000_000)
+    expert = scratch.expert_stiffness
+    _, _, _, _, info = scratch.step(scratch.reference_action("expert"))
+    assert np.allclose(info["stiffness"], expert, rtol=1e-6)
+    assert residual_reach.main(["--episodes", "2"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]
+    assert len(rows) == 1 + len(residual_reach.ACTION_SPACES)
+    assert residual_reach.main(["--episodes", "0"]) == 2
