@@ -11,7 +11,21 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from agents.plots import save_figure  # noqa: E402
 
-MODE_COLOURS = {"residual": "tab:orange", "prior": "tab:purple", "scratch": "tab:gray"}
+# One colour per learner, so that no two of a study's curves share one (matplotlib's cycle would
+# give the sixth learner the first's colour).
+MODE_COLOURS = {
+    "residual": "tab:orange",
+    "prior": "tab:purple",
+    "scratch": "tab:gray",
+    "diagonal": "tab:blue",
+    "scratch-best-constant": "tab:green",
+    "residual-shuffled": "tab:red",
+    "residual-mean": "tab:pink",
+    "scratch-action-noise": "tab:olive",
+    "residual-beta2": "tab:brown",
+    "residual-noise2": "tab:cyan",
+    "residual-no-rotation": "darkblue",
+}
 
 
 def _reference_lines(ax, references: dict[str, float], horizontal: bool = True) -> None:
