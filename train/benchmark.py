@@ -50,6 +50,7 @@ EXTRA = (
     "residual-beta2",
     "residual-noise2",
     "residual-no-rotation",
+    "scratch-noise2",
 )
 
 

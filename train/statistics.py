@@ -35,6 +35,7 @@ PAIRS = (
     ("residual-beta2", "residual", "plateau (bounds): does a wider residual go further?"),
     ("residual-noise2", "residual", "plateau (exploration): does more initial noise help?"),
     ("residual-no-rotation", "residual", "plateau (axes): does turning the axes help or hurt?"),
+    ("residual-noise2", "scratch-noise2", "with twice the noise in both: prior or nothing?"),
 )
 
 

@@ -112,6 +112,13 @@ LEARNERS = {
             role="plateau (exploration): the residual with twice the initial noise",
         ),
         Learner(
+            "scratch-noise2",
+            "scratch",
+            ppo=(("noise_log_stiffness", 0.6), ("noise_rotation", 0.36)),
+            role="exploration: scratch with twice the initial noise (the fair partner of "
+            "residual-noise2)",
+        ),
+        Learner(
             "residual-no-rotation",
             "residual",
             env=(("residual_rotation", False),),
