@@ -53,6 +53,7 @@ import numpy as np
 from human_prior._validation import check_config_ranges
 from human_prior.demonstration import DEFAULT_GRIP_OFFSET, Demonstration
 from human_prior.kinematics import elbow_position
+from human_prior.metrics import StiffnessComparison, compare_stiffness
 from human_prior.model import SUBJECTS, ArmModelParams, compose_spd
 
 VERTICAL = np.array([0.0, 0.0, 1.0])
@@ -352,3 +353,25 @@ def prior_features(demonstrations: list[StrategyDemonstration]) -> dict[str, np.
             )
         )
     return dict(zip(PRIOR_FEATURES, np.array(rows, dtype=float).T, strict=True))
+
+
+def prior_expert_gap(
+    demonstrations: list[StrategyDemonstration], every: int = 5
+) -> tuple[StiffnessComparison, dict[str, StiffnessComparison]]:
+    """``K_hat`` against ``K_star`` with the paper's section-4 figures in the shoulder frame, on
+    every ``every``-th sample: over all demonstrations, and per subject."""
+    pooled: tuple[list, list] = ([], [])
+    per_subject: dict[str, tuple[list, list]] = {}
+    for d in demonstrations:
+        to_shoulder = d.demonstration.to_shoulder_frame
+        prior = to_shoulder(compose_spd(*d.prior_eig()))[::every]
+        expert = to_shoulder(d.expert_stiffness)[::every]
+        subject = per_subject.setdefault(d.operator.subject, ([], []))
+        for prior_list, expert_list in (pooled, subject):
+            prior_list.append(prior)
+            expert_list.append(expert)
+
+    def compare(samples: tuple[list, list]) -> StiffnessComparison:
+        return compare_stiffness(np.concatenate(samples[0]), np.concatenate(samples[1]))
+
+    return compare(pooled), {s: compare(samples) for s, samples in sorted(per_subject.items())}

@@ -20,9 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from envs.tasks.peg_in_hole import TaskConfig, sample_episode  # noqa: E402
-from human_prior import compare_stiffness  # noqa: E402
-from human_prior.model import compose_spd  # noqa: E402
-from human_prior.strategy import demonstrate, prior_features  # noqa: E402
+from human_prior.strategy import demonstrate, prior_expert_gap, prior_features  # noqa: E402
 
 PAPER = {
     "model_error": "20.7% (13.3-30.8)",
@@ -42,20 +40,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     config = TaskConfig()
     rng = np.random.default_rng(7)
-    demonstrations, heights, prior, expert, per_subject = [], [], [], [], {}
+    demonstrations, heights = [], []
     for _ in range(args.episodes):
         episode = sample_episode(rng, config, 0.05, 50)
         demo = demonstrate(episode.strategy.conditions, episode.strategy.operator)  # 100 Hz
         demonstrations.append(demo)
         heights.append(episode.part_height)
-        to_shoulder = demo.demonstration.to_shoulder_frame
-        Kh = to_shoulder(compose_spd(*demo.prior_eig()))[::5]
-        Ks = to_shoulder(demo.expert_stiffness)[::5]
-        prior.append(Kh)
-        expert.append(Ks)
-        per_subject.setdefault(demo.operator.subject, ([], []))
-        per_subject[demo.operator.subject][0].append(Kh)
-        per_subject[demo.operator.subject][1].append(Ks)
     f = prior_features(demonstrations)
     load, activation, log_major, subject = f["load"], f["activation"], f["log_major"], f["subject"]
     touch, drop, height = f["touch"], f["drop"], np.array(heights)
@@ -78,11 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"| time of K_hat's steepest drop | part height | {corr(height, drop):.2f} |")
     print(f"\nmean lag of the drop after the touch: {1000 * np.mean(drop - touch):.0f} ms\n")
-    gap = compare_stiffness(np.concatenate(prior), np.concatenate(expert)).as_dict()
-    subjects = {
-        s: compare_stiffness(np.concatenate(a), np.concatenate(b)).model_error
-        for s, (a, b) in sorted(per_subject.items())
-    }
+    pooled, per_subject = prior_expert_gap(demonstrations)
+    gap = pooled.as_dict()
+    subjects = {s: comparison.model_error for s, comparison in per_subject.items()}
     print("| K_hat vs K_star (shoulder frame) | ours | paper (section 4) |")
     print("|---|---|---|")
     for name, paper in PAPER.items():

@@ -14,6 +14,7 @@ from human_prior.strategy import (
     StrategyConfig,
     TaskConditions,
     demonstrate,
+    prior_expert_gap,
     prior_features,
     sample_operator,
 )
@@ -44,20 +45,16 @@ def test_gap_between_prior_and_expert_matches_the_paper(population):
     areas 0.50 and 0.69. The bounds below are the paper's ranges widened where ours differ: the
     X-Z angle (0.45-0.75) and area (up to 0.85: the press along the hole's axis that the upper-arm
     EMG does not see), the X-Y area (0.40-0.65) and E_K per subject (from 12%)."""
-    prior, expert, per_subject = [], [], {}
-    for d in population:
-        shoulder = d.demonstration.to_shoulder_frame
-        Kh = shoulder(compose_spd(*d.prior_eig()))[::5]
-        Ks = shoulder(d.expert_stiffness)[::5]
-        prior.append(Kh)
-        expert.append(Ks)
-        per_subject.setdefault(d.operator.subject, ([], []))
-        per_subject[d.operator.subject][0].append(Kh)
-        per_subject[d.operator.subject][1].append(Ks)
-    gap = compare_stiffness(np.concatenate(prior), np.concatenate(expert))
+    gap, per_subject = prior_expert_gap(population, every=5)
+    one = population[0]
+    to_shoulder = one.demonstration.to_shoulder_frame
+    direct = compare_stiffness(
+        to_shoulder(compose_spd(*one.prior_eig()))[::5], to_shoulder(one.expert_stiffness)[::5]
+    )
+    assert prior_expert_gap([one])[0] == direct
     assert 0.15 <= gap.model_error <= 0.25
-    for a, b in per_subject.values():
-        assert 0.12 <= compare_stiffness(np.concatenate(a), np.concatenate(b)).model_error <= 0.31
+    for subject in per_subject.values():
+        assert 0.12 <= subject.model_error <= 0.31
     assert 0.29 <= gap.angle_error_xy <= 0.64
     assert 0.45 <= gap.angle_error_xz <= 0.75
     assert 0.40 <= gap.area_error_xy <= 0.65
