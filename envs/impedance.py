@@ -45,8 +45,7 @@ class CartesianImpedance:
         self._gear = model.actuator_gear[rows]
         self._gain = model.actuator_gainprm[rows]
         self._bias = model.actuator_biasprm[rows]
-        self._ctrl = data.ctrl[rows]
-        self.ctrl = self._ctrl  # a view, for the physics loop
+        self.ctrl = data.ctrl[rows]  # a view: the physics loop moves it within the control step
         self.inverse_inertia = inverse_inertia
         self.damping_ratio = float(damping_ratio)
         self.compensates_inertia = compensates_inertia
@@ -92,14 +91,14 @@ class CartesianImpedance:
         self._bias[:, 1] = -eigenvalues
         self._bias[:, 2] = -damping
         along_velocity = axes.T @ reference_velocity
-        self._ctrl[:] = axes.T @ reference + damping / eigenvalues * along_velocity
+        self.ctrl[:] = axes.T @ reference + damping / eigenvalues * along_velocity
         if self.interpolates_reference:
             self.ctrl_step[:] = along_velocity * self.physics_timestep
         if self.compensates_inertia and reference_acceleration is not None:
             if inverse is None:
                 inverse = self.inverse_inertia()
             feedforward = np.linalg.solve(inverse, reference_acceleration)
-            self._ctrl += (axes.T @ feedforward) / eigenvalues
+            self.ctrl += (axes.T @ feedforward) / eigenvalues
         self.eigenvalues, self.axes, self.damping = eigenvalues, axes, damping
 
     def stiffness(self) -> np.ndarray:

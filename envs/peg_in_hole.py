@@ -43,18 +43,18 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     ## Description
     A square peg (20 x 20 mm) held by a Cartesian impedance controller is inserted 20 mm into a
     frictionless hole with a rounded 3 mm entry, while a cable pulls it sideways.
-    The reference path and the prior stiffness come from an operator's teleimpedance
-    demonstration on this very part (``human_prior.strategy``): the arm endpoint stiffness model
-    of Wu et al. turns the operator's posture and EMG into ``K_hat(t)``, the operator's true
-    stiffness is ``K_star(t)``. The part has since been re-fixtured: the hole is 1.2-2.0 mm from where
-    the demonstration says. The task wants opposite stiffness in turn: stiff across the cable's
-    pull while the peg travels (or the pull drags it off the entry), compliant across the hole once
-    it is in the entry (or the registration error presses it into the wall past the side-load
-    limit), and pressing along the hole (the entry holds the peg against the cable only when it is
-    pressed in). MuJoCo evaluates
-    ``F = K (x_ref - x) + D (xdot_ref - xdot)`` at every physics step through three actuators along
-    ``K``'s principal axes, with ``D`` critically damped for the effective mass along each axis;
-    gravity is compensated; rotational impedance is a fixed wrist spring. SI units throughout.
+    The reference path and the prior stiffness come from an operator's teleimpedance demonstration
+    on this very part (``human_prior.strategy``): the arm endpoint stiffness model of Wu et al.
+    turns the operator's posture and EMG into ``K_hat(t)``, the operator's true stiffness is
+    ``K_star(t)``. The part has since been re-fixtured: the hole is 1.2-2.0 mm from where the
+    demonstration says. The task wants opposite stiffness in turn: stiff across the cable's pull
+    while the peg travels (or the pull drags it off the entry), compliant across the hole once it is
+    in the entry (or the registration error presses it into the wall past the side-load limit), and
+    pressing along the hole (the entry holds the peg against the cable only when it is pressed in).
+    MuJoCo evaluates ``F = K (x_ref - x) + D (xdot_ref - xdot)`` at every physics step through three
+    actuators along ``K``'s principal axes, with ``D`` critically damped for the effective mass
+    along each axis; gravity is compensated; rotational impedance is a fixed wrist spring. SI units
+    throughout.
 
     ## Action Space
     ``Box(-1, 1)``; out-of-range actions are clipped, NaN or infinite actions raise ``ValueError``.
@@ -87,14 +87,16 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     each term in ``info``:
     - ``reward_progress``: ``progress_weight`` x increase of insertion depth / ``success_depth``;
     - ``reward_success``: ``success_bonus`` on the step the peg reaches ``success_depth``;
-    - ``reward_force``: ``-force_weight`` x min(peak contact force over the step / force limit, 2)^2;
+    - ``reward_force``: ``-force_weight`` x min(peak contact force over the step / force limit,
+      2)^2;
     - ``reward_failure``: ``-failure_penalty`` when a force limit is exceeded;
     - ``reward_prior``: ``-prior_weight`` x ``||log K - log K_hat||_F`` (``prior`` mode only).
 
     ## Starting State
     The peg at rest at the start of the demonstrated path, 45 mm above the nominal top face. Per
     episode (``reset(seed=...)`` makes it reproducible, and the draws do not depend on the mode):
-    the part's height, registration error and tilt, clearance, the cable's pull, the robot's joint friction, and the operator with their demonstration.
+    the part's height, registration error and tilt, clearance, the cable's pull, the robot's joint
+    friction, and the operator with their demonstration.
 
     ## Episode End
     Decided by the physics state alone, at every physics step, identically in every mode:
