@@ -12,23 +12,12 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
-from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries  # noqa: E402
+from agents.stiffness_map import evaluate_entries  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
-from train.study import BEST_CONSTANT  # noqa: E402
-
-ROWS = (
-    "pure model K_hat",
-    "expert replay K_star",
-    "expert replay, another episode's K_star",
-    "expert replay, population-mean K_star",
-    "scripted force-triggered switch",
-    "best constant",
-)
+from train.study import non_learned_entries  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,8 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1 or args.workers < 1:
         print("error: --episodes and --workers must be positive", file=sys.stderr)
         return 2
-    entries = [e for e in reference_entries() if e.name in ROWS]
-    entries.append(constant_entry("best constant", np.array(BEST_CONSTANT)))
+    entries = non_learned_entries()
     seeds = evaluation_seeds(args.episodes)
     default = TaskConfig()
     settings = {

@@ -32,6 +32,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from envs.robots import ROBOTS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -100,7 +101,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--robot",
         default="floating_peg",
-        choices=("floating_peg", "arm"),
+        choices=sorted(ROBOTS),
         help="the robot that holds the peg (the arm: the 7-DoF Panda model)",
     )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
@@ -128,11 +129,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict[str, float]:
     """The non-learned rows on the final evaluation's episodes."""
-    import numpy as np
-
     from agents.evaluation import evaluation_seeds
-    from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries
-    from train.study import BEST_CONSTANTS
+    from agents.stiffness_map import evaluate_entries
+    from train.study import non_learned_entries
 
     names = {
         "pure model K_hat": "pure model",
@@ -140,13 +139,10 @@ def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict
         "expert replay, another episode's K_star": "expert, another episode's K_star",
         "expert replay, population-mean K_star": "expert, population-mean K_star",
         "scripted force-triggered switch": "scripted force-triggered switch",
+        "best constant": "best constant (stiffness map)",
     }
-    entries = [e for e in reference_entries() if e.name in names]
-    if robot in BEST_CONSTANTS:
-        entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[robot])))
-        names["best constant"] = "best constant (stiffness map)"
     summaries = evaluate_entries(
-        entries, evaluation_seeds(episodes), workers, env_overrides={"robot": robot}
+        non_learned_entries(robot), evaluation_seeds(episodes), workers, {"robot": robot}
     )
     return {names[s.policy]: s.success_rate for s in summaries}
 

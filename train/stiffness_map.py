@@ -18,6 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from envs.robots import ROBOTS  # noqa: E402
 from train.cli import Parser, output_folder, positive_integers, run_cli  # noqa: E402
 
 
@@ -37,7 +38,7 @@ def run(argv: list[str] | None) -> int:
     parser.add_argument(
         "--robot",
         default="floating_peg",
-        choices=("floating_peg", "arm"),
+        choices=sorted(ROBOTS),
         help="the robot that holds the peg",
     )
     parser.add_argument("--out", default="results/stiffness_map", help="output folder")

@@ -48,6 +48,28 @@ BEST_CONSTANTS = {
 }
 BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]
 
+NON_LEARNED_ROWS = (
+    "pure model K_hat",
+    "expert replay K_star",
+    "expert replay, another episode's K_star",
+    "expert replay, population-mean K_star",
+    "scripted force-triggered switch",
+)
+
+
+def non_learned_entries(robot: str = "floating_peg") -> list:
+    """The study's non-learned rows as stiffness-map entries: the pure model, the expert replay,
+    its two controls, the scripted switch and the robot's best constant ("best constant"; none
+    for a robot without a stiffness map)."""
+    import numpy as np
+
+    from agents.stiffness_map import constant_entry, reference_entries
+
+    entries = [e for e in reference_entries() if e.name in NON_LEARNED_ROWS]
+    if robot in BEST_CONSTANTS:
+        entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[robot])))
+    return entries
+
 
 @dataclass(frozen=True)
 class Learner:
