@@ -12,6 +12,7 @@ the action can reach, not how far the learner explores; ``noise_units="action"``
 from __future__ import annotations
 
 import copy
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -57,15 +58,30 @@ def ppo_settings(**overrides: Any) -> dict[str, Any]:
     return copy.deepcopy(settings | overrides)  # net_arch's lists are not shared
 
 
+def leave_stop_signals_to_the_parent(env: gym.Env) -> gym.Env:
+    """Run by each ``SubprocVecEnv`` worker as it builds its env: the worker ignores SIGINT and
+    SIGTERM, so that a Ctrl-C or a ``kill`` of the whole process group stops the run the way it
+    stops an in-process one (the parent saves its checkpoint and results at the next step, then
+    closes the workers) instead of killing the workers under it. A worker whose parent dies ends
+    when its pipe closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    return env
+
+
 def make_training_env(
     env_kwargs: dict[str, Any], n_envs: int, seed: int, subprocess: bool = False
 ) -> VecNormalize:
     """Vectorised, normalised training envs. ``subprocess=True`` runs one process per env."""
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-    vec_cls = SubprocVecEnv if subprocess else DummyVecEnv
     venv = make_vec_env(
-        "envs:PegInHole-v1", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=vec_cls
+        "envs:PegInHole-v1",
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        vec_env_cls=SubprocVecEnv if subprocess else DummyVecEnv,
+        wrapper_class=leave_stop_signals_to_the_parent if subprocess else None,
     )
     return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.98)
 

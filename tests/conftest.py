@@ -13,6 +13,7 @@ if not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 import logging  # noqa: E402
+import signal  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -114,9 +115,15 @@ class Child:
             time.sleep(0.05)
 
 
+def _default_ctrl_c() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_script(script: str, args: list[str], folder: Path, own_group: bool = False) -> Child:
     """``python train/<script> args`` in ``folder``, its output in ``<script>.out`` / ``.err``;
-    ``own_group``: in a process group of its own, to be signalled with its children."""
+    ``own_group``: in a process group of its own, to be signalled with its children, with Ctrl-C
+    handled as in a terminal's foreground job (a shell that runs the tests in the background
+    leaves SIGINT ignored, and children inherit that)."""
     out, err = folder / f"{script}.out", folder / f"{script}.err"
     with out.open("w") as stdout, err.open("w") as stderr:
         proc = subprocess.Popen(
@@ -125,5 +132,6 @@ def start_script(script: str, args: list[str], folder: Path, own_group: bool = F
             stderr=stderr,
             cwd=folder,
             start_new_session=own_group,
+            preexec_fn=_default_ctrl_c if own_group else None,
         )
     return Child(proc, out, err)

@@ -9,6 +9,7 @@ import json
 import os
 import shutil
 import signal
+import time
 from dataclasses import asdict, fields
 from pathlib import Path
 
@@ -27,6 +28,19 @@ EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
 def schedule(last: int) -> list[int]:
     """The evaluation and checkpoint steps of a tiny run that ended at ``last``."""
     return list(range(EVERY, last + 1, EVERY))
+
+
+def group_ends(group: int, within: float) -> bool:
+    """Whether every process of ``group`` is gone within ``within`` seconds (multiprocessing's
+    helpers end when their pipes close, a moment after the parent)."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.2)
+    return False
 
 
 def evaluated_steps(out: Path) -> list[int]:
@@ -201,6 +215,28 @@ def test_sigterm_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path)
     last = json.loads((out / "results.json").read_text())["timesteps"]
     assert last >= total
     assert evaluated_steps(out) == checkpointed_steps(out) == schedule(last)
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "kill-group"])
+def test_a_signal_to_the_whole_group_stops_a_subprocess_run_cleanly(stop, tmp_path):
+    """Ctrl-C in a terminal, or ``kill -TERM -PGID``, reaches the SubprocVecEnv workers too: they
+    leave the stop to the parent, which saves its checkpoint and results and closes them; no
+    worker is left behind and nothing crashes on a dead pipe."""
+    out = tmp_path / "run"
+    child = start_script(
+        "ppo.py",
+        [*TINY_RUN, "--total-timesteps", "1000000", "--subprocess", "--out", str(out)],
+        tmp_path,
+        own_group=True,
+    )
+    child.wait_until(lambda: (out / "evaluations.json").exists(), "a first evaluation")
+    os.killpg(child.proc.pid, stop)
+    assert child.proc.wait(timeout=120) == 128 + stop
+    assert "Traceback" not in child.err.read_text(), child.err.read_text()[-2000:]
+    assert (out / "checkpoints" / "interrupted.zip").exists()
+    results = json.loads((out / "results.json").read_text())
+    assert results["interrupted"] and results["stopped_by"] == signal.Signals(stop).name
+    assert group_ends(child.proc.pid, within=30.0), "a worker outlived the run"
 
 
 def test_sigterm_during_the_final_evaluation_waits_for_the_results(tmp_path, monkeypatch):

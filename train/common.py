@@ -344,25 +344,33 @@ def train_with_checkpoints(
         history = resumed_history(out, done)  # a corrupt curve is refused before any work
         model, venv = _resumed(args, env_kwargs, resume, out)
         ppo = resume["meta"].get("ppo")  # the checkpoint's model, not the command line, has them
-    config = run_config(args, env_kwargs, ppo)
-    if resume is not None:
-        config["resumed_from"] = str(resume["path"])
-    write_json_atomic(out / "config.json", config)
-    meta = {"mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed, "ppo": ppo}
-    evaluation = FixedEpisodeEvaluation(
-        args.eval_freq, env_kwargs, min(args.eval_episodes, 50), out / "evaluations.json", history
-    )
-    callbacks = [CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta), evaluation]
-    steps = max(args.total_timesteps - done, 0)
-    stopped_by = learn_until_stopped(model, callbacks, steps, args.progress_bar, resume is None)
-    if stopped_by is not None:
-        print(
-            f"\n{signal_name(stopped_by)} at {model.num_timesteps} steps: saving a checkpoint",
-            flush=True,
+    try:  # --subprocess: the workers ignore the stop signals; they end when the envs close
+        config = run_config(args, env_kwargs, ppo)
+        if resume is not None:
+            config["resumed_from"] = str(resume["path"])
+        write_json_atomic(out / "config.json", config)
+        meta = {"mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed, "ppo": ppo}
+        evaluation = FixedEpisodeEvaluation(
+            args.eval_freq,
+            env_kwargs,
+            min(args.eval_episodes, 50),
+            out / "evaluations.json",
+            history,
         )
-        save_checkpoint(model, venv, out / "checkpoints" / "interrupted.zip", meta)
-    save_checkpoint(model, venv, out / "checkpoints" / "latest.zip", meta)
-    save_checkpoint(model, venv, out / "model.zip", meta)
+        callbacks = [CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta), evaluation]
+        steps = max(args.total_timesteps - done, 0)
+        stopped_by = learn_until_stopped(model, callbacks, steps, args.progress_bar, resume is None)
+        if stopped_by is not None:
+            print(
+                f"\n{signal_name(stopped_by)} at {model.num_timesteps} steps: saving a checkpoint",
+                flush=True,
+            )
+            save_checkpoint(model, venv, out / "checkpoints" / "interrupted.zip", meta)
+        save_checkpoint(model, venv, out / "checkpoints" / "latest.zip", meta)
+        save_checkpoint(model, venv, out / "model.zip", meta)
+    except BaseException:
+        venv.close()
+        raise
     return model, venv, stopped_by
 
 

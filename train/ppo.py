@@ -205,8 +205,11 @@ def run(argv: list[str] | None) -> int:
     model, venv, stopped_by = train_with_checkpoints(args, out, resume, ppo)
     # A SIGTERM during the final evaluation (a few seconds) waits for it: the results are written,
     # then the run exits as stopped, instead of dying with its checkpoint but no results.
-    with StopRequest() as late:
-        summaries = evaluate_run(model, venv, args, out, stopped_by, time.time() - started)
+    try:
+        with StopRequest() as late:
+            summaries = evaluate_run(model, venv, args, out, stopped_by, time.time() - started)
+    finally:
+        venv.close()  # --subprocess: the workers end here (they ignore the stop signals)
     if stopped_by is None and late.requested:
         stopped_by = late.signum
     from agents.evaluation import results_table
