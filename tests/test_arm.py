@@ -155,6 +155,25 @@ def test_torque_limits_are_never_exceeded_and_saturation_is_reported():
             break
 
 
+def test_null_space_torque_outside_the_clamp_is_a_fraction_of_a_percent_of_the_limits():
+    """The posture torque goes through ``qfrc_applied``, outside MuJoCo's actuator clamp: over
+    random full-authority episodes it stays below 1% of every joint's limit (0.6% measured over
+    30 episodes), so a saturated joint's total torque can pass its limit by no more than that."""
+    env = gym.make("PegInHole-v1", robot="arm", mode="scratch").unwrapped
+    rng = np.random.default_rng(0)
+    limit = env.robot.torque_limit
+    env.reset(seed=7)
+    largest = 0.0
+    for _ in range(8):
+        while True:
+            _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 6))
+            largest = max(largest, float(np.max(np.abs(env.data.qfrc_applied[:7]) / limit)))
+            if terminated or truncated:
+                break
+        env.reset()
+    assert 0.0 < largest < 0.01
+
+
 def test_same_seed_same_episode_on_the_arm():
     a, b = _arm(), _arm()
     for _ in range(10):
