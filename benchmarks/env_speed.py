@@ -15,6 +15,7 @@ machine), ``--repeats`` passes over the episodes; the median of the passes' rati
     python benchmarks/env_speed.py --policy random # or expert
     python benchmarks/env_speed.py --vector 2      # also gym.make_vec async over 2 processes
     python benchmarks/env_speed.py --robot arm     # the 7-DoF arm
+    python benchmarks/env_speed.py --breakdown     # and where an env step's time goes
 """
 
 from __future__ import annotations
@@ -127,6 +128,46 @@ def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[flo
     return steps / env_time, raw_steps / raw_time
 
 
+def breakdown(env: gym.Env, policy, episodes: int, first_seed: int) -> dict[str, float]:
+    """Where an env step's time goes, in us per env step: the physics (``task.advance``, the
+    compiled loop of substeps and checks), the rest of ``step`` (action to stiffness, actuator
+    update, observation, reward, info) and the resets (per episode, spread over its steps)."""
+    unwrapped = env.unwrapped
+    advance = unwrapped.task.advance
+    spent = {"physics": 0.0, "step": 0.0, "reset": 0.0}
+    clock = time.perf_counter
+
+    def timed_advance(*args):
+        start = clock()
+        outcome = advance(*args)
+        spent["physics"] += clock() - start
+        return outcome
+
+    unwrapped.task.advance = timed_advance
+    rng = np.random.default_rng(0)
+    steps = 0
+    try:
+        for i in range(episodes):
+            start = clock()
+            obs, _ = env.reset(seed=first_seed) if i == 0 else env.reset()
+            spent["reset"] += clock() - start
+            while True:
+                action = policy(obs, rng)
+                start = clock()
+                obs, _, terminated, truncated, _ = env.step(action)
+                spent["step"] += clock() - start
+                steps += 1
+                if terminated or truncated:
+                    break
+    finally:
+        del unwrapped.task.advance  # the method again
+    spent["step"] -= spent["physics"]
+    result = {name: 1e6 * value / steps for name, value in spent.items()}
+    result["reset per episode"] = 1e6 * spent["reset"] / episodes
+    result["steps per episode"] = steps / episodes
+    return result
+
+
 def vector_rate(n_envs: int, steps: int, robot: str) -> float:
     vec = gym.make_vec(
         "envs:PegInHole-v1", num_envs=n_envs, vectorization_mode="async", robot=robot
@@ -156,6 +197,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=100, help="episodes per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="alternating env/raw pairs")
     parser.add_argument("--vector", type=int, default=0, help="also time make_vec async")
+    parser.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="also say where an env step's time goes (physics, the rest of step, resets)",
+    )
     args = parser.parse_args(argv)
     if min(args.episodes, args.repeats) < 1 or args.vector < 0:
         print("error: --episodes and --repeats must be positive, --vector >= 0", file=sys.stderr)
@@ -193,6 +239,14 @@ def main(argv: list[str] | None = None) -> int:
         f"\nratio env / raw: {statistics.median(ratios):.2f} "
         f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})"
     )
+    if args.breakdown:
+        parts = breakdown(env, policy, args.episodes, SEED0)
+        print(
+            f"\nper env step: physics {parts['physics']:.0f} us, the rest of step "
+            f"{parts['step']:.0f} us, resets {parts['reset']:.0f} us "
+            f"({parts['reset per episode']:.0f} us per episode of "
+            f"{parts['steps per episode']:.1f} steps)"
+        )
     return 0
 
 

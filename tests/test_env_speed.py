@@ -1,0 +1,29 @@
+"""``benchmarks/env_speed.py`` runs end to end: its ratio and its breakdown are measured figures
+(not asserted fast: timings belong to the benchmark, not to the tests)."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from benchmarks import env_speed
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_env_speed_prints_its_ratio_and_where_a_step_goes(robot, capsys):
+    assert (
+        env_speed.main(["--robot", robot, "--episodes", "2", "--repeats", "1", "--breakdown"]) == 0
+    )
+    out = capsys.readouterr().out
+    ratio = float(re.search(r"ratio env / raw: ([0-9.]+)", out).group(1))
+    assert 0.05 < ratio < 2.0
+    parts = re.search(
+        r"physics (\d+) us, the rest of step (\d+) us, resets (\d+) us \((\d+) us per episode "
+        r"of ([0-9.]+) steps\)",
+        out,
+    )
+    physics, rest, resets, per_episode, length = map(float, parts.groups())
+    assert physics > 0 and rest > 0 and resets > 0
+    assert per_episode == pytest.approx(resets * length, rel=0.05, abs=2)
+    assert 1 <= length <= 50  # 2.5 s at 20 Hz at most
