@@ -41,7 +41,9 @@ class NullEnv(gym.Env):
 
 
 def frames_per_second(venv, steps: int) -> float:
-    model = make_ppo(venv, seed=0)
+    # The noise in action units: the null env has no action mode to scale it by (speed does not
+    # depend on it).
+    model = make_ppo(venv, seed=0, noise_units="action")
     model.learn(2048)  # warm-up
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
