@@ -1,5 +1,6 @@
-"""``benchmarks/env_speed.py`` runs end to end: its ratio and its breakdown are measured figures
-(not asserted fast: timings belong to the benchmark, not to the tests)."""
+"""The speed benchmarks run end to end: ``env_speed.py``'s ratio and breakdown, ``ppo_speed.py``'s
+ratio are measured figures (not asserted fast: timings belong to the benchmarks, not to the
+tests)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import re
 
 import pytest
 
-from benchmarks import env_speed
+from benchmarks import env_speed, ppo_speed
 
 
 @pytest.mark.parametrize("robot", ["floating_peg", "arm"])
@@ -27,3 +28,9 @@ def test_env_speed_prints_its_ratio_and_where_a_step_goes(robot, capsys):
     assert physics > 0 and rest > 0 and resets > 0
     assert per_episode == pytest.approx(resets * length, rel=0.05, abs=2)
     assert 1 <= length <= 50  # 2.5 s at 20 Hz at most
+
+
+def test_ppo_speed_compares_the_env_with_a_null_env(capsys):
+    ppo_speed.main(steps=512, n_envs=1)
+    ratio = float(re.search(r"ratio env / null: ([0-9.]+)", capsys.readouterr().out).group(1))
+    assert 0.0 < ratio < 2.0
