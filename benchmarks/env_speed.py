@@ -50,14 +50,14 @@ def make_policy(name: str, env: gym.Env):
 
 
 def env_episode(env: gym.Env, policy, seed: int, rng: np.random.Generator, record: bool):
-    """One episode: the time spent in the env's ``reset`` and ``step`` (not in the policy), the
-    number of steps and, if asked, the recording to replay."""
+    """One episode: the time spent in the env's ``reset`` and in its ``step`` (not in the
+    policy), the number of steps and, if asked, the recording to replay."""
     unwrapped = env.unwrapped
     model, data = unwrapped.model, unwrapped.data
     clock = time.perf_counter
     start = clock()
     obs, _ = env.reset(seed=seed) if seed is not None else env.reset()
-    elapsed = clock() - start
+    reset_time, step_time = clock() - start, 0.0
     episode = {
         "body_pos": model.body_pos.copy(),
         "body_quat": model.body_quat.copy(),
@@ -72,7 +72,7 @@ def env_episode(env: gym.Env, policy, seed: int, rng: np.random.Generator, recor
         action = policy(obs, rng)
         start = clock()
         obs, _, terminated, truncated, _ = env.step(action)
-        elapsed += clock() - start
+        step_time += clock() - start
         if record:
             episode["steps"].append(
                 (
@@ -86,7 +86,7 @@ def env_episode(env: gym.Env, policy, seed: int, rng: np.random.Generator, recor
         else:
             episode["steps"].append(None)
         if terminated or truncated:
-            return elapsed, len(episode["steps"]), episode
+            return reset_time, step_time, len(episode["steps"]), episode
 
 
 def raw_episode(model: mujoco.MjModel, data: mujoco.MjData, episode: dict, nstep: int) -> float:
@@ -120,8 +120,8 @@ def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[flo
     steps = 0
     for i, recorded in enumerate(recording):  # seeded once, as in training
         seed = first_seed if i == 0 else None
-        elapsed, n, _ = env_episode(env, policy, seed, rng, record=False)
-        env_time += elapsed
+        reset_time, step_time, n, _ = env_episode(env, policy, seed, rng, record=False)
+        env_time += reset_time + step_time
         steps += n
         raw_time += raw_episode(unwrapped.model, unwrapped.data, recorded, unwrapped.frame_skip)
     raw_steps = sum(len(r["steps"]) for r in recording)
@@ -148,17 +148,11 @@ def breakdown(env: gym.Env, policy, episodes: int, first_seed: int) -> dict[str,
     steps = 0
     try:
         for i in range(episodes):
-            start = clock()
-            obs, _ = env.reset(seed=first_seed) if i == 0 else env.reset()
-            spent["reset"] += clock() - start
-            while True:
-                action = policy(obs, rng)
-                start = clock()
-                obs, _, terminated, truncated, _ = env.step(action)
-                spent["step"] += clock() - start
-                steps += 1
-                if terminated or truncated:
-                    break
+            seed = first_seed if i == 0 else None
+            reset_time, step_time, n, _ = env_episode(env, policy, seed, rng, record=False)
+            spent["reset"] += reset_time
+            spent["step"] += step_time
+            steps += n
     finally:
         del unwrapped.task.advance  # the method again
     spent["step"] -= spent["physics"]
@@ -212,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     unwrapped = env.unwrapped
     rng = np.random.default_rng(0)
     recording = [
-        env_episode(env, policy, SEED0 if i == 0 else None, rng, record=True)[2]
+        env_episode(env, policy, SEED0 if i == 0 else None, rng, record=True)[3]
         for i in range(args.episodes)
     ]
     pairs = [measure(env, policy, recording, SEED0) for _ in range(args.repeats)]
