@@ -69,6 +69,17 @@ def test_learners_set_up_their_controls():
         RunSpec("bogus", 0, **TINY)
 
 
+def test_every_learner_has_a_colour_of_its_own():
+    """A study of all learners draws each curve in its own colour (matplotlib's cycle would
+    repeat after ten)."""
+    from train.plotting import MODE_COLOURS
+    from train.study import LEARNERS
+
+    assert set(LEARNERS) <= set(MODE_COLOURS)
+    colours = [MODE_COLOURS[name] for name in LEARNERS]
+    assert len(set(colours)) == len(colours)
+
+
 def test_rerun_skips_complete_runs_and_redoes_half_finished_ones(tmp_path):
     specs = [RunSpec("residual", 0, **TINY), RunSpec("scratch", 0, **TINY)]
     first = execute(specs, tmp_path, workers=2)

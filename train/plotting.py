@@ -25,6 +25,7 @@ MODE_COLOURS = {
     "residual-beta2": "tab:brown",
     "residual-noise2": "tab:cyan",
     "residual-no-rotation": "darkblue",
+    "scratch-noise2": "black",
 }
 
 
