@@ -21,6 +21,10 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from envs import kernels
+
+_NO_FEEDFORWARD = np.zeros(0)
+
 
 class CartesianImpedance:
     """Writes a stiffness into the three impedance actuators once per control step."""
@@ -32,7 +36,6 @@ class CartesianImpedance:
         inverse_inertia: Callable[[], np.ndarray],
         damping_ratio: float = 1.0,
         actuators: tuple[str, str, str] = ("k1", "k2", "k3"),
-        constant_mass: float | None = None,
         compensates_inertia: bool = False,
         interpolates_reference: bool = False,
     ):
@@ -54,18 +57,9 @@ class CartesianImpedance:
         # What the physics loop adds to the controls after each physics step: the reference
         # moving at its velocity within the control step (empty: held, a zero-order hold).
         self.ctrl_step = np.zeros(3 if interpolates_reference else 0)
-        # For a constant isotropic mass the damping gain is a constant: c_i = gain sqrt(lambda_i).
-        self._constant_gain = (
-            None if constant_mass is None else 2.0 * damping_ratio * np.sqrt(constant_mass)
-        )
         self.eigenvalues = np.ones(3)
         self.axes = np.eye(3)
         self.damping = np.zeros(3)
-
-    @staticmethod
-    def effective_masses(axes: np.ndarray, inverse_inertia: np.ndarray) -> np.ndarray:
-        """``m_i = 1 / (v_i^T Lambda^-1 v_i)`` along each column of ``axes`` (kg)."""
-        return 1.0 / np.einsum("ji,jk,ki->i", axes, inverse_inertia, axes)
 
     def apply(
         self,
@@ -79,34 +73,36 @@ class CartesianImpedance:
         With ``compensates_inertia``, the feedforward force ``Lambda(q) xddot_ref`` enters as an
         offset of the actuators' control (held over the control step), so that a heavy arm's tip
         follows the reference instead of lagging behind it and meeting the part late and fast."""
-        if self._constant_gain is not None:
-            damping = self._constant_gain * np.sqrt(eigenvalues)
-            inverse = None
-        else:
-            inverse = self.inverse_inertia()
-            masses = self.effective_masses(axes, inverse)
-            damping = 2.0 * self.damping_ratio * np.sqrt(eigenvalues * masses)
-        self._gear[:, :3] = axes.T
-        self._gain[:, 0] = eigenvalues
-        self._bias[:, 1] = -eigenvalues
-        self._bias[:, 2] = -damping
-        along_velocity = axes.T @ reference_velocity
-        self.ctrl[:] = axes.T @ reference + damping / eigenvalues * along_velocity
-        if self.interpolates_reference:
-            self.ctrl_step[:] = along_velocity * self.physics_timestep
-        if self.compensates_inertia and reference_acceleration is not None:
-            if inverse is None:
-                inverse = self.inverse_inertia()
-            feedforward = np.linalg.solve(inverse, reference_acceleration)
-            self.ctrl += (axes.T @ feedforward) / eigenvalues
-        self.eigenvalues, self.axes, self.damping = eigenvalues, axes, damping
+        feedforward = (
+            reference_acceleration
+            if self.compensates_inertia and reference_acceleration is not None
+            else _NO_FEEDFORWARD
+        )
+        kernels.write_impedance(
+            eigenvalues,
+            axes,
+            self.inverse_inertia(),
+            self.damping_ratio,
+            reference,
+            reference_velocity,
+            feedforward,
+            self.physics_timestep,
+            self._gear,
+            self._gain,
+            self._bias,
+            self.ctrl,
+            self.ctrl_step,
+            self.damping,
+        )
+        self.eigenvalues, self.axes = eigenvalues, axes
 
     def stiffness(self) -> np.ndarray:
         """The stiffness in use, N/m."""
-        return (self.axes * self.eigenvalues) @ self.axes.T
+        return kernels.compose(self.eigenvalues, self.axes)
 
-    def log_stiffness(self) -> np.ndarray:
-        return (self.axes * np.log(self.eigenvalues)) @ self.axes.T
+    def log_stiffness_upper(self, out: np.ndarray) -> None:
+        """The upper triangle of ``log K`` in use (row-major, 6) into ``out``."""
+        kernels.log_upper_triangle(self.eigenvalues, self.axes, out)
 
     def damping_matrix(self) -> np.ndarray:
         return (self.axes * self.damping) @ self.axes.T

@@ -14,14 +14,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envs.stiffness import LogEigenRange, rotation_from_vector, smallest_rotation
+from envs import kernels
+from envs.stiffness import LogEigenRange, smallest_rotation
 
 MODES = ("residual", "prior", "scratch", "diagonal")
 FULL_ROTATION = 0.5 * math.pi  # rad per action unit of the full-authority modes
 
 
 class ActionMode:
-    """Base: ``stiffness(action, prior_eig, prior_axes) -> (eig, axes)`` and its inverse."""
+    """Base: ``stiffness(action, prior_eig, prior_axes) -> (eig, axes)`` (``action``: float64 of
+    ``action_size``, clipped to ``[-1, 1]`` there) and its inverse."""
 
     name: str = ""
     observes_prior: bool = False
@@ -57,10 +59,9 @@ class ResidualMode(ActionMode):
         self.action_size = 6 if self.rotation else 3
 
     def stiffness(self, action, prior_eigenvalues, prior_axes):
-        eigenvalues = prior_eigenvalues * np.exp(self.beta * action[:3])
-        if not self.rotation:
-            return eigenvalues, prior_axes
-        return eigenvalues, rotation_from_vector(self.max_rotation * action[3:6]) @ prior_axes
+        return kernels.residual_stiffness(
+            action, prior_eigenvalues, prior_axes, self.beta, self.max_rotation
+        )
 
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         """The projection of ``K`` on the prior's current axes (no rotation)."""
@@ -102,11 +103,13 @@ class FullMode(ActionMode):
                 )
             if np.linalg.det(vectors) < 0:
                 vectors[:, 0] *= -1.0
-            self.log_centre, self.frame = np.log(eigenvalues), vectors
+            self.log_centre, self.frame = np.log(eigenvalues), np.ascontiguousarray(vectors)
 
     def stiffness(self, action, prior_eigenvalues=None, prior_axes=None):
-        eigenvalues = self.range.to_stiffness(action[:3], self.log_centre)
-        return eigenvalues, rotation_from_vector(FULL_ROTATION * action[3:6]) @ self.frame
+        r = self.range
+        return kernels.log_range_stiffness(
+            action, self.log_centre, r.half_span, r.log_min, r.log_max, FULL_ROTATION, self.frame
+        )
 
     def action_for(self, K, prior_eigenvalues=None, prior_axes=None) -> np.ndarray:
         """Exact when ``K``'s eigenvalues are in range and its axes within the rotation box."""
@@ -130,9 +133,13 @@ class DiagonalMode(ActionMode):
 
     def __post_init__(self) -> None:
         self.range = LogEigenRange(*self.stiffness_range)
+        self._log_middle, self._identity = np.full(3, self.range.log_middle), np.eye(3)
 
     def stiffness(self, action, prior_eigenvalues=None, prior_axes=None):
-        return self.range.to_stiffness(action[:3]), np.eye(3)
+        r = self.range
+        return kernels.log_range_stiffness(
+            action, self._log_middle, r.half_span, r.log_min, r.log_max, 0.0, self._identity
+        )
 
     def action_for(self, K, prior_eigenvalues=None, prior_axes=None) -> np.ndarray:
         """The diagonal of ``K`` (its off-diagonal part cannot be commanded)."""

@@ -23,14 +23,14 @@ from envs.tasks.peg_in_hole import (
     Episode,
     PegInHoleTask,
     TaskConfig,
-    sample_episode,
+    sample_episodes,
     stiffness_schedules,
 )
 from human_prior.model import compose_spd
 
 ASSETS = Path(__file__).parent / "assets"
 XML_TIMESTEP = 0.002  # s, scene.xml's <option timestep>
-_TRIU_FLAT = np.flatnonzero(np.triu(np.ones((3, 3))))  # upper triangle of a 3x3, row-major
+EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -219,7 +219,6 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             self.data,
             self.robot.inverse_inertia,
             damping_ratio,
-            constant_mass=self.robot.constant_mass,
             compensates_inertia=self.robot.compensates_inertia,
             interpolates_reference=self.robot.interpolates_reference,
         )
@@ -227,6 +226,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._renderer: mujoco.Renderer | None = None
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
+        self._upcoming: list[Episode] = []  # drawn ahead, the next one last
+        self._upcoming_from: np.random.Generator | None = None
         self._step = 0
         self._obs = np.zeros(obs_size)
         self._last_obs = np.zeros(obs_size)
@@ -288,7 +289,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
         config = self.task_config
-        self.episode = episode = sample_episode(self.np_random, config, self.dt, self.n_steps)
+        self.episode = episode = self._next_episode()
         self._prior, self._expert = stiffness_schedules(
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
@@ -325,6 +326,18 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._last_obs = self._get_obs()
         return self._last_obs
 
+    def _next_episode(self) -> Episode:
+        """The next episode from ``np_random``. Episodes are drawn ``EPISODES_PER_DRAW`` at a time
+        (their demonstrations computed together, a tenth of the cost each): the same draws in the
+        same order as one at a time, so the same seed gives the same episodes; a new generator
+        (``reset(seed=...)``) discards the ones drawn ahead."""
+        if not self._upcoming or self._upcoming_from is not self.np_random:
+            self._upcoming_from = self.np_random
+            self._upcoming = sample_episodes(
+                self.np_random, self.task_config, self.dt, self.n_steps, EPISODES_PER_DRAW
+            )[::-1]
+        return self._upcoming.pop()
+
     def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         eigenvalues, axes = self.action_to_stiffness(action, step)
         self.controller.apply(
@@ -343,8 +356,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         action = np.asarray(action, dtype=float).reshape(self.action_space.shape)
         if not math.isfinite(action.sum()):  # NaN, +-inf or both
             raise ValueError(f"action must be finite, got {action}")
-        action = action.clip(-1.0, 1.0)
-        eigenvalues, axes = self._apply(action, self._k())
+        eigenvalues, axes = self._apply(action, self._k())  # the mode clips it
         self._step += 1
         self.robot.before_physics()
         robot = self.robot
@@ -414,7 +426,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         np.subtract(self.robot.wrench(), self._wrench_bias, out=obs[9:15])
         np.subtract(self._reference[k], tip, out=obs[15:18])
         obs[18] = k / self.n_steps
-        obs[19:25] = self.controller.log_stiffness().take(_TRIU_FLAT)
+        self.controller.log_stiffness_upper(obs[19:25])
         if self.action_mode.observes_prior:
             obs[25:37] = self._prior_obs[k]
         return obs.copy()

@@ -12,23 +12,13 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from envs import kernels
+
 
 def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for one rotation vector (scalar math: this runs every control step)."""
+    """Rodrigues' formula for one rotation vector (rad)."""
     x, y, z = (float(v) for v in rotation_vector)
-    angle = math.sqrt(x * x + y * y + z * z)
-    if angle < 1e-12:
-        return np.eye(3)
-    x, y, z = x / angle, y / angle, z / angle
-    s, c = math.sin(angle), math.cos(angle)
-    t = 1.0 - c
-    return np.array(
-        [
-            [c + t * x * x, t * x * y - s * z, t * x * z + s * y],
-            [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
-            [t * x * z - s * y, t * y * z + s * x, c + t * z * z],
-        ]
-    )
+    return kernels.rotation_matrix(x, y, z)
 
 
 class LogEigenRange:
@@ -57,11 +47,13 @@ class LogEigenRange:
         return bool(np.all((eigenvalues >= self.k_min) & (eigenvalues <= self.k_max)))
 
 
-_AXIS_PERMUTATIONS = [
-    np.eye(3)[:, list(order)] * signs
-    for order in itertools.permutations(range(3))
-    for signs in itertools.product((1.0, -1.0), repeat=3)
-]
+_AXIS_PERMUTATIONS = np.array(
+    [
+        np.eye(3)[:, list(order)] * signs
+        for order in itertools.permutations(range(3))
+        for signs in itertools.product((1.0, -1.0), repeat=3)
+    ]
+)
 
 
 def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -69,11 +61,11 @@ def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.
     eigenvectors, choosing among the 24 equivalent orderings and signs the smallest rotation
     (largest component smallest), so that the rotation fits the action box."""
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (K + K.T))
-    candidates = [(eigenvectors @ P, P) for P in _AXIS_PERMUTATIONS]
-    proper = [(c, P) for c, P in candidates if np.linalg.det(c) > 0]
-    rotvecs = Rotation.from_matrix(np.stack([c @ frame.T for c, _ in proper])).as_rotvec()
+    candidates = eigenvectors @ _AXIS_PERMUTATIONS  # all 48 orderings and signs
+    proper = np.linalg.det(candidates) > 0
+    rotvecs = Rotation.from_matrix(candidates[proper] @ frame.T).as_rotvec()
     best = int(np.argmin(np.abs(rotvecs).max(axis=1)))
-    order = np.abs(proper[best][1]).argmax(axis=0)
+    order = np.abs(_AXIS_PERMUTATIONS[proper][best]).argmax(axis=0)
     return eigenvalues[order], rotvecs[best]
 
 

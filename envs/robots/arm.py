@@ -15,6 +15,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from envs import kernels
 from envs.robots.base import Robot
 
 JOINTS = tuple(f"joint{i}" for i in range(1, 8))
@@ -58,6 +59,7 @@ class Arm(Robot):
             base = self._id(mujoco.mjtObj.mjOBJ_BODY, "link0")
             model.geom_pos[floor, 2] = model.body_pos[base][2]
         self._tcp_xmat = data.site_xmat[self.tcp_id]
+        self._null_torque = data.qfrc_applied[:7]  # a view: before_physics writes it
 
     # -- the robot's state ----------------------------------------------------------------------
     def jacobian(self, site: int | None = None) -> np.ndarray:
@@ -74,7 +76,7 @@ class Arm(Robot):
         return rotation_vector(self._tcp_xmat.reshape(3, 3))
 
     def joint_speed_ratio(self) -> float:
-        return float(np.max(np.abs(self.data.qvel[:7]) / VELOCITY_LIMIT))
+        return kernels.largest_ratio(self.data.qvel, VELOCITY_LIMIT)
 
     def inverse_inertia(self) -> np.ndarray:
         """``J M^-1 J^T`` at the tip, (3, 3) 1/kg."""
@@ -118,6 +120,13 @@ class Arm(Robot):
         rotational impedance)."""
         data = self.data
         self.jacobian()
-        J = np.vstack((self._jacp, self._jacr))[:, :7]
-        posture = NULL_STIFFNESS * (POSTURE - data.qpos[:7]) - NULL_DAMPING * data.qvel[:7]
-        data.qfrc_applied[:7] = posture - J.T @ np.linalg.solve(J @ J.T, J @ posture)
+        kernels.null_space_torque(
+            self._jacp,
+            self._jacr,
+            data.qpos,
+            data.qvel,
+            POSTURE,
+            NULL_STIFFNESS,
+            NULL_DAMPING,
+            self._null_torque,
+        )

@@ -1,0 +1,199 @@
+"""The control step's arithmetic on 3-vectors and 3x3 matrices, compiled by numba when installed.
+
+Every control step turns an action into a stiffness, writes it into the impedance actuators and
+reads the observation: a few dozen operations on 3-vectors and 3x3 matrices. As NumPy calls each
+costs about a microsecond of call overhead, and together they took a quarter of an env step (the
+physics took the rest); compiled, one call does a whole group of them in about as long as one NumPy
+call. Without numba the same functions run as plain Python (slower, the same formulas).
+
+The formulas are the ones the docstrings of ``envs.modes`` and ``envs.impedance`` state; the
+results equal NumPy's to rounding (NumPy's BLAS and SIMD ``exp`` round differently in the last
+bits), which the tests check.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # optional: the same functions then run as plain Python
+    numba = None
+
+COMPILED = numba is not None
+
+
+def compiled(function):
+    """Compile ``function`` with numba (cached on disk, without the GIL) when it is installed."""
+    return numba.njit(nogil=True, cache=True)(function) if COMPILED else function
+
+
+@compiled
+def _clip_unit(value):
+    return min(max(value, -1.0), 1.0)
+
+
+@compiled
+def rotation_matrix(x, y, z):
+    """Rodrigues' formula for the rotation vector ``(x, y, z)`` (rad)."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    R = np.eye(3)
+    if angle < 1e-12:
+        return R
+    x, y, z = x / angle, y / angle, z / angle
+    s, c = math.sin(angle), math.cos(angle)
+    t = 1.0 - c
+    R[0, 0], R[0, 1], R[0, 2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
+    R[1, 0], R[1, 1], R[1, 2] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
+    R[2, 0], R[2, 1], R[2, 2] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
+    return R
+
+
+@compiled
+def _turned_axes(action, scale, axes):
+    """``R(scale * clip(action[3:6])) @ axes``, or a copy of ``axes`` without rotation part."""
+    if action.shape[0] < 6:
+        return axes.copy()
+    R = rotation_matrix(
+        scale * _clip_unit(action[3]), scale * _clip_unit(action[4]), scale * _clip_unit(action[5])
+    )
+    turned = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            turned[i, j] = R[i, 0] * axes[0, j] + R[i, 1] * axes[1, j] + R[i, 2] * axes[2, j]
+    return turned
+
+
+@compiled
+def residual_stiffness(action, prior_eigenvalues, prior_axes, beta, max_rotation):
+    """``lambda_i = lambda_hat_i exp(beta a_i)``, axes ``R(max_rotation a[3:6]) V_hat`` (the
+    rotation only for a 6-dimensional action); the action clipped to ``[-1, 1]``. ``a = 0`` gives
+    the prior exactly."""
+    eigenvalues = np.empty(3)
+    for i in range(3):
+        eigenvalues[i] = prior_eigenvalues[i] * math.exp(beta * _clip_unit(action[i]))
+    return eigenvalues, _turned_axes(action, max_rotation, prior_axes)
+
+
+@compiled
+def log_range_stiffness(action, log_centre, half_span, log_min, log_max, rotation, frame):
+    """``log lambda_i = log_centre_i + half_span a_i`` clipped to ``[log_min, log_max]``, axes
+    ``R(rotation a[3:6]) frame``; the action clipped to ``[-1, 1]``."""
+    eigenvalues = np.empty(3)
+    for i in range(3):
+        log_value = log_centre[i] + half_span * _clip_unit(action[i])
+        eigenvalues[i] = math.exp(min(max(log_value, log_min), log_max))
+    return eigenvalues, _turned_axes(action, rotation, frame)
+
+
+@compiled
+def write_impedance(
+    eigenvalues,
+    axes,
+    inverse_inertia,
+    damping_ratio,
+    reference,
+    reference_velocity,
+    feedforward_acceleration,
+    physics_timestep,
+    gear,
+    gain,
+    bias,
+    ctrl,
+    ctrl_step,
+    damping,
+):
+    """The impedance actuators' settings for ``K = V diag(lambda) V^T`` (``envs.impedance``):
+    gear ``v_i``, gain ``lambda_i``, bias ``(0, -lambda_i, -c_i)`` with the critical damping
+    ``c_i = 2 zeta sqrt(lambda_i m_i)``, ``m_i = 1 / (v_i^T Lambda^-1 v_i)``, and the control
+    ``v_i . x_ref + (c_i v_i . xdot_ref + v_i . Lambda xddot_ref) / lambda_i`` (the feedforward
+    when ``feedforward_acceleration`` is not empty); ``ctrl_step`` (when not empty) gets the
+    reference's motion per physics step along each axis. Writes ``damping`` (``c_i``)."""
+    force = np.zeros(3)
+    if feedforward_acceleration.shape[0] == 3:
+        force = np.linalg.solve(inverse_inertia, feedforward_acceleration)
+    for i in range(3):
+        inverse_mass = 0.0
+        for j in range(3):
+            for k in range(3):
+                inverse_mass += axes[j, i] * inverse_inertia[j, k] * axes[k, i]
+        lam = eigenvalues[i]
+        c = 2.0 * damping_ratio * math.sqrt(lam / inverse_mass)
+        along_position = axes[0, i] * reference[0] + axes[1, i] * reference[1]
+        along_position += axes[2, i] * reference[2]
+        along_velocity = axes[0, i] * reference_velocity[0] + axes[1, i] * reference_velocity[1]
+        along_velocity += axes[2, i] * reference_velocity[2]
+        along_force = axes[0, i] * force[0] + axes[1, i] * force[1] + axes[2, i] * force[2]
+        gear[i, 0], gear[i, 1], gear[i, 2] = axes[0, i], axes[1, i], axes[2, i]
+        gain[i, 0] = lam
+        bias[i, 1] = -lam
+        bias[i, 2] = -c
+        ctrl[i] = along_position + (c * along_velocity + along_force) / lam
+        if ctrl_step.shape[0] == 3:
+            ctrl_step[i] = along_velocity * physics_timestep
+        damping[i] = c
+
+
+@compiled
+def compose(eigenvalues, axes):
+    """``V diag(eigenvalues) V^T`` for one 3x3."""
+    K = np.empty((3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            value = 0.0
+            for k in range(3):
+                value += axes[i, k] * eigenvalues[k] * axes[j, k]
+            K[i, j] = value
+            K[j, i] = value
+    return K
+
+
+@compiled
+def log_upper_triangle(eigenvalues, axes, out):
+    """The upper triangle of ``log K = V diag(log lambda) V^T``, row-major, into ``out`` (6)."""
+    logs = np.empty(3)
+    for k in range(3):
+        logs[k] = math.log(eigenvalues[k])
+    n = 0
+    for i in range(3):
+        for j in range(i, 3):
+            value = 0.0
+            for k in range(3):
+                value += axes[i, k] * logs[k] * axes[j, k]
+            out[n] = value
+            n += 1
+
+
+@compiled
+def null_space_torque(jacp, jacr, qpos, qvel, posture, stiffness, damping, out):
+    """``(I - J^T J^+T) tau_0`` with ``tau_0 = stiffness (posture - q) - damping qdot`` and
+    ``J^+ = J^T (J J^T)^-1`` for the full tool Jacobian ``J = [jacp; jacr]`` over the first
+    ``len(out)`` joints, into ``out``: the torque no tool wrench can make, so it moves the elbow and
+    not the tool."""
+    n = out.shape[0]
+    J = np.empty((6, n))
+    for j in range(n):
+        for i in range(3):
+            J[i, j] = jacp[i, j]
+            J[i + 3, j] = jacr[i, j]
+    tau = np.empty(n)
+    for j in range(n):
+        tau[j] = stiffness * (posture[j] - qpos[j]) - damping * qvel[j]
+    JJt = J @ J.T
+    coefficients = np.linalg.solve(JJt, J @ tau)
+    for j in range(n):
+        along = 0.0
+        for i in range(6):
+            along += J[i, j] * coefficients[i]
+        out[j] = tau[j] - along
+
+
+@compiled
+def largest_ratio(values, limits):
+    """``max_i |values_i| / limits_i``."""
+    largest = 0.0
+    for i in range(limits.shape[0]):
+        largest = max(largest, abs(values[i]) / limits[i])
+    return largest
