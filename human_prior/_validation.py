@@ -56,6 +56,14 @@ def positive_scalar(name: str, value: object) -> float:
     return number
 
 
+def positive_values(name: str, value: object) -> float | np.ndarray:
+    """A positive number, or an array of them (returned as a float or a float array)."""
+    values = as_finite(name, value)
+    if values.size == 0 or values.min() <= 0.0:
+        raise ValueError(f"{name} must be positive, got {value}")
+    return float(values) if values.ndim == 0 else values
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.cross`` for ``(..., 3)`` vectors without its generic-axis overhead (the model runs it on
     a few samples per control step as well as on millions at once)."""

@@ -5,32 +5,40 @@ from __future__ import annotations
 
 import numpy as np
 
-from human_prior._validation import as_finite, as_vectors, cross, positive_scalar
+from human_prior._validation import as_finite, as_vectors, cross, positive_values
 
 DOWN = np.array([0.0, 0.0, -1.0])
 
 
 def elbow_position(
-    hand: np.ndarray, upper_arm: float, forearm: float, swivel: np.ndarray
+    hand: np.ndarray,
+    upper_arm: float | np.ndarray,
+    forearm: float | np.ndarray,
+    swivel: np.ndarray,
 ) -> np.ndarray:
     """Elbow position (shoulder at the origin) for hand positions ``(..., 3)``.
 
     ``swivel`` (rad, ``(...)``) rotates the elbow about the shoulder-hand line, starting from the
     lowest elbow (0 = elbow straight down; positive swings it towards ``down x l``, outwards, to
     the right, for a right arm reaching forwards in a frame with x forwards and z up).
-    ``forearm`` is the elbow-to-grip length.
+    ``forearm`` is the elbow-to-grip length. The lengths (m) are numbers or arrays that broadcast
+    against ``hand``'s leading dimensions (one arm per demonstration of a batch).
     """
     hand = as_vectors("hand", hand)
-    upper_arm = positive_scalar("upper_arm", upper_arm)
-    forearm = positive_scalar("forearm", forearm)
+    upper_arm = positive_values("upper_arm", upper_arm)
+    forearm = positive_values("forearm", forearm)
     swivel = as_finite("swivel", swivel)
     reach = np.linalg.norm(hand, axis=-1)
-    if reach.size and (
-        reach.max() >= upper_arm + forearm or reach.min() <= abs(upper_arm - forearm)
-    ):
+    longest, shortest = upper_arm + forearm, np.abs(upper_arm - forearm)
+    outside = (reach >= longest) | (reach <= shortest)
+    if np.any(outside):
+        index = np.unravel_index(np.argmax(outside), outside.shape)
+        bad = np.broadcast_to(reach, outside.shape)[index]
+        low = np.broadcast_to(shortest, outside.shape)[index]
+        high = np.broadcast_to(longest, outside.shape)[index]
         raise ValueError(
-            f"hand is out of reach: distance {reach.max():.3f} m must lie strictly between "
-            f"{abs(upper_arm - forearm):.3f} and {upper_arm + forearm:.3f} m"
+            f"hand is out of reach: distance {bad:.3f} m must lie strictly between "
+            f"{low:.3f} and {high:.3f} m"
         )
     axis = hand / reach[..., None]
     along = (upper_arm**2 - forearm**2 + reach**2) / (2.0 * reach)

@@ -46,6 +46,7 @@ the paper's section 4 (``tests/test_strategy.py``; README).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,7 +55,7 @@ from human_prior._validation import check_config_ranges
 from human_prior.demonstration import DEFAULT_GRIP_OFFSET, Demonstration
 from human_prior.kinematics import elbow_position
 from human_prior.metrics import StiffnessComparison, compare_stiffness
-from human_prior.model import SUBJECTS, ArmModelParams, compose_spd
+from human_prior.model import SUBJECTS, ArmModelParams, compose_spd, endpoint_stiffness_eig
 
 VERTICAL = np.array([0.0, 0.0, 1.0])
 
@@ -254,78 +255,124 @@ def demonstrate(
     config: StrategyConfig = StrategyConfig(),
 ) -> StrategyDemonstration:
     """The operator's demonstration on this part and their true stiffness ``K_star(t)``."""
+    return demonstrate_many([conditions], [operator], config)[0]
+
+
+def demonstrate_many(
+    conditions: Sequence[TaskConditions],
+    operators: Sequence[Operator],
+    config: StrategyConfig = StrategyConfig(),
+) -> list[StrategyDemonstration]:
+    """``demonstrate`` for many (part, operator) pairs at once: the same formulas on arrays with
+    a leading demonstration axis, so that a batch costs about what one demonstration does (an env
+    draws its episodes a batch at a time)."""
+    if len(conditions) != len(operators) or not operators:
+        raise ValueError(
+            f"conditions and operators must be non-empty and pair up, got {len(conditions)} "
+            f"and {len(operators)}"
+        )
+
+    def column(values) -> np.ndarray:  # (B, 1): one value per demonstration, over time
+        return np.array(values, dtype=float)[:, None]
+
+    def per_operator(name: str) -> np.ndarray:
+        return column([getattr(operator, name) for operator in operators])
+
     time = np.arange(0.0, config.duration + 1e-9, 1.0 / config.rate)
-    top = conditions.part_height
+    top = column([c.part_height for c in conditions])
     entry = top - config.entry_press
     distance = config.start_height - entry
-    contact = 1.875 * distance / operator.approach_speed  # min-jerk: peak speed 1.875 d / T
-    push = contact + operator.dwell
+    contact = 1.875 * distance / per_operator("approach_speed")  # min-jerk: peak 1.875 d / T
+    push = contact + per_operator("dwell")
     # The peg meets the part when the path crosses the top face; the operator feels it then.
-    touch = contact * float(np.interp((config.start_height - top) / distance, _MIN_JERK, _PHASE))
-    relax = touch + operator.reaction_time
+    touch = contact * np.interp((config.start_height - top) / distance, _MIN_JERK, _PHASE)
+    relax = touch + per_operator("reaction_time")
 
-    tip = np.zeros((time.size, 3))
+    tip = np.zeros((len(operators), time.size, 3))
     pushed = (config.insertion_depth - config.entry_press) * _min_jerk(
-        (time - push) / operator.insertion_time
+        (time - push) / per_operator("insertion_time")
     )
-    tip[:, 2] = np.where(
+    tip[..., 2] = np.where(
         time < push, config.start_height - distance * _min_jerk(time / contact), entry - pushed
     )
-    away = -operator.shoulder[:2] / np.linalg.norm(operator.shoulder[:2])  # hole minus shoulder
-    tip[:, :2] = np.tan(operator.push_lean) * pushed[:, None] * away
-    tip[:, :2] += config.tremor * np.sin(2 * np.pi * 8.0 * time[:, None] + operator.tremor_phase)
+    shoulders = np.array([operator.shoulder for operator in operators])
+    away = -shoulders[:, :2] / np.linalg.norm(shoulders[:, :2], axis=1, keepdims=True)
+    tip[..., :2] = (np.tan(per_operator("push_lean")) * pushed)[..., None] * away[:, None, :]
+    tremor_phase = np.array([operator.tremor_phase for operator in operators])[:, None, :]
+    tip[..., :2] += config.tremor * np.sin(2 * np.pi * 8.0 * time[:, None] + tremor_phase)
     hand = tip + DEFAULT_GRIP_OFFSET
-    shoulder = np.broadcast_to(operator.shoulder, hand.shape).copy()
-    rotation = _rotation_z(operator.trunk_yaw).T  # task -> shoulder frame
-    l_sh = (hand - shoulder) @ rotation.T
-    swivel = operator.swivel + 0.1 * np.sin(np.pi * time / config.duration + operator.swivel_phase)
-    elbow = shoulder + elbow_position(l_sh, operator.upper_arm, operator.forearm, swivel) @ rotation
+    shoulder = np.broadcast_to(shoulders[:, None, :], hand.shape).copy()
+    rotation = np.array([_rotation_z(operator.trunk_yaw).T for operator in operators])  # task->sh
+    l_sh = (hand - shoulder) @ np.swapaxes(rotation, 1, 2)
+    swivel = per_operator("swivel") + 0.1 * np.sin(
+        np.pi * time / config.duration + per_operator("swivel_phase")
+    )
+    r_sh = elbow_position(l_sh, per_operator("upper_arm"), per_operator("forearm"), swivel)
+    elbow = shoulder + r_sh @ rotation
 
     # Co-contraction: loaded from the start, relaxed after contact, raised again by the push.
-    tau = operator.relax_time
-    load_level = np.where(time < relax, 1.0, np.exp(-np.maximum(time - relax, 0.0) / tau))
-    push_level = np.where(time < relax, 0.0, 1.0 - np.exp(-np.maximum(time - relax, 0.0) / tau))
-    load = float(np.linalg.norm(conditions.tether_force))
-    press = load + conditions.insertion_resistance  # what the part must now take from the hand
-    p0 = operator.relaxed_activation
+    tau = per_operator("relax_time")
+    after = np.maximum(time - relax, 0.0)
+    load_level = np.where(time < relax, 1.0, np.exp(-after / tau))
+    push_level = np.where(time < relax, 0.0, 1.0 - np.exp(-after / tau))
+    tether = np.array([c.tether_force for c in conditions], dtype=float)
+    load = np.linalg.norm(tether, axis=1)[:, None]
+    press = load + column([c.insertion_resistance for c in conditions])  # the part takes it now
     activation = np.clip(
-        p0 + operator.load_gain * load * load_level + operator.push_gain * press * push_level,
+        per_operator("relaxed_activation")
+        + per_operator("load_gain") * load * load_level
+        + per_operator("push_gain") * press * push_level,
         0.0,
         1.0,
     )
-    demonstration = Demonstration.trusted(
-        time=time,
-        shoulder=shoulder,
-        elbow=elbow,
-        hand=hand,
-        activation=activation,
-        shoulder_rotation=rotation,
-        grip_offset=DEFAULT_GRIP_OFFSET.copy(),
-    )
+
+    # K_hat: equations 1-11 from the recorded posture and EMG (``Demonstration.model_eig``: the
+    # model's axes back in the task frame), one call per subject (the parameters are its own).
+    r_sh = (elbow - shoulder) @ np.swapaxes(rotation, 1, 2)
+    eigenvalues = np.empty_like(hand)
+    axes = np.empty(hand.shape + (3,))
+    for subject in sorted({operator.subject for operator in operators}):
+        rows = [i for i, operator in enumerate(operators) if operator.subject == subject]
+        eigenvalues[rows], axes_sh = endpoint_stiffness_eig(
+            l_sh[rows], r_sh[rows], activation[rows], SUBJECTS[subject]
+        )
+        axes[rows] = np.swapaxes(rotation[rows], 1, 2)[:, None] @ axes_sh
 
     # True stiffness: the arm's (model structure, personal deviation) + the selective parts.
-    eigenvalues, axes = demonstration.model_eig(operator.params)
-    deviation = rotation_matrix(operator.deviation_rotation)
-    arm = compose_spd(eigenvalues * np.exp(operator.deviation_log_scale), deviation @ axes)
-    selective = np.zeros_like(arm)
-    if load > 0:
-        direction = conditions.tether_force / load
-        stiffness = load / operator.load_deflection * load_level
-        selective += stiffness[:, None, None] * np.outer(direction, direction)
-    push_stiffness = press / operator.push_deflection * push_level
-    selective += push_stiffness[:, None, None] * np.outer(VERTICAL, VERTICAL)
-    return StrategyDemonstration(
-        demonstration=demonstration,
-        operator=operator,
-        conditions=conditions,
-        expert_stiffness=arm + selective,
-        prior_eigenvalues=eigenvalues,
-        prior_axes=axes,
-        contact_time=contact,
-        touch_time=touch,
-        relax_time=relax,
-        push_time=push,
+    deviation = np.array([rotation_matrix(o.deviation_rotation) for o in operators])[:, None]
+    log_scale = np.array([o.deviation_log_scale for o in operators])[:, None, :]
+    arm = compose_spd(eigenvalues * np.exp(log_scale), deviation @ axes)
+    direction = np.divide(tether, load, out=np.zeros_like(tether), where=load > 0)
+    along_cable = direction[:, :, None] * direction[:, None, :]  # no cable: no selective part
+    selective = (load / per_operator("load_deflection") * load_level)[..., None, None] * (
+        along_cable[:, None]
     )
+    push_stiffness = press / per_operator("push_deflection") * push_level
+    selective += push_stiffness[..., None, None] * np.outer(VERTICAL, VERTICAL)
+    expert = arm + selective
+    return [
+        StrategyDemonstration(
+            demonstration=Demonstration.trusted(
+                time=time,
+                shoulder=shoulder[i],
+                elbow=elbow[i],
+                hand=hand[i],
+                activation=activation[i],
+                shoulder_rotation=rotation[i],
+                grip_offset=DEFAULT_GRIP_OFFSET.copy(),
+            ),
+            operator=operator,
+            conditions=conditions[i],
+            expert_stiffness=expert[i],
+            prior_eigenvalues=eigenvalues[i],
+            prior_axes=axes[i],
+            contact_time=float(contact[i, 0]),
+            touch_time=float(touch[i, 0]),
+            relax_time=float(relax[i, 0]),
+            push_time=float(push[i, 0]),
+        )
+        for i, operator in enumerate(operators)
+    ]
 
 
 PRIOR_FEATURES = ("load", "activation", "log_major", "subject", "touch", "drop")

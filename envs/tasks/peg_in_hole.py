@@ -38,7 +38,7 @@ from human_prior.strategy import (
     StrategyConfig,
     StrategyDemonstration,
     TaskConditions,
-    demonstrate,
+    demonstrate_many,
     sample_operator,
 )
 
@@ -127,29 +127,29 @@ class Episode:
 
 
 def _schedules(
-    demo: StrategyDemonstration, gain: float, control_dt: float, n_steps: int
-) -> tuple[Schedule, np.ndarray, np.ndarray, np.ndarray]:
-    """K_hat, K_star, reference and its velocity at the control steps (nearest demonstration
-    sample for the stiffness: interpolating eigenvectors breaks orthonormality)."""
-    time = demo.demonstration.time
+    demos: list[StrategyDemonstration], gain: float, control_dt: float, n_steps: int
+) -> tuple[list[Schedule], np.ndarray, np.ndarray, np.ndarray]:
+    """K_hat, K_star, reference and its velocity at the control steps for demonstrations on one
+    time base (nearest demonstration sample for the stiffness: interpolating eigenvectors breaks
+    orthonormality), with a leading demonstration axis."""
+    time = demos[0].demonstration.time
     query = np.minimum(np.arange(n_steps + 1) * control_dt, time[-1])
     nearest = np.clip(np.round(query * (len(time) - 1) / time[-1]).astype(int), 0, len(time) - 1)
-    prior_eigenvalues, prior_axes = demo.prior_eig()
-    path = demo.demonstration.peg_tip
-    velocity = np.gradient(path, time, axis=0)
+    path = np.array([d.demonstration.peg_tip for d in demos])
+    velocity = np.gradient(path, time, axis=1)
     if np.allclose(time[nearest], query):  # recorded at the control rate: no interpolation
-        reference, reference_velocity = path[nearest], velocity[nearest]
+        reference, reference_velocity = path[:, nearest], velocity[:, nearest]
     else:
-        reference = np.stack([np.interp(query, time, path[:, i]) for i in range(3)], axis=1)
-        reference_velocity = np.stack(
-            [np.interp(query, time, velocity[:, i]) for i in range(3)], axis=1
-        )
-    return (
-        Schedule(gain * prior_eigenvalues[nearest], prior_axes[nearest]),
-        gain * demo.expert_stiffness[nearest],
-        reference,
-        reference_velocity,
-    )
+
+        def resample(values: np.ndarray) -> np.ndarray:
+            return np.array(
+                [np.stack([np.interp(query, time, v[:, i]) for i in range(3)], 1) for v in values]
+            )
+
+        reference, reference_velocity = resample(path), resample(velocity)
+    priors = [Schedule(gain * d.prior_eigenvalues[nearest], d.prior_axes[nearest]) for d in demos]
+    expert = gain * np.array([d.expert_stiffness[nearest] for d in demos])
+    return priors, expert, reference, reference_velocity
 
 
 @lru_cache(maxsize=8)
@@ -163,39 +163,57 @@ def sample_episode(
     rng: np.random.Generator, config: TaskConfig, control_dt: float, n_steps: int
 ) -> Episode:
     """Draw the part, the cable, the operator and their demonstration on this part."""
+    return sample_episodes(rng, config, control_dt, n_steps, 1)[0]
+
+
+def sample_episodes(
+    rng: np.random.Generator, config: TaskConfig, control_dt: float, n_steps: int, count: int
+) -> list[Episode]:
+    """``count`` episodes, drawn from ``rng`` exactly as ``count`` calls of ``sample_episode``
+    would (the same draws in the same order), their demonstrations computed at once."""
 
     def draw(name: str) -> float:
         return float(rng.uniform(*getattr(config, name)))
 
-    part_height = draw("part_height")
-    angle = rng.uniform(0.0, 2.0 * np.pi)
-    offset = draw("registration_error")
-    tilt_angle = rng.uniform(0.0, 2.0 * np.pi)
-    tilt = draw("hole_tilt") * np.array([np.cos(tilt_angle), np.sin(tilt_angle)])
-    pull_angle = rng.uniform(0.0, 2.0 * np.pi)
-    tether = draw("tether_force") * np.array([np.cos(pull_angle), np.sin(pull_angle), 0.0])
-    clearance = draw("clearance")
-    joint_friction = draw("joint_friction")
-    operator = sample_operator(rng, config.strategy)
-    strategy = _at_control_rate(config.strategy, control_dt)
-    demo = demonstrate(TaskConditions(part_height, tether, joint_friction), operator, strategy)
-    prior, expert, reference, reference_velocity = _schedules(
-        demo, config.stiffness_gain, control_dt, n_steps
+    drawn = []
+    for _ in range(count):
+        part_height = draw("part_height")
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        offset = draw("registration_error")
+        tilt_angle = rng.uniform(0.0, 2.0 * np.pi)
+        tilt = draw("hole_tilt") * np.array([np.cos(tilt_angle), np.sin(tilt_angle)])
+        pull_angle = rng.uniform(0.0, 2.0 * np.pi)
+        tether = draw("tether_force") * np.array([np.cos(pull_angle), np.sin(pull_angle), 0.0])
+        clearance = draw("clearance")
+        joint_friction = draw("joint_friction")
+        operator = sample_operator(rng, config.strategy)
+        partner_seed = int(rng.integers(2**62))
+        hole = np.array([offset * np.cos(angle), offset * np.sin(angle), part_height])
+        conditions = TaskConditions(part_height, tether, joint_friction)
+        drawn.append((hole, tilt, clearance, conditions, operator, partner_seed))
+    demos = demonstrate_many(
+        [d[3] for d in drawn], [d[4] for d in drawn], _at_control_rate(config.strategy, control_dt)
     )
-    return Episode(
-        part_height=part_height,
-        hole_position=np.array([offset * np.cos(angle), offset * np.sin(angle), part_height]),
-        hole_tilt=tilt,
-        tether_force=tether,
-        clearance=clearance,
-        joint_friction=joint_friction,
-        strategy=demo,
-        reference=reference,
-        reference_velocity=reference_velocity,
-        prior=prior,
-        expert=expert,
-        partner_seed=int(rng.integers(2**62)),
+    priors, expert, reference, reference_velocity = _schedules(
+        demos, config.stiffness_gain, control_dt, n_steps
     )
+    return [
+        Episode(
+            part_height=conditions.part_height,
+            hole_position=hole,
+            hole_tilt=tilt,
+            tether_force=conditions.tether_force,
+            clearance=clearance,
+            joint_friction=conditions.insertion_resistance,
+            strategy=demos[i],
+            reference=reference[i],
+            reference_velocity=reference_velocity[i],
+            prior=priors[i],
+            expert=expert[i],
+            partner_seed=partner_seed,
+        )
+        for i, (hole, tilt, clearance, conditions, _, partner_seed) in enumerate(drawn)
+    ]
 
 
 def _log_mean(logs: list[np.ndarray]) -> Schedule:
@@ -211,7 +229,7 @@ def population_mean(
     """The population's mean ``K_hat(t)`` and ``K_star(t)`` schedules (a fixed population of
     ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
     rng = np.random.default_rng(MEAN_POPULATION_SEED)
-    episodes = [sample_episode(rng, config, control_dt, n_steps) for _ in range(MEAN_POPULATION)]
+    episodes = sample_episodes(rng, config, control_dt, n_steps, MEAN_POPULATION)
     prior = _log_mean([compose_spd(np.log(e.prior.eigenvalues), e.prior.axes) for e in episodes])
     expert = _log_mean([spd_log(e.expert) for e in episodes])
     return prior, compose_spd(expert.eigenvalues, expert.axes)
