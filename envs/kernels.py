@@ -197,3 +197,24 @@ def largest_ratio(values, limits):
     for i in range(limits.shape[0]):
         largest = max(largest, abs(values[i]) / limits[i])
     return largest
+
+
+@compiled
+def prior_observation(eigenvalues, axes):
+    """Per control step, the prior's log-eigenvalues (3) and axes column by column (9) with a
+    deterministic sign: the first component that is not zero, looking at z, then y, then x, is
+    positive (an eigenvector's sign carries no information). ``(n, 3), (n, 3, 3) -> (n, 12)``."""
+    n = eigenvalues.shape[0]
+    out = np.empty((n, 12))
+    for k in range(n):
+        for column in range(3):
+            out[k, column] = math.log(eigenvalues[k, column])
+            sign = 1.0
+            for row in (2, 1, 0):
+                value = axes[k, row, column]
+                if abs(value) > 1e-9:
+                    sign = -1.0 if value < 0.0 else 1.0
+                    break
+            for row in range(3):
+                out[k, 3 + 3 * column + row] = sign * axes[k, row, column]
+    return out

@@ -13,11 +13,12 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
+from envs import kernels
 from envs.impedance import CartesianImpedance
 from envs.modes import make_mode
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
-from envs.stiffness import LogEigenRange, canonical_axes
+from envs.stiffness import LogEigenRange
 from envs.tasks.peg_in_hole import (
     STIFFNESS_SOURCES,
     Episode,
@@ -294,21 +295,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
         if self.action_mode.observes_prior:
-            canonical = canonical_axes(self._prior.axes)
-            self._prior_obs = np.concatenate(
-                (
-                    np.log(self._prior.eigenvalues),
-                    np.swapaxes(canonical, 1, 2).reshape(len(canonical), 9),
-                ),
-                axis=1,
-            )
+            self._prior_obs = kernels.prior_observation(self._prior.eigenvalues, self._prior.axes)
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
         self._reference_acceleration = (
-            np.gradient(episode.reference_velocity, self.dt, axis=0)
-            if self.robot.compensates_inertia
-            else None
+            episode.reference_acceleration if self.robot.compensates_inertia else None
         )
         self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)

@@ -67,16 +67,3 @@ def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.
     best = int(np.argmin(np.abs(rotvecs).max(axis=1)))
     order = np.abs(_AXIS_PERMUTATIONS[proper][best]).argmax(axis=0)
     return eigenvalues[order], rotvecs[best]
-
-
-def canonical_axes(axes: np.ndarray) -> np.ndarray:
-    """Axes (``(..., 3, 3)``, columns) with a deterministic sign for the observation: the first
-    component that is not zero, looking at z, then y, then x, is positive (an eigenvector's sign
-    carries no information)."""
-    axes = np.asarray(axes, dtype=float)
-    ordered = axes[..., ::-1, :]  # rows z, y, x
-    nonzero = np.abs(ordered) > 1e-9
-    first = np.argmax(nonzero, axis=-2)  # (..., 3): the row of the first non-zero component
-    leading = np.take_along_axis(ordered, first[..., None, :], axis=-2)[..., 0, :]
-    signs = np.where(leading < 0.0, -1.0, 1.0)
-    return axes * signs[..., None, :]

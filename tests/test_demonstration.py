@@ -7,6 +7,7 @@ import pytest
 
 from human_prior import SUBJECTS, endpoint_stiffness
 from human_prior.demonstration import Demonstration, load_demonstration
+from human_prior.kinematics import elbow_position
 from human_prior.strategy import TaskConditions, demonstrate, sample_operator
 
 
@@ -111,3 +112,19 @@ def test_trusted_construction_equals_the_checked_one(rng):
         np.testing.assert_array_equal(getattr(checked, name), value)
     with pytest.raises(ValueError, match="strictly increasing"):
         Demonstration(**(fields | {"time": fields["time"][::-1]}))
+
+
+def test_elbow_position_takes_one_arm_per_row_and_names_bad_lengths():
+    rng = np.random.default_rng(4)
+    hands = rng.uniform([0.25, -0.2, -0.4], [0.4, 0.2, -0.2], (5, 7, 3))
+    upper, fore = rng.uniform(0.27, 0.33, (5, 1)), rng.uniform(0.31, 0.37, (5, 1))
+    swivel = rng.uniform(-0.8, -0.2, (5, 7))
+    rows = elbow_position(hands, upper, fore, swivel)
+    for i in range(5):
+        alone = elbow_position(hands[i], float(upper[i, 0]), float(fore[i, 0]), swivel[i])
+        np.testing.assert_allclose(rows[i], alone, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(np.linalg.norm(rows[i], axis=-1), upper[i, 0], rtol=1e-12)
+    with pytest.raises(ValueError, match="upper_arm must be positive"):
+        elbow_position(hands, np.r_[0.3, 0.3, -0.3, 0.3, 0.3][:, None], fore, swivel)
+    with pytest.raises(ValueError, match="out of reach"):
+        elbow_position(hands, upper, np.full((5, 1), 0.05), swivel)

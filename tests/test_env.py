@@ -15,7 +15,8 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 import envs
 from envs import PegInHoleEnv, physics_loop
 from envs.modes import MODES
-from envs.tasks.peg_in_hole import replace_config
+from envs.peg_in_hole import EPISODES_PER_DRAW
+from envs.tasks.peg_in_hole import replace_config, sample_episode, sample_episodes
 
 MODE_IDS = {
     "residual": "PegInHoleResidual-v1",
@@ -93,6 +94,52 @@ def test_same_seed_same_episode():
     first = _rollout(env, 11, actions)
     np.testing.assert_array_equal(first, _rollout(env, 11, actions))
     assert not np.array_equal(first[:40], _rollout(env, 12, actions)[:40])
+
+
+def _episode_values(episode) -> np.ndarray:
+    return np.r_[
+        episode.hole_position,
+        episode.hole_tilt,
+        episode.tether_force,
+        episode.clearance,
+        episode.joint_friction,
+        episode.partner_seed,
+        episode.reference.ravel(),
+        episode.reference_velocity.ravel(),
+        episode.prior.eigenvalues.ravel(),
+        episode.prior.axes.ravel(),
+        episode.expert.ravel(),
+    ]
+
+
+def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
+    """The env draws EPISODES_PER_DRAW episodes at a time: the same draws in the same order as
+    one per reset, so the episodes are those of single draws from the same generator (and a
+    reseed starts again from the new seed)."""
+    config, env = envs.TaskConfig(), PegInHoleEnv()
+    alone = []
+    for seed, count in ((4, 20), (9, 3)):
+        rng = np.random.default_rng(seed)
+        alone += [sample_episode(rng, config, env.dt, env.n_steps) for _ in range(count)]
+    env.reset(seed=4)
+    seen = [env.episode]
+    for i in range(22):
+        env.reset(seed=9) if i == 19 else env.reset()
+        seen.append(env.episode)
+    assert EPISODES_PER_DRAW < 20  # the first 20 cross a batch boundary
+    for one, drawn in zip(alone, seen, strict=True):
+        np.testing.assert_allclose(_episode_values(drawn), _episode_values(one), rtol=1e-12)
+        assert drawn.subject == one.subject
+
+
+def test_a_batch_of_episodes_leaves_the_generator_where_single_draws_do():
+    config = envs.TaskConfig()
+    batch_rng, single_rng = np.random.default_rng(3), np.random.default_rng(3)
+    batch = sample_episodes(batch_rng, config, 0.05, 50, 5)
+    singles = [sample_episode(single_rng, config, 0.05, 50) for _ in range(5)]
+    assert batch_rng.bit_generator.state == single_rng.bit_generator.state
+    for one, drawn in zip(singles, batch, strict=True):
+        np.testing.assert_allclose(_episode_values(drawn), _episode_values(one), rtol=1e-12)
 
 
 def _draws(env: PegInHoleEnv) -> np.ndarray:

@@ -14,6 +14,7 @@ from human_prior.strategy import (
     StrategyConfig,
     TaskConditions,
     demonstrate,
+    demonstrate_many,
     prior_expert_gap,
     prior_features,
     sample_operator,
@@ -92,6 +93,23 @@ def test_co_contraction_follows_the_cable():
     assert np.all(strong.demonstration.activation[loaded] > weak.demonstration.activation[loaded])
     k = int(np.argmax(loaded == 0)) - 1
     assert np.trace(strong.expert_stiffness[k]) > np.trace(weak.expert_stiffness[k])
+
+
+def test_a_batch_of_demonstrations_is_each_demonstration(population):
+    """``demonstrate_many`` is ``demonstrate`` on arrays: the same numbers for every pair."""
+    pairs = [(d.conditions, d.operator) for d in population[:12]]
+    batch = demonstrate_many([c for c, _ in pairs], [o for _, o in pairs])
+    for one, (conditions, operator) in zip(batch, pairs, strict=True):
+        alone = demonstrate(conditions, operator)
+        for name in ("expert_stiffness", "prior_eigenvalues", "prior_axes"):
+            np.testing.assert_allclose(getattr(one, name), getattr(alone, name), rtol=1e-12)
+        for name in ("hand", "elbow", "activation"):
+            np.testing.assert_allclose(
+                getattr(one.demonstration, name), getattr(alone.demonstration, name), rtol=1e-12
+            )
+        assert one.touch_time == pytest.approx(alone.touch_time, rel=1e-12)
+    with pytest.raises(ValueError, match="pair up"):
+        demonstrate_many([pairs[0][0]], [])
 
 
 def test_prior_is_the_model_of_the_same_posture_and_emg(population):

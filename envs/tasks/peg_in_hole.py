@@ -111,6 +111,7 @@ class Episode:
     strategy: StrategyDemonstration
     reference: np.ndarray  # (n+1, 3) peg tip reference, task frame
     reference_velocity: np.ndarray  # (n+1, 3)
+    reference_acceleration: np.ndarray  # (n+1, 3) the velocity's derivative at the control steps
     prior: Schedule  # K_hat(t), robot units
     expert: np.ndarray  # (n+1, 3, 3) K_star(t), robot units
     partner_seed: int  # seeds the episode whose schedules a "shuffled" control uses
@@ -197,6 +198,7 @@ def sample_episodes(
     priors, expert, reference, reference_velocity = _schedules(
         demos, config.stiffness_gain, control_dt, n_steps
     )
+    reference_acceleration = np.gradient(reference_velocity, control_dt, axis=1)
     return [
         Episode(
             part_height=conditions.part_height,
@@ -208,6 +210,7 @@ def sample_episodes(
             strategy=demos[i],
             reference=reference[i],
             reference_velocity=reference_velocity[i],
+            reference_acceleration=reference_acceleration[i],
             prior=priors[i],
             expert=expert[i],
             partner_seed=partner_seed,
@@ -282,13 +285,16 @@ class PegInHoleTask:
             side: [name(model, geom, f"{kind}_{side}") for kind in ("wall", "top", "edge")]
             for side in SIDES
         }
-        self.nominal_geom_pos = {
-            side: model.geom_pos[ids].copy() for side, ids in self.side_geoms.items()
-        }
+        # All sides' geoms at once: their ids, nominal positions and outward directions.
+        self._side_ids = sum(self.side_geoms.values(), [])
         sensor = name(model, mujoco.mjtObj.mjOBJ_SENSOR, "peg_contact")
         tool = name(model, mujoco.mjtObj.mjOBJ_BODY, "peg")
-        if min(self.hole_id, sensor, tool, *sum(self.side_geoms.values(), [])) < 0:
+        if min(self.hole_id, sensor, tool, *self._side_ids) < 0:
             raise ValueError("the model lacks the peg-in-hole task's bodies, geoms or sensor")
+        self._nominal_side_pos = model.geom_pos[self._side_ids].copy()
+        self._outwards = np.array(
+            [[*SIDES[side], 0.0] for side, ids in self.side_geoms.items() for _ in ids]
+        )
         adr = model.sensor_adr[sensor]
         self._contact = data.sensordata[adr : adr + 3]
         self._addresses = physics_loop.addresses(model, data)
@@ -315,9 +321,7 @@ class PegInHoleTask:
         mujoco.mju_quat2Mat(rotation, quat)
         self._frame = physics_loop.hole_frame(episode.hole_position, rotation)
         shift = PEG_HALF_WIDTH + episode.clearance - NOMINAL_HALF_GAP
-        for side, ids in self.side_geoms.items():
-            direction = np.array([*SIDES[side], 0.0])
-            model.geom_pos[ids] = self.nominal_geom_pos[side] + shift * direction
+        model.geom_pos[self._side_ids] = self._nominal_side_pos + shift * self._outwards
 
     def advance(
         self,
