@@ -100,9 +100,5 @@ class CartesianImpedance:
         """The stiffness in use, N/m."""
         return kernels.compose(self.eigenvalues, self.axes)
 
-    def log_stiffness_upper(self, out: np.ndarray) -> None:
-        """The upper triangle of ``log K`` in use (row-major, 6) into ``out``."""
-        kernels.log_upper_triangle(self.eigenvalues, self.axes, out)
-
     def damping_matrix(self) -> np.ndarray:
         return (self.axes * self.damping) @ self.axes.T

@@ -218,3 +218,24 @@ def prior_observation(eigenvalues, axes):
             for row in range(3):
                 out[k, 3 + 3 * column + row] = sign * axes[k, row, column]
     return out
+
+
+@compiled
+def observation(
+    tip, nominal_hole, tip_velocity, tool_rotation, wrench, wrench_bias, reference, phase,
+    eigenvalues, axes, prior, out,
+):  # fmt: skip
+    """The observation (``PegInHoleEnv``'s table) into ``out``: the tip from the hole as
+    demonstrated, its velocity, the tool's rotation, the tared wrench, the reference minus the
+    tip, the phase, ``log K``'s upper triangle and, when ``out`` has room, ``prior`` (12)."""
+    for i in range(3):
+        out[i] = tip[i] - nominal_hole[i]
+        out[3 + i] = tip_velocity[i]
+        out[6 + i] = tool_rotation[i]
+        out[15 + i] = reference[i] - tip[i]
+    for i in range(6):
+        out[9 + i] = wrench[i] - wrench_bias[i]
+    out[18] = phase
+    log_upper_triangle(eigenvalues, axes, out[19:25])
+    for i in range(out.shape[0] - 25):
+        out[25 + i] = prior[i]

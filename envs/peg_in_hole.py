@@ -294,8 +294,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._prior, self._expert = stiffness_schedules(
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
-        if self.action_mode.observes_prior:
-            self._prior_obs = kernels.prior_observation(self._prior.eigenvalues, self._prior.axes)
+        # The prior's part of the observation per control step (none without it).
+        self._prior_obs = (
+            kernels.prior_observation(self._prior.eigenvalues, self._prior.axes)
+            if self.action_mode.observes_prior
+            else np.zeros((self.n_steps + 1, 0))
+        )
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
@@ -410,23 +414,30 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     def _get_obs(self) -> np.ndarray:
         """Filled in place (the layout is the docstring's table), returned as a copy."""
-        k = self._k()
-        tip, obs = self.robot.tip, self._obs
-        np.subtract(tip, self._nominal_hole, out=obs[0:3])
-        obs[3:6] = self.robot.tip_velocity()
-        obs[6:9] = self.robot.tool_rotation()
-        np.subtract(self.robot.wrench(), self._wrench_bias, out=obs[9:15])
-        np.subtract(self._reference[k], tip, out=obs[15:18])
-        obs[18] = k / self.n_steps
-        self.controller.log_stiffness_upper(obs[19:25])
-        if self.action_mode.observes_prior:
-            obs[25:37] = self._prior_obs[k]
-        return obs.copy()
+        k, robot, controller = self._k(), self.robot, self.controller
+        kernels.observation(
+            robot.tip,
+            self._nominal_hole,
+            robot.tip_velocity(),
+            robot.tool_rotation(),
+            robot.wrench(),
+            self._wrench_bias,
+            self._reference[k],
+            k / self.n_steps,
+            controller.eigenvalues,
+            controller.axes,
+            self._prior_obs[k],
+            self._obs,
+        )
+        return self._obs.copy()
 
     def _unstable(self) -> bool:
         """A MuJoCo divergence warning: MuJoCo checks every physics step for a non-finite or huge
         state and resets it, so the warning counters are the whole test."""
-        return any(warning.number for warning in self._warnings)
+        for warning in self._warnings:
+            if warning.number:
+                return True
+        return False
 
     # -- rendering ------------------------------------------------------------------------------
     def render(self):
