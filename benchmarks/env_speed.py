@@ -8,8 +8,12 @@ changes and initial state. The raw run replays exactly that: per episode ``mj_re
 episode's model changes and initial state, then per control step the recorded actuator settings and
 ``mj_step(model, data, nstep)`` as many times as the env stepped. It does what any simulation of
 these episodes must do and nothing more: no episode sampling, no observation, reward or per-
-physics-step checks. Env and raw episodes are interleaved one by one (so that both see the same
-machine), ``--repeats`` passes over the episodes; the median of the passes' ratios is reported.
+physics-step checks. For the arm, whose env moves the reference at every physics step, the replay
+holds each control step's last control instead (MuJoCo has no native interpolation, and a Python
+loop per physics step would slow the raw side), so its contacts differ slightly; ``--breakdown``
+shows the env's own physics time per step beside it. Env and raw episodes are interleaved one by
+one (so that both see the same machine), ``--repeats`` passes over the episodes; the median of the
+passes' ratios is reported.
 
     python benchmarks/env_speed.py                 # the pure model
     python benchmarks/env_speed.py --policy random # or expert
@@ -33,7 +37,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402
-from envs import physics_loop  # noqa: E402
+from envs import kernels, physics_loop  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 
 SEED0 = 2_000_000
@@ -215,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         f"robot {args.robot}, policy {args.policy} ({mode} mode), "
         f"{args.episodes} episodes x {args.repeats} pairs, "
         f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
-        f"{physics_loop.COMPILED}"
+        f"{physics_loop.COMPILED}, compiled control step: {kernels.COMPILED}"
     )
     print("| measured | steps/s (median) |")
     print("|---|---|")

@@ -1,14 +1,14 @@
 """The control step's arithmetic on 3-vectors and 3x3 matrices, compiled by numba when installed.
 
 Every control step turns an action into a stiffness, writes it into the impedance actuators and
-reads the observation: a few dozen operations on 3-vectors and 3x3 matrices. As NumPy calls each
-costs about a microsecond of call overhead, and together they took a quarter of an env step (the
-physics took the rest); compiled, one call does a whole group of them in about as long as one NumPy
-call. Without numba the same functions run as plain Python (slower, the same formulas).
+fills the observation: a few dozen operations on 3-vectors and 3x3 matrices. As NumPy calls each
+costs about a microsecond of call overhead, more than its arithmetic; one compiled call does a whole
+group of them in about the time of one NumPy call (README, "Speed"). Without numba the same
+functions run as plain Python (slower, the same formulas).
 
 The formulas are the ones the docstrings of ``envs.modes`` and ``envs.impedance`` state; the
 results equal NumPy's to rounding (NumPy's BLAS and SIMD ``exp`` round differently in the last
-bits), which the tests check.
+bits), which ``tests/test_kernels.py`` checks.
 """
 
 from __future__ import annotations

@@ -97,7 +97,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     The peg at rest at the start of the demonstrated path, 45 mm above the nominal top face. Per
     episode (``reset(seed=...)`` makes it reproducible, and the draws do not depend on the mode):
     the part's height, registration error and tilt, clearance, the cable's pull, the robot's joint
-    friction, and the operator with their demonstration.
+    friction, and the operator with their demonstration. The env draws ``EPISODES_PER_DRAW`` (16)
+    episodes at a time from ``np_random`` (the same draws in the same order as one per reset, so
+    the episodes are the same; ``reset(seed=...)`` discards those drawn ahead). Code that draws from
+    ``env.np_random`` between resets (the env does not) finds it up to 15 episodes ahead and does
+    not change the episodes already drawn.
 
     ## Episode End
     Decided by the physics state alone, at every physics step, identically in every mode:
