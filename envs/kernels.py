@@ -239,3 +239,37 @@ def observation(
     log_upper_triangle(eigenvalues, axes, out[19:25])
     for i in range(out.shape[0] - 25):
         out[25 + i] = prior[i]
+
+
+@compiled
+def rotation_vectors(matrices):
+    """The rotation vectors of rotation matrices ``(n, 3, 3) -> (n, 3)``, through the quaternion
+    (Shepperd's method: divide by its largest component, accurate at every angle up to pi)."""
+    out = np.empty((matrices.shape[0], 3))
+    q = np.empty(4)  # w, x, y, z
+    for k in range(matrices.shape[0]):
+        R = matrices[k]
+        trace = R[0, 0] + R[1, 1] + R[2, 2]
+        largest = max(trace, R[0, 0], R[1, 1], R[2, 2])
+        if largest == trace:
+            q[0] = 0.5 * math.sqrt(1.0 + trace)
+            q[1], q[2], q[3] = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+            pivot = 0
+        else:
+            i = 0 if largest == R[0, 0] else (1 if largest == R[1, 1] else 2)
+            j, m = (i + 1) % 3, (i + 2) % 3
+            q[1 + i] = 0.5 * math.sqrt(1.0 + 2.0 * R[i, i] - trace)
+            q[0] = R[m, j] - R[j, m]
+            q[1 + j] = R[j, i] + R[i, j]
+            q[1 + m] = R[m, i] + R[i, m]
+            pivot = 1 + i
+        for n in range(4):  # the off-pivot components were 4 q_pivot times their value
+            if n != pivot:
+                q[n] /= 4.0 * q[pivot]
+        if q[0] < 0.0:  # the same rotation, angle in [0, pi]
+            q *= -1.0
+        sine = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        scale = 2.0 if sine < 1e-12 else 2.0 * math.atan2(sine, q[0]) / sine
+        for n in range(3):
+            out[k, n] = scale * q[1 + n]
+    return out

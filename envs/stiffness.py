@@ -10,7 +10,6 @@ import itertools
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from envs import kernels
 
@@ -63,7 +62,7 @@ def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (K + K.T))
     candidates = eigenvectors @ _AXIS_PERMUTATIONS  # all 48 orderings and signs
     proper = np.linalg.det(candidates) > 0
-    rotvecs = Rotation.from_matrix(candidates[proper] @ frame.T).as_rotvec()
+    rotvecs = kernels.rotation_vectors(candidates[proper] @ frame.T)
     best = int(np.argmin(np.abs(rotvecs).max(axis=1)))
     order = np.abs(_AXIS_PERMUTATIONS[proper][best]).argmax(axis=0)
     return eigenvalues[order], rotvecs[best]

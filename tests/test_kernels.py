@@ -126,3 +126,15 @@ def test_null_space_torque_is_the_projection_and_makes_no_tool_wrench(seed):
 def test_largest_ratio_and_the_unrotated_identity():
     assert kernels.largest_ratio(np.array([1.0, -3.0, 2.0, 9.0]), np.array([2.0, 2.0, 4.0])) == 1.5
     np.testing.assert_array_equal(kernels.rotation_matrix(0.0, 0.0, 0.0), np.eye(3))
+
+
+def test_rotation_vectors_match_scipy_at_every_angle():
+    near_pi = np.vstack([np.pi * np.eye(3), (np.pi - 1e-9) * np.eye(3), 3.1 * np.ones((1, 3)) / 3])
+    tiny = np.vstack([1e-10 * np.eye(3), np.zeros((1, 3))])
+    rotations = Rotation.concatenate(
+        [Rotation.random(2000, random_state=1), Rotation.from_rotvec(np.vstack([near_pi, tiny]))]
+    )
+    vectors = kernels.rotation_vectors(rotations.as_matrix())
+    difference = (Rotation.from_rotvec(vectors).inv() * rotations).magnitude()
+    assert difference.max() < 1e-12  # the same rotation (at pi the vector's sign is free)
+    assert np.linalg.norm(vectors, axis=1).max() <= np.pi + 1e-12
