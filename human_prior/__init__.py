@@ -42,6 +42,7 @@ from human_prior.strategy import (
     StrategyDemonstration,
     TaskConditions,
     demonstrate,
+    demonstrate_many,
     sample_operator,
 )
 
@@ -53,6 +54,7 @@ __all__ = [
     "StrategyDemonstration",
     "TaskConditions",
     "demonstrate",
+    "demonstrate_many",
     "load_demonstration",
     "sample_operator",
     "PROTOCOL_DIRECTIONS",

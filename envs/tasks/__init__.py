@@ -7,6 +7,7 @@ from envs.tasks.peg_in_hole import (
     Schedule,
     TaskConfig,
     sample_episode,
+    sample_episodes,
     stiffness_schedules,
 )
 
@@ -17,5 +18,6 @@ __all__ = [
     "Schedule",
     "TaskConfig",
     "sample_episode",
+    "sample_episodes",
     "stiffness_schedules",
 ]
