@@ -328,9 +328,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     def _next_episode(self) -> Episode:
         """The next episode from ``np_random``. Episodes are drawn ``EPISODES_PER_DRAW`` at a time
-        (their demonstrations computed together, a tenth of the cost each): the same draws in the
-        same order as one at a time, so the same seed gives the same episodes; a new generator
-        (``reset(seed=...)``) discards the ones drawn ahead."""
+        (their demonstrations computed together, about a third of the cost each): the same draws
+        in the same order as one at a time, so the same seed gives the same episodes; a new
+        generator (``reset(seed=...)``) discards the ones drawn ahead."""
         if not self._upcoming or self._upcoming_from is not self.np_random:
             self._upcoming_from = self.np_random
             self._upcoming = sample_episodes(

@@ -264,8 +264,8 @@ def demonstrate_many(
     config: StrategyConfig = StrategyConfig(),
 ) -> list[StrategyDemonstration]:
     """``demonstrate`` for many (part, operator) pairs at once: the same formulas on arrays with
-    a leading demonstration axis, so that a batch costs about what one demonstration does (an env
-    draws its episodes a batch at a time)."""
+    a leading demonstration axis, so that the per-call overhead is paid once (16 cost about what 4
+    single ones do; an env draws its episodes 16 at a time)."""
     if len(conditions) != len(operators) or not operators:
         raise ValueError(
             f"conditions and operators must be non-empty and pair up, got {len(conditions)} "
