@@ -20,6 +20,7 @@ passes' ratios is reported.
     python benchmarks/env_speed.py --vector 2      # also gym.make_vec async over 2 processes
     python benchmarks/env_speed.py --robot arm     # the 7-DoF arm
     python benchmarks/env_speed.py --breakdown     # and where an env step's time goes
+    python benchmarks/env_speed.py --reseed        # every episode seeded, as in evaluation
 """
 
 from __future__ import annotations
@@ -115,7 +116,14 @@ def raw_episode(model: mujoco.MjModel, data: mujoco.MjData, episode: dict, nstep
     return time.perf_counter() - start
 
 
-def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[float, float]:
+def episode_seed(i: int, first_seed: int, reseed: bool) -> int | None:
+    """Seeded once, as in training, or every episode, as evaluation on fixed episodes does."""
+    return first_seed + i if reseed else (first_seed if i == 0 else None)
+
+
+def measure(
+    env: gym.Env, policy, recording: list, first_seed: int, reseed: bool
+) -> tuple[float, float]:
     """Env and raw steps per second over the recorded episodes, interleaved episode by episode so
     that both see the same machine."""
     unwrapped = env.unwrapped
@@ -123,7 +131,7 @@ def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[flo
     env_time = raw_time = 0.0
     steps = 0
     for i, recorded in enumerate(recording):  # seeded once, as in training
-        seed = first_seed if i == 0 else None
+        seed = episode_seed(i, first_seed, reseed)
         reset_time, step_time, n, _ = env_episode(env, policy, seed, rng, record=False)
         env_time += reset_time + step_time
         steps += n
@@ -132,7 +140,9 @@ def measure(env: gym.Env, policy, recording: list, first_seed: int) -> tuple[flo
     return steps / env_time, raw_steps / raw_time
 
 
-def breakdown(env: gym.Env, policy, episodes: int, first_seed: int) -> dict[str, float]:
+def breakdown(
+    env: gym.Env, policy, episodes: int, first_seed: int, reseed: bool
+) -> dict[str, float]:
     """Where an env step's time goes, in us per env step: the physics (``task.advance``, the
     compiled loop of substeps and checks), the rest of ``step`` (action to stiffness, actuator
     update, observation, reward, info) and the resets (per episode, spread over its steps)."""
@@ -152,7 +162,7 @@ def breakdown(env: gym.Env, policy, episodes: int, first_seed: int) -> dict[str,
     steps = 0
     try:
         for i in range(episodes):
-            seed = first_seed if i == 0 else None
+            seed = episode_seed(i, first_seed, reseed)
             reset_time, step_time, n, _ = env_episode(env, policy, seed, rng, record=False)
             spent["reset"] += reset_time
             spent["step"] += step_time
@@ -196,6 +206,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="alternating env/raw pairs")
     parser.add_argument("--vector", type=int, default=0, help="also time make_vec async")
     parser.add_argument(
+        "--reseed",
+        action="store_true",
+        help="seed every episode (as evaluation on fixed episodes does) instead of once",
+    )
+    parser.add_argument(
         "--breakdown",
         action="store_true",
         help="also say where an env step's time goes (physics, the rest of step, resets)",
@@ -210,14 +225,15 @@ def main(argv: list[str] | None = None) -> int:
     unwrapped = env.unwrapped
     rng = np.random.default_rng(0)
     recording = [
-        env_episode(env, policy, SEED0 if i == 0 else None, rng, record=True)[3]
+        env_episode(env, policy, episode_seed(i, SEED0, args.reseed), rng, record=True)[3]
         for i in range(args.episodes)
     ]
-    pairs = [measure(env, policy, recording, SEED0) for _ in range(args.repeats)]
+    pairs = [measure(env, policy, recording, SEED0, args.reseed) for _ in range(args.repeats)]
     ratios = [e / r for e, r in pairs]
     print(
         f"robot {args.robot}, policy {args.policy} ({mode} mode), "
         f"{args.episodes} episodes x {args.repeats} pairs, "
+        f"{'seeded every episode' if args.reseed else 'seeded once'}, "
         f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
         f"{physics_loop.COMPILED}, compiled control step: {kernels.COMPILED}"
     )
@@ -238,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})"
     )
     if args.breakdown:
-        parts = breakdown(env, policy, args.episodes, SEED0)
+        parts = breakdown(env, policy, args.episodes, SEED0, args.reseed)
         print(
             f"\nper env step: physics {parts['physics']:.0f} us, the rest of step "
             f"{parts['step']:.0f} us, resets {parts['reset']:.0f} us "

@@ -192,10 +192,14 @@ def null_space_torque(jacp, jacr, qpos, qvel, posture, stiffness, damping, out):
 
 @compiled
 def largest_ratio(values, limits):
-    """``max_i |values_i| / limits_i``."""
+    """``max_i |values_i| / limits_i`` (NaN if any value is NaN)."""
     largest = 0.0
     for i in range(limits.shape[0]):
-        largest = max(largest, abs(values[i]) / limits[i])
+        ratio = abs(values[i]) / limits[i]
+        if not ratio <= largest:  # larger, or NaN
+            largest = ratio
+            if math.isnan(ratio):
+                break
     return largest
 
 

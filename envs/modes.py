@@ -33,6 +33,16 @@ class ActionMode:
     def stiffness(self, action, prior_eigenvalues, prior_axes):
         raise NotImplementedError
 
+    def _checked(self, action) -> np.ndarray:
+        """``action`` as float64 of the mode's size (the compiled maps do not check bounds)."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.action_size,):
+            raise ValueError(
+                f"action must have shape ({self.action_size},) in {self.name} mode, "
+                f"got {action.shape}"
+            )
+        return action
+
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         raise NotImplementedError
 
@@ -60,7 +70,7 @@ class ResidualMode(ActionMode):
 
     def stiffness(self, action, prior_eigenvalues, prior_axes):
         return kernels.residual_stiffness(
-            action, prior_eigenvalues, prior_axes, self.beta, self.max_rotation
+            self._checked(action), prior_eigenvalues, prior_axes, self.beta, self.max_rotation
         )
 
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
@@ -108,7 +118,13 @@ class FullMode(ActionMode):
     def stiffness(self, action, prior_eigenvalues=None, prior_axes=None):
         r = self.range
         return kernels.log_range_stiffness(
-            action, self.log_centre, r.half_span, r.log_min, r.log_max, FULL_ROTATION, self.frame
+            self._checked(action),
+            self.log_centre,
+            r.half_span,
+            r.log_min,
+            r.log_max,
+            FULL_ROTATION,
+            self.frame,
         )
 
     def action_for(self, K, prior_eigenvalues=None, prior_axes=None) -> np.ndarray:
@@ -138,8 +154,9 @@ class DiagonalMode(ActionMode):
     def stiffness(self, action, prior_eigenvalues=None, prior_axes=None):
         r = self.range
         return kernels.log_range_stiffness(
-            action, self._log_middle, r.half_span, r.log_min, r.log_max, 0.0, self._identity
-        )
+            self._checked(action), self._log_middle, r.half_span, r.log_min, r.log_max, 0.0,
+            self._identity,
+        )  # fmt: skip
 
     def action_for(self, K, prior_eigenvalues=None, prior_axes=None) -> np.ndarray:
         """The diagonal of ``K`` (its off-diagonal part cannot be commanded)."""

@@ -97,11 +97,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     The peg at rest at the start of the demonstrated path, 45 mm above the nominal top face. Per
     episode (``reset(seed=...)`` makes it reproducible, and the draws do not depend on the mode):
     the part's height, registration error and tilt, clearance, the cable's pull, the robot's joint
-    friction, and the operator with their demonstration. The env draws ``EPISODES_PER_DRAW`` (16)
-    episodes at a time from ``np_random`` (the same draws in the same order as one per reset, so
-    the episodes are the same; ``reset(seed=...)`` discards those drawn ahead). Code that draws from
-    ``env.np_random`` between resets (the env does not) finds it up to 15 episodes ahead and does
-    not change the episodes already drawn.
+    friction, and the operator with their demonstration. The env draws up to ``EPISODES_PER_DRAW``
+    (16) episodes at a time from ``np_random`` and computes their demonstrations together; the
+    episodes and the generator's state after each reset are those of one draw per reset.
 
     ## Episode End
     Decided by the physics state alone, at every physics step, identically in every mode:
@@ -231,8 +229,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._renderer: mujoco.Renderer | None = None
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
-        self._upcoming: list[Episode] = []  # drawn ahead, the next one last
+        # Episodes drawn ahead (the next one last) with the generator's state after each, the
+        # generator they came from and its state after the last one handed out.
+        self._upcoming: list[tuple[Episode, dict]] = []
         self._upcoming_from: np.random.Generator | None = None
+        self._upcoming_state: dict | None = None
         self._step = 0
         self._obs = np.zeros(obs_size)
         self._last_obs = np.zeros(obs_size)
@@ -327,16 +328,29 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         return self._last_obs
 
     def _next_episode(self) -> Episode:
-        """The next episode from ``np_random``. Episodes are drawn ``EPISODES_PER_DRAW`` at a time
-        (their demonstrations computed together, about a third of the cost each): the same draws
-        in the same order as one at a time, so the same seed gives the same episodes; a new
-        generator (``reset(seed=...)``) discards the ones drawn ahead."""
-        if not self._upcoming or self._upcoming_from is not self.np_random:
-            self._upcoming_from = self.np_random
-            self._upcoming = sample_episodes(
-                self.np_random, self.task_config, self.dt, self.n_steps, EPISODES_PER_DRAW
-            )[::-1]
-        return self._upcoming.pop()
+        """The next episode from ``np_random``, exactly as one draw per reset would give it.
+        Episodes are drawn ``EPISODES_PER_DRAW`` at a time (their demonstrations computed
+        together, about a third of the cost each), and after each one the generator is set back
+        to where a single draw would have left it; the ones drawn ahead are used only while the
+        generator is the same object in that state (anything else: a new generator from
+        ``reset(seed=...)``, a draw or a state restored in between, discards them). A new
+        generator gets one episode first (evaluation reseeds every episode), then batches."""
+        rng = self.np_random
+        if not (
+            self._upcoming
+            and rng is self._upcoming_from
+            and rng.bit_generator.state == self._upcoming_state
+        ):
+            states: list = []
+            count = EPISODES_PER_DRAW if rng is self._upcoming_from else 1
+            episodes = sample_episodes(
+                rng, self.task_config, self.dt, self.n_steps, count, generator_states=states
+            )
+            self._upcoming = list(zip(episodes, states, strict=True))[::-1]
+            self._upcoming_from = rng
+        episode, self._upcoming_state = self._upcoming.pop()
+        rng.bit_generator.state = self._upcoming_state
+        return episode
 
     def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         eigenvalues, axes = self.action_to_stiffness(action, step)

@@ -22,7 +22,8 @@ def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
 
 class LogEigenRange:
     """Eigenvalues in ``[k_min, k_max]`` N/m, addressed in log scale: ``log lambda = centre +
-    half_span * unit``, clipped to the range (``centre`` defaults to the middle)."""
+    half_span * unit``, clipped to the range (``centre`` defaults to the middle; the map itself is
+    ``envs.kernels.log_range_stiffness``, its inverse ``to_unit``)."""
 
     def __init__(self, k_min: float, k_max: float):
         if not (np.isfinite(k_min) and np.isfinite(k_max) and 0 < k_min < k_max):
@@ -33,10 +34,6 @@ class LogEigenRange:
         self.log_min, self.log_max = math.log(k_min), math.log(k_max)
         self.half_span = 0.5 * (self.log_max - self.log_min)
         self.log_middle = 0.5 * (self.log_max + self.log_min)
-
-    def to_stiffness(self, unit: np.ndarray, log_centre: np.ndarray | float | None = None):
-        centre = self.log_middle if log_centre is None else log_centre
-        return np.exp(np.clip(centre + self.half_span * unit, self.log_min, self.log_max))
 
     def to_unit(self, eigenvalues: np.ndarray, log_centre: np.ndarray | float | None = None):
         centre = self.log_middle if log_centre is None else log_centre

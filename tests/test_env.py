@@ -113,23 +113,58 @@ def _episode_values(episode) -> np.ndarray:
 
 
 def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
-    """The env draws EPISODES_PER_DRAW episodes at a time: the same draws in the same order as
-    one per reset, so the episodes are those of single draws from the same generator (and a
-    reseed starts again from the new seed)."""
+    """The env draws up to EPISODES_PER_DRAW episodes at a time, yet every episode and the
+    generator's state after every reset equal those of one draw per reset, whatever happens to
+    ``np_random`` in between: a draw, a state restored, a reseed."""
     config, env = envs.TaskConfig(), PegInHoleEnv()
-    alone = []
-    for seed, count in ((4, 20), (9, 3)):
-        rng = np.random.default_rng(seed)
-        alone += [sample_episode(rng, config, env.dt, env.n_steps) for _ in range(count)]
+    single = np.random.default_rng(4)  # what reset(seed=4) seeds, drawn one episode at a time
+
+    def check():
+        one = sample_episode(single, config, env.dt, env.n_steps)
+        np.testing.assert_allclose(_episode_values(env.episode), _episode_values(one), rtol=1e-12)
+        assert env.episode.subject == one.subject
+        assert env.np_random.bit_generator.state == single.bit_generator.state
+
     env.reset(seed=4)
-    seen = [env.episode]
-    for i in range(22):
-        env.reset(seed=9) if i == 19 else env.reset()
-        seen.append(env.episode)
-    assert EPISODES_PER_DRAW < 20  # the first 20 cross a batch boundary
-    for one, drawn in zip(alone, seen, strict=True):
-        np.testing.assert_allclose(_episode_values(drawn), _episode_values(one), rtol=1e-12)
-        assert drawn.subject == one.subject
+    check()
+    for i in range(40):  # crosses batch boundaries
+        if i == 5:  # someone draws from the env's generator between resets
+            assert env.np_random.uniform() == single.uniform()
+        if i == 8:
+            saved = env.np_random.bit_generator.state
+        if i == 12:  # and restores an earlier state in place
+            env.np_random.bit_generator.state = saved
+            single.bit_generator.state = saved
+        if i == 30:
+            env.reset(seed=9)
+            single = np.random.default_rng(9)
+        else:
+            env.reset()
+        check()
+    assert EPISODES_PER_DRAW < 18
+
+
+def test_episodes_are_those_of_the_code_before_batched_draws():
+    """Values pinned from the code that drew one episode per reset (commit 4ccea04)."""
+    env = PegInHoleEnv()
+    env.reset(seed=123)
+    pinned = {
+        0: (0.005470555897444305, 0.0012983407583362866, 0.45663502208459583, 2618.3572491312893,
+            -171.5869180313695, "C", 3990130875961256108),
+        17: (0.013233901131852827, -0.0006874464362214997, 0.4573947980797621, 1395.2261698017132,
+             -85.39977942249318, "D", 2812576182142882840),
+    }  # fmt: skip
+    for i in range(18):
+        if i in pinned:
+            e = env.episode
+            *numbers, subject, partner = pinned[i]
+            measured = (
+                e.part_height, e.hole_position[0], e.strategy.touch_time,
+                e.prior.eigenvalues[10, 0], e.expert[20, 0, 1],
+            )  # fmt: skip
+            np.testing.assert_allclose(measured, numbers, rtol=1e-12)
+            assert (e.subject, e.partner_seed) == (subject, partner)
+        env.reset()
 
 
 def test_a_batch_of_episodes_leaves_the_generator_where_single_draws_do():

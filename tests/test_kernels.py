@@ -4,6 +4,7 @@ equal to rounding, on random inputs."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -138,3 +139,18 @@ def test_rotation_vectors_match_scipy_at_every_angle():
     difference = (Rotation.from_rotvec(vectors).inv() * rotations).magnitude()
     assert difference.max() < 1e-12  # the same rotation (at pi the vector's sign is free)
     assert np.linalg.norm(vectors, axis=1).max() <= np.pi + 1e-12
+
+
+def test_a_mode_refuses_an_action_of_the_wrong_size():
+    """The compiled maps do not check bounds: the modes do, naming the mode and the shape."""
+    prior = (np.full(3, 100.0), np.eye(3))
+    for name, wrong in (("residual", 2), ("residual", 3), ("scratch", 5), ("diagonal", 6)):
+        with pytest.raises(ValueError, match=rf"shape \(\d,\) in {name} mode, got \({wrong},\)"):
+            make_mode(name).stiffness(np.zeros(wrong), *prior)
+    eig, _ = make_mode("residual").stiffness([0.0] * 6, *prior)  # a list is fine
+    np.testing.assert_array_equal(eig, prior[0])
+
+
+def test_largest_ratio_propagates_nan():
+    assert np.isnan(kernels.largest_ratio(np.array([np.nan, 1.0]), np.array([1.0, 2.0])))
+    assert np.isnan(kernels.largest_ratio(np.array([3.0, np.nan]), np.array([1.0, 2.0])))

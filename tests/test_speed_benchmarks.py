@@ -11,12 +11,14 @@ import pytest
 from benchmarks import env_speed, ppo_speed
 
 
-@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
-def test_env_speed_prints_its_ratio_and_where_a_step_goes(robot, capsys):
-    assert (
-        env_speed.main(["--robot", robot, "--episodes", "2", "--repeats", "1", "--breakdown"]) == 0
-    )
+@pytest.mark.parametrize(
+    "robot, seeding", [("floating_peg", []), ("arm", []), ("floating_peg", ["--reseed"])]
+)
+def test_env_speed_prints_its_ratio_and_where_a_step_goes(robot, seeding, capsys):
+    arguments = ["--robot", robot, "--episodes", "2", "--repeats", "1", "--breakdown", *seeding]
+    assert env_speed.main(arguments) == 0
     out = capsys.readouterr().out
+    assert ("seeded every episode" in out) == bool(seeding)
     ratio = float(re.search(r"ratio env / raw: ([0-9.]+)", out).group(1))
     assert 0.05 < ratio < 2.0
     parts = re.search(
