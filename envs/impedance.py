@@ -52,7 +52,6 @@ class CartesianImpedance:
         self.inverse_inertia = inverse_inertia
         self.damping_ratio = float(damping_ratio)
         self.compensates_inertia = compensates_inertia
-        self.interpolates_reference = interpolates_reference
         self.physics_timestep = model.opt.timestep
         # What the physics loop adds to the controls after each physics step: the reference
         # moving at its velocity within the control step (empty: held, a zero-order hold).

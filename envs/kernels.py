@@ -156,13 +156,11 @@ def log_upper_triangle(eigenvalues, axes, out):
     logs = np.empty(3)
     for k in range(3):
         logs[k] = math.log(eigenvalues[k])
+    log_K = compose(logs, axes)
     n = 0
     for i in range(3):
         for j in range(i, 3):
-            value = 0.0
-            for k in range(3):
-                value += axes[i, k] * logs[k] * axes[j, k]
-            out[n] = value
+            out[n] = log_K[i, j]
             n += 1
 
 
