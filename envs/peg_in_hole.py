@@ -30,7 +30,9 @@ from envs.tasks.peg_in_hole import (
 from human_prior.model import compose_spd
 
 ASSETS = Path(__file__).parent / "assets"
-XML_TIMESTEP = 0.002  # s, scene.xml's <option timestep>
+XML_TIMESTEP = (
+    0.003125  # s, scene.xml's <option timestep> (16 physics steps per 50 ms control step)
+)
 EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -123,7 +125,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
-    | ``physics_timestep`` | ``0.002`` | s per physics step |
+    | ``physics_timestep`` | ``0.003125`` | s per physics step (16 per control step) |
     | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges |
     | ``progress_weight``, ``success_bonus``, ``force_weight``, ``failure_penalty``, ``prior_weight`` | 1, 5, 0.5, 5, 0.1 | reward weights |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` draws the stiffness ellipsoid at the peg |
@@ -143,7 +145,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         stiffness_source: str = "own",
         damping_ratio: float = 1.0,
         control_dt: float = 0.05,
-        physics_timestep: float = 0.002,
+        physics_timestep: float = XML_TIMESTEP,
         task: TaskConfig | None = None,
         progress_weight: float = 1.0,
         success_bonus: float = 5.0,

@@ -16,6 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_map import evaluate_entries  # noqa: E402
+from envs.peg_in_hole import XML_TIMESTEP  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
 from train.study import non_learned_entries  # noqa: E402
 
@@ -36,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         "gain 1.5": {"task": replace_config(default, stiffness_gain=1.5)},
         "gain 2.5": {"task": replace_config(default, stiffness_gain=2.5)},
         "gain 4": {"task": replace_config(default, stiffness_gain=4.0)},
-        "physics timestep 1 ms": {"physics_timestep": 0.001},
+        f"physics timestep {500 * XML_TIMESTEP:g} ms": {"physics_timestep": XML_TIMESTEP / 2},
     }
     table = {}
     for name, overrides in settings.items():

@@ -54,7 +54,7 @@ def test_ids_are_registered_and_the_env_owns_its_time_limit():
 def test_conventions_of_gymnasium_mujoco_envs():
     env = gym.make("PegInHole-v1").unwrapped
     assert isinstance(env.model, mujoco.MjModel) and isinstance(env.data, mujoco.MjData)
-    assert env.frame_skip == 25 and env.dt == pytest.approx(0.05)
+    assert env.frame_skip == 16 and env.dt == pytest.approx(0.05)
     assert env.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     halved = PegInHoleEnv(physics_timestep=0.001)
     assert halved.frame_skip == 50 and halved.dt == pytest.approx(0.05)
@@ -275,7 +275,7 @@ def test_native_actuators_give_the_analytic_impedance_force():
 def test_the_stiffest_gain_is_critically_damped_and_stable():
     """At the top of the range (8000 N/m) a 5 mm step of the reference in free space converges
     like a critically damped system: no overshoot beyond 1% of the step, within 3% after 5
-    time constants, no blow-up (omega dt = 0.16 at the 2 ms physics step)."""
+    time constants, no blow-up (omega dt = 0.25 at the 3.125 ms physics step)."""
     env = PegInHoleEnv(mode="scratch", task=replace_config(envs.TaskConfig(), tether_force=(0, 0)))
     env.reset(seed=0)
     model, data = env.model, env.data

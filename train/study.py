@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from agents.ppo import N_ENVS
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 
 # The best constant of each robot's stiffness map (N/m): CMA-ES's best on its training episodes
@@ -35,15 +36,15 @@ from train.cli import RunError, StoppedError, StopRequest, read_json, signal_nam
 # and the study's best-constant row.
 BEST_CONSTANTS = {
     "floating_peg": (
-        (2120.8, -56.3, -215.2),
-        (-56.3, 2181.8, 273.7),
-        (-215.2, 273.7, 3590.7),
+        (1949.6, 69.6, -312.6),
+        (69.6, 2067.7, 322.8),
+        (-312.6, 322.8, 2983.3),
     ),
-    # `train/stiffness_map.py --robot arm`: best #1 of 240 CMA-ES candidates, 60% on 200 episodes
+    # `train/stiffness_map.py --robot arm`: best #1 of 240 CMA-ES candidates, 58% on 200 episodes
     "arm": (
-        (2460.5, 287.0, 417.3),
-        (287.0, 2793.3, 415.9),
-        (417.3, 415.9, 2720.4),
+        (2456.6, 233.4, 69.7),
+        (233.4, 3001.9, 138.0),
+        (69.7, 138.0, 2415.5),
     ),
 }
 BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]
@@ -159,7 +160,7 @@ class RunSpec:
     eval_interval: int  # env steps between the learning curve's evaluations
     eval_episodes: int  # episodes of each learning-curve evaluation
     final_episodes: int = 200  # episodes of the final evaluation
-    n_envs: int = 4
+    n_envs: int = N_ENVS
     robot: str = "floating_peg"
 
     def __post_init__(self) -> None:

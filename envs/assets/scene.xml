@@ -5,7 +5,7 @@
 -->
 <mujoco model="scene">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" gravity="0 0 -9.81"/>
+  <option timestep="0.003125" integrator="implicitfast" cone="elliptic" gravity="0 0 -9.81"/>
   <size memory="4M"/>
 
   <visual>
