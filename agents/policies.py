@@ -10,7 +10,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import torch
+from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 
@@ -73,16 +76,44 @@ class ConstantStiffnessPolicy(StiffnessPolicy):
 
 
 class LearnedPolicy:
-    """A trained SB3 model with the observation normalisation it was trained with."""
+    """A trained SB3 model with the observation normalisation it was trained with.
+
+    The deterministic action of an actor-critic policy with a Box action space (PPO's) is its
+    Gaussian's mean, clipped to the space: computed here by the actor alone, the same torch calls
+    SB3's ``predict`` makes for it (the same numbers, bit for bit: a test compares them) without
+    the value head, the distribution object and the per-call set-up, which cost more than the
+    network itself (evaluation calls it one observation at a time). Other models, and stochastic
+    actions, go through ``model.predict``."""
 
     def __init__(self, model: BaseAlgorithm, normalizer: VecNormalize | None = None):
         self.model = model
         self.normalizer = normalizer
+        policy = model.policy
+        self._actor = (
+            isinstance(policy, ActorCriticPolicy)
+            and isinstance(model.action_space, spaces.Box)
+            and not policy.squash_output
+        )
+        if self._actor:
+            policy.set_training_mode(False)  # as predict() does at every call
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         if self.normalizer is not None:
             observation = self.normalizer.normalize_obs(observation)
+        if deterministic and self._actor:
+            return self._mean_action(np.asarray(observation)), state
         return self.model.predict(observation, state, episode_start, deterministic)
+
+    def _mean_action(self, observation: np.ndarray) -> np.ndarray:
+        policy, space = self.model.policy, self.model.action_space
+        with torch.no_grad():
+            batch = torch.as_tensor(observation, dtype=torch.float32).reshape(
+                -1, *policy.observation_space.shape
+            )
+            features = policy.extract_features(batch, policy.pi_features_extractor)
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+        action = np.clip(mean.numpy().reshape(-1, *space.shape), space.low, space.high)
+        return action if observation.ndim > len(policy.observation_space.shape) else action[0]
 
 
 SWITCH_STIFF = np.diag([8000.0, 8000.0, 3000.0])  # N/m: holds the peg against the cable

@@ -7,6 +7,14 @@ log-stiffness units, eigenvalue factors of ``e^{+-0.3}``, and 0.18 rad of axis r
 standard deviation), so that the comparison between modes changes what ``a = 0`` means and what
 the action can reach, not how far the learner explores; ``noise_units="action"`` uses
 ``log_std_init`` in every action dimension instead (SB3's usual set-up).
+
+The learner's own cost is half of a run on 2 cores, so the set-up avoids work that does not change
+the algorithm: a rollout of 2048 frames is 16 envs x 128 steps (one policy call per 16 frames, not
+per 4), the per-step infos are not deep-copied (:class:`FreshInfoDummyVecEnv`), the Gaussian's
+arguments are not re-validated at every call (``torch.distributions``' checks only raise), and Adam
+is torch's fused kernel (the same update in one call instead of a dozen per parameter; its rounding
+differs in the last bits). ``benchmarks/ppo_speed.py`` and ``benchmarks/study_speed.py`` measure
+what each buys.
 """
 
 from __future__ import annotations
@@ -25,11 +33,19 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 import envs  # noqa: F401  (registers the ids)
 
+# The policy's Gaussians are checked at every policy call (a few torch calls each) for arguments
+# that only a diverged network gives; the env refuses a non-finite action with a ValueError, so
+# such a run still stops with a clear error. (A process-wide torch setting: set on import.)
+torch.distributions.Distribution.set_default_validate_args(False)
+
 DEFAULT_LOG_STD = float(np.log(0.3))
+
+N_ENVS = 16
+"""Training envs per run (in one process): ``N_ENVS * n_steps`` = 2048 frames per rollout."""
 
 PPO_DEFAULTS: dict[str, Any] = dict(
     learning_rate=3e-4,
-    n_steps=512,
+    n_steps=128,  # per env: 16 envs x 128 = 2048 frames per rollout
     batch_size=256,
     n_epochs=10,
     gamma=0.98,
@@ -69,6 +85,24 @@ def leave_stop_signals_to_the_parent(env: gym.Env) -> gym.Env:
     return env
 
 
+class _SharedInfos(list):
+    """The per-env info list, copied shallowly where ``DummyVecEnv`` deep-copies it: each env's
+    ``step`` returns a new dict, so the dicts handed out are never written again by the vec env."""
+
+    def __deepcopy__(self, memo: dict) -> list:
+        return list(self)
+
+
+class FreshInfoDummyVecEnv(DummyVecEnv):
+    """``DummyVecEnv`` without the deep copy of every step's infos (about a tenth of an env step
+    here: each info holds a 3x3 stiffness and a dozen scalars). Safe because the envs return a new
+    info dict at every step and ``reset``; the observations are still copied."""
+
+    def __init__(self, env_fns):
+        super().__init__(env_fns)
+        self.buf_infos = _SharedInfos(self.buf_infos)
+
+
 def make_training_env(
     env_kwargs: dict[str, Any], n_envs: int, seed: int, subprocess: bool = False
 ) -> VecNormalize:
@@ -80,7 +114,7 @@ def make_training_env(
         n_envs=n_envs,
         seed=seed,
         env_kwargs=env_kwargs,
-        vec_env_cls=SubprocVecEnv if subprocess else DummyVecEnv,
+        vec_env_cls=SubprocVecEnv if subprocess else FreshInfoDummyVecEnv,
         wrapper_class=leave_stop_signals_to_the_parent if subprocess else None,
     )
     return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.98)
@@ -91,6 +125,10 @@ def zero_initial_action(model: PPO) -> None:
     with torch.no_grad():
         model.policy.action_net.weight.zero_()
         model.policy.action_net.bias.zero_()
+
+
+OPTIMIZER_KWARGS: dict[str, Any] = dict(eps=1e-5, fused=True)
+"""Adam as SB3 sets it up for PPO (``eps=1e-5``), as torch's fused kernel."""
 
 
 def make_ppo(
@@ -104,6 +142,7 @@ def make_ppo(
     settings = ppo_settings(**overrides)
     noise = {key: settings.pop(key) for key in EXPLORATION}
     policy_kwargs = {key: settings.pop(key) for key in ("log_std_init", "net_arch")}
+    policy_kwargs["optimizer_kwargs"] = dict(OPTIMIZER_KWARGS)
     model = PPO(
         "MlpPolicy",
         venv,

@@ -9,8 +9,13 @@ from scipy.spatial.transform import Rotation
 from stable_baselines3.common.env_util import make_vec_env
 
 from agents.evaluation import evaluate, evaluation_seeds, results_table, wilson_interval
-from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy, PureModelPolicy
-from agents.ppo import make_ppo, make_training_env
+from agents.policies import (
+    ConstantStiffnessPolicy,
+    ExpertReplayPolicy,
+    LearnedPolicy,
+    PureModelPolicy,
+)
+from agents.ppo import N_ENVS, PPO_DEFAULTS, FreshInfoDummyVecEnv, make_ppo, make_training_env
 from agents.stiffness_map import evaluate_entries, grid_entries, reference_entries
 
 
@@ -88,6 +93,82 @@ def test_residual_ppo_starts_exactly_at_the_prior():
     np.testing.assert_allclose(std, 0.3, rtol=1e-6)
     with pytest.raises(ValueError, match="unknown PPO option"):
         make_ppo(venv, seed=0, learning_rat=1e-3)
+
+
+def test_the_training_vec_env_steps_like_sb3s_without_copying_the_infos():
+    """``FreshInfoDummyVecEnv`` returns what ``DummyVecEnv`` returns (observations, rewards,
+    dones, infos with the terminal observation, through episode ends), and the info dicts it hands
+    out are never written again: the next step's are new dicts."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def make():
+        return [lambda: gym.make("PegInHole-v1", mode="residual")] * 2
+
+    ours, sb3 = FreshInfoDummyVecEnv(make()), DummyVecEnv(make())
+    for venv in (ours, sb3):
+        venv.seed(3)
+    np.testing.assert_array_equal(ours.reset(), sb3.reset())
+    actions = np.random.default_rng(0).uniform(-1, 1, (80, 2, 6))
+    handed_out, ends = [], 0
+    for action in actions:
+        a, b = ours.step(action), sb3.step(action)
+        for mine, theirs in zip(a[:3], b[:3], strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+        assert a[3][0].keys() == b[3][0].keys()
+        for mine, theirs in zip(a[3], b[3], strict=True):
+            np.testing.assert_array_equal(mine["stiffness"], theirs["stiffness"])
+            if "terminal_observation" in theirs:
+                np.testing.assert_array_equal(
+                    mine["terminal_observation"], theirs["terminal_observation"]
+                )
+        ends += int(a[2].sum())
+        handed_out.append((a[3], [dict(info) for info in a[3]]))
+    assert ends >= 2  # the episode ends were crossed
+    for infos, snapshot in handed_out:  # none was changed afterwards
+        for info, copy in zip(infos, snapshot, strict=True):
+            assert info.keys() == copy.keys() and info["step"] == copy["step"]
+    assert len({id(info) for infos, _ in handed_out for info in infos}) == 2 * len(actions)
+
+
+def test_a_training_run_has_16_envs_of_128_steps_and_fused_adam():
+    """The rollout is 2048 frames as 16 envs x 128 steps; Adam is SB3's (``eps=1e-5``) as torch's
+    fused kernel; the Gaussians' argument checks are off (they cost torch calls every step)."""
+    import torch
+
+    assert N_ENVS * PPO_DEFAULTS["n_steps"] == 2048
+    venv = make_training_env({"mode": "residual"}, n_envs=N_ENVS, seed=0)
+    assert isinstance(venv.venv, FreshInfoDummyVecEnv) and venv.num_envs == 16
+    model = make_ppo(venv, seed=0)
+    assert model.n_steps * model.n_envs == 2048
+    group = model.policy.optimizer.param_groups[0]
+    assert isinstance(model.policy.optimizer, torch.optim.Adam)
+    assert group["eps"] == 1e-5 and group["fused"] is True and group["lr"] == 3e-4
+    assert torch.distributions.Distribution._validate_args is False
+
+
+def test_a_learned_policys_deterministic_action_is_sb3s_bit_for_bit():
+    """``LearnedPolicy`` computes the mean action with the actor alone: for random weights and
+    observations (one, or a batch, in float64 as the normaliser gives them) it equals
+    ``model.predict``'s exactly, clipped to the action space included."""
+    import torch
+
+    venv = make_training_env({"mode": "residual"}, n_envs=1, seed=0)
+    model = make_ppo(venv, seed=0)
+    with torch.no_grad():
+        for parameter in model.policy.parameters():
+            parameter.normal_(0.0, 0.5)  # large enough that some actions are clipped
+    policy = LearnedPolicy(model)
+    observations = np.random.default_rng(1).normal(0.0, 3.0, (32, 37))
+    batch, _ = policy.predict(observations)
+    expected, _ = model.predict(observations, deterministic=True)
+    np.testing.assert_array_equal(batch, expected)
+    assert np.any(np.abs(expected) == 1.0)  # the clip was exercised
+    for observation in observations[:8]:
+        single, _ = policy.predict(observation)
+        assert single.shape == (6,)
+        np.testing.assert_array_equal(single, model.predict(observation, deterministic=True)[0])
+    stochastic, _ = policy.predict(observations, deterministic=False)
+    assert not np.array_equal(stochastic, batch)  # sampled by SB3
 
 
 def test_evaluation_is_on_fixed_episodes_and_reports_everything():

@@ -27,6 +27,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from agents.ppo import N_ENVS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -63,7 +64,9 @@ class Args:
         0, "seed of the training episodes, the network initialisation and PPO's sampling"
     )
     n_envs: int = option(
-        4, "parallel training envs (in this process; --subprocess for one process each)"
+        N_ENVS,
+        "parallel training envs (in this process; --subprocess for one process each); a rollout "
+        "is n_envs x the PPO setting n_steps (16 x 128 = 2048 frames by default)",
     )
     subprocess: bool = option(False, "run each training env in its own process (SubprocVecEnv)")
     eval_episodes: int = option(
