@@ -21,6 +21,8 @@ passes' ratios is reported.
     python benchmarks/env_speed.py --robot arm     # the 7-DoF arm
     python benchmarks/env_speed.py --breakdown     # and where an env step's time goes
     python benchmarks/env_speed.py --reseed        # every episode seeded, as in evaluation
+    python benchmarks/env_speed.py --stages        # and mj_step's own stages (MuJoCo's timers)
+    python benchmarks/env_speed.py --physics-timestep 0.002   # another physics step
 """
 
 from __future__ import annotations
@@ -176,6 +178,34 @@ def breakdown(
     return result
 
 
+STAGES = (
+    ("mj_step", "STEP"),
+    ("  position: kinematics", "POS_KINEMATICS"),
+    ("  position: inertia", "POS_INERTIA"),
+    ("  position: collision (broad phase)", "COL_BROAD"),
+    ("  position: collision (narrow phase)", "COL_NARROW"),
+    ("  position: constraint assembly", "POS_MAKE"),
+    ("  velocity", "VELOCITY"),
+    ("  actuation", "ACTUATION"),
+    ("  constraint solver", "CONSTRAINT"),
+    ("  integration", "ADVANCE"),
+)
+
+
+def stage_times(model: mujoco.MjModel, data: mujoco.MjData, recording: list, nstep: int) -> dict:
+    """Where ``mj_step``'s own time goes (MuJoCo's ``data.timer``, which ``mj_resetData`` clears,
+    so it is read after each replayed episode): us per physics step for each stage of
+    :data:`STAGES`. The timers themselves cost a little, so the stages are read as shares."""
+    spent = dict.fromkeys((name for _, name in STAGES), 0.0)
+    steps = 0
+    for episode in recording:
+        raw_episode(model, data, episode, nstep)
+        for _, name in STAGES:
+            spent[name] += data.timer[int(getattr(mujoco.mjtTimer, f"mjTIMER_{name}"))].duration
+        steps += data.timer[int(mujoco.mjtTimer.mjTIMER_STEP)].number
+    return {label: 1e6 * spent[name] / steps for label, name in STAGES}
+
+
 def vector_rate(n_envs: int, steps: int, robot: str) -> float:
     vec = gym.make_vec(
         "envs:PegInHole-v1", num_envs=n_envs, vectorization_mode="async", robot=robot
@@ -215,12 +245,24 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also say where an env step's time goes (physics, the rest of step, resets)",
     )
+    parser.add_argument(
+        "--stages",
+        action="store_true",
+        help="also say where mj_step's own time goes (MuJoCo's timers, per physics step)",
+    )
+    parser.add_argument(
+        "--physics-timestep",
+        type=float,
+        default=None,
+        help="s per physics step (default: the env's)",
+    )
     args = parser.parse_args(argv)
     if min(args.episodes, args.repeats) < 1 or args.vector < 0:
         print("error: --episodes and --repeats must be positive, --vector >= 0", file=sys.stderr)
         return 2
     mode = "scratch" if args.policy == "expert" else "residual"
-    env = gym.make(envs.DEFAULT_ID, mode=mode, robot=args.robot)
+    timestep = {} if args.physics_timestep is None else {"physics_timestep": args.physics_timestep}
+    env = gym.make(envs.DEFAULT_ID, mode=mode, robot=args.robot, **timestep)
     policy = make_policy(args.policy, env)
     unwrapped = env.unwrapped
     rng = np.random.default_rng(0)
@@ -234,7 +276,8 @@ def main(argv: list[str] | None = None) -> int:
         f"robot {args.robot}, policy {args.policy} ({mode} mode), "
         f"{args.episodes} episodes x {args.repeats} pairs, "
         f"{'seeded every episode' if args.reseed else 'seeded once'}, "
-        f"{unwrapped.frame_skip} physics steps per env step; compiled physics loop: "
+        f"{unwrapped.frame_skip} physics steps of {1000 * unwrapped.model.opt.timestep:g} ms per "
+        f"env step, MuJoCo {mujoco.__version__}; compiled physics loop: "
         f"{physics_loop.COMPILED}, compiled control step: {kernels.COMPILED}"
     )
     print("| measured | steps/s (median) |")
@@ -261,6 +304,11 @@ def main(argv: list[str] | None = None) -> int:
             f"({parts['reset per episode']:.0f} us per episode of "
             f"{parts['steps per episode']:.1f} steps)"
         )
+    if args.stages:
+        stages = stage_times(unwrapped.model, unwrapped.data, recording, unwrapped.frame_skip)
+        print("\n| mj_step's stage (MuJoCo's timers) | us per physics step |\n|---|---|")
+        for label, value in stages.items():
+            print(f"| {label} | {value:.2f} |")
     return 0
 
 

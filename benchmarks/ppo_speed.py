@@ -1,5 +1,8 @@
 """PPO training frames per second on the peg-in-hole env and on a null env with the same spaces,
-in the same run: the ratio shows how much the env costs the learner.
+in the same run: the ratio shows how much the env costs the learner, and the null env's rate is the
+learner's own cost (rollout inference, VecNormalize, the minibatch epochs). Both with the training
+set-up of a run (``agents.ppo``: its vec env, its number of envs, its PPO settings) and one torch
+thread, as a study run has (two runs share the 2 cores).
 
     python benchmarks/ppo_speed.py
 """
@@ -12,11 +15,12 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+import torch
+from stable_baselines3.common.vec_env import VecNormalize
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents.ppo import make_ppo, make_training_env  # noqa: E402
+from agents.ppo import N_ENVS, FreshInfoDummyVecEnv, make_ppo, make_training_env  # noqa: E402
 
 
 class NullEnv(gym.Env):
@@ -50,10 +54,11 @@ def frames_per_second(venv, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def main(steps: int = 20_480, n_envs: int = 4) -> None:
+def main(steps: int = 20_480, n_envs: int = N_ENVS) -> None:
+    torch.set_num_threads(1)
     real = make_training_env({"mode": "residual"}, n_envs, seed=0)
     spaces = (real.observation_space, real.action_space)
-    null = VecNormalize(DummyVecEnv([lambda: NullEnv(*spaces)] * n_envs), gamma=0.98)
+    null = VecNormalize(FreshInfoDummyVecEnv([lambda: NullEnv(*spaces)] * n_envs), gamma=0.98)
     fps_real = frames_per_second(real, steps)
     fps_null = frames_per_second(null, steps)
     print(f"PPO on PegInHole-v1 ({n_envs} envs): {fps_real:,.0f} frames/s")

@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from benchmarks import env_speed, ppo_speed
+from benchmarks import env_speed, ppo_speed, study_speed
 
 
 @pytest.mark.parametrize(
@@ -32,7 +32,35 @@ def test_env_speed_prints_its_ratio_and_where_a_step_goes(robot, seeding, capsys
     assert 1 <= length <= 50  # 2.5 s at 20 Hz at most
 
 
+def test_env_speed_reports_mj_steps_stages_at_the_timestep_asked(capsys):
+    arguments = ["--episodes", "2", "--repeats", "1", "--stages", "--physics-timestep", "0.0025"]
+    assert env_speed.main(arguments) == 0
+    out = capsys.readouterr().out
+    assert "20 physics steps of 2.5 ms per env step" in out
+    stages = dict(re.findall(r"\| ([a-z_: ()]+) \| ([0-9.]+) \|", out))
+    total = float(stages.pop("mj_step"))
+    assert len(stages) == 9 and all(float(value) >= 0 for value in stages.values())
+    assert 0 < sum(map(float, stages.values())) <= total * 1.05  # stages within the step
+
+
 def test_ppo_speed_compares_the_env_with_a_null_env(capsys):
     ppo_speed.main(steps=512, n_envs=1)
     ratio = float(re.search(r"ratio env / null: ([0-9.]+)", capsys.readouterr().out).group(1))
     assert 0.0 < ratio < 2.0
+
+
+@pytest.mark.slow
+def test_study_speed_times_runs_alone_and_in_pairs_against_another_checkout(capsys, tmp_path):
+    """``--old`` here is this very checkout (any tree with ``train/study.py`` will do)."""
+    root = study_speed.ROOT
+    arguments = ["--old", str(root), "--budget", "512", "--eval-interval", "512"]
+    arguments += ["--eval-episodes", "1", "--final-episodes", "1"]
+    assert study_speed.main(arguments) == 0
+    out = capsys.readouterr().out
+    rows = re.findall(r"\| (old|new) \| ([12]) \| (\d+) \| ([0-9,]+) \| (\d+) \| 16 \|", out)
+    assert sorted((code, count) for code, count, *_ in rows) == [
+        ("new", "1"), ("new", "2"), ("old", "1"), ("old", "2")
+    ]  # fmt: skip
+    assert re.search(r"speed-up, 2 at once: [0-9.]+x", out)
+    with pytest.raises(SystemExit):
+        study_speed.main(["--old", str(tmp_path)])  # not a checkout
