@@ -5,10 +5,13 @@ set-up of a run (``agents.ppo``: its vec env, its number of envs, its PPO settin
 thread, as a study run has (two runs share the 2 cores).
 
     python benchmarks/ppo_speed.py
+    python benchmarks/ppo_speed.py --ablate   # and each learner change undone on its own
 """
 
 from __future__ import annotations
 
+import argparse
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -16,10 +19,13 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
+from agents.policies import LearnedPolicy  # noqa: E402
 from agents.ppo import N_ENVS, FreshInfoDummyVecEnv, make_ppo, make_training_env  # noqa: E402
 
 
@@ -44,27 +50,128 @@ class NullEnv(gym.Env):
         return np.zeros(self.observation_space.shape), 0.0, False, self._t >= self.length, {}
 
 
-def frames_per_second(venv, steps: int) -> float:
+LEARNER_CHANGES = {
+    "4 envs x 512 steps (not 16 x 128)": "four_envs",
+    "infos deep-copied (SB3's DummyVecEnv)": "deep_copied_infos",
+    "Gaussians' argument checks on (torch's default)": "validate_args",
+    "Adam not fused (SB3's default)": "plain_adam",
+}
+"""``--ablate``: each learner change of ``agents.ppo`` undone on its own."""
+
+
+def frames_per_second(venv, steps: int, undo: str | None = None) -> float:
     # The noise in action units: the null env has no action mode to scale it by (speed does not
     # depend on it).
-    model = make_ppo(venv, seed=0, noise_units="action")
+    torch.distributions.Distribution.set_default_validate_args(undo == "validate_args")
+    rollout = {"n_steps": 2048 // venv.num_envs} if undo == "four_envs" else {}
+    model = make_ppo(venv, seed=0, noise_units="action", **rollout)
+    if undo == "plain_adam":
+        policy = model.policy
+        policy.optimizer = torch.optim.Adam(policy.parameters(), lr=model.learning_rate, eps=1e-5)
     model.learn(2048)  # warm-up
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
-    return steps / (time.perf_counter() - start)
+    rate = steps / (time.perf_counter() - start)
+    torch.distributions.Distribution.set_default_validate_args(False)
+    return rate
 
 
-def main(steps: int = 20_480, n_envs: int = N_ENVS) -> None:
-    torch.set_num_threads(1)
-    real = make_training_env({"mode": "residual"}, n_envs, seed=0)
+def venvs(n_envs: int, undo: str | None = None) -> tuple[VecEnv, VecEnv]:
+    """The training envs of a run and a null env with the same spaces and vec env."""
+    if undo == "four_envs":
+        n_envs = 4
+    if undo == "deep_copied_infos":
+        raw = make_vec_env("envs:PegInHole-v1", n_envs, 0, env_kwargs={"mode": "residual"})
+        real = VecNormalize(raw, clip_obs=10.0, gamma=0.98)  # make_training_env's normaliser
+    else:
+        real = make_training_env({"mode": "residual"}, n_envs, seed=0)
+    vec_env = DummyVecEnv if undo == "deep_copied_infos" else FreshInfoDummyVecEnv
     spaces = (real.observation_space, real.action_space)
-    null = VecNormalize(FreshInfoDummyVecEnv([lambda: NullEnv(*spaces)] * n_envs), gamma=0.98)
-    fps_real = frames_per_second(real, steps)
-    fps_null = frames_per_second(null, steps)
-    print(f"PPO on PegInHole-v1 ({n_envs} envs): {fps_real:,.0f} frames/s")
+    null = VecNormalize(vec_env([lambda: NullEnv(*spaces)] * n_envs), gamma=0.98)
+    return real, null
+
+
+def measure(steps: int, n_envs: int, undo: str | None = None) -> tuple[float, float]:
+    real, null = venvs(n_envs, undo)
+    return frames_per_second(real, steps, undo), frames_per_second(null, steps, undo)
+
+
+def ablation(steps: int, n_envs: int, rounds: int = 2) -> dict[str, list[float]]:
+    """Frames/s on the env and on the null env with each learner change undone and with this
+    set-up, measured back to back in alternating order, ``rounds`` times (the machine drifts by
+    tens of percent over minutes, so only neighbours are compared): ``{change: [env undone, env
+    this set-up, null undone, null this set-up]}``, medians."""
+    rows = {}
+    for label, undo in LEARNER_CHANGES.items():
+        rates: dict[str | None, list[tuple[float, float]]] = {undo: [], None: []}
+        for round_ in range(rounds):
+            for which in (undo, None) if round_ % 2 == 0 else (None, undo):
+                rates[which].append(measure(steps, n_envs, which))
+        rows[label] = [
+            statistics.median(rate[part] for rate in rates[which])
+            for part in (0, 1)
+            for which in (undo, None)
+        ]
+    return rows
+
+
+class PredictPolicy(LearnedPolicy):
+    """A learned policy through ``model.predict`` (what ``LearnedPolicy`` did before)."""
+
+    _actor = False
+
+    def __init__(self, model, normalizer=None):
+        self.model, self.normalizer = model, normalizer
+
+
+def curve_point_seconds(policy_class, episodes: int = 50) -> float:
+    """One learning-curve point of a study run: the policy on ``episodes`` evaluation episodes."""
+    venv = make_training_env({"mode": "residual"}, 1, seed=0)
+    model = make_ppo(venv, seed=0, n_steps=2048)
+    start = time.perf_counter()
+    evaluate(
+        lambda env: policy_class(model, venv), {"mode": "residual"}, evaluation_seeds(episodes), ""
+    )
+    return time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--steps", type=int, default=20_480, help="timed frames per measurement")
+    parser.add_argument("--n-envs", type=int, default=N_ENVS)
+    parser.add_argument(
+        "--ablate",
+        action="store_true",
+        help="also undo each learner change on its own, and time a curve point both ways",
+    )
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.n_envs < 1:
+        parser.error("--steps and --n-envs must be positive")
+    torch.set_num_threads(1)
+    fps_real, fps_null = measure(args.steps, args.n_envs)
+    print(f"PPO on PegInHole-v1 ({args.n_envs} envs): {fps_real:,.0f} frames/s")
     print(f"PPO on a null env, same spaces:   {fps_null:,.0f} frames/s")
     print(f"ratio env / null: {fps_real / fps_null:.2f}")
+    if args.ablate:
+        print(
+            "\n| learner change undone | env: undone / this set-up beside it (frames/s) "
+            "| this set-up's gain | null env: undone / this set-up | gain |\n|---|---|---|---|---|"
+        )
+        for label, (real, real_this, null, null_this) in ablation(args.steps, args.n_envs).items():
+            print(
+                f"| {label} | {real:,.0f} / {real_this:,.0f} | {real_this / real:.2f} "
+                f"| {null:,.0f} / {null_this:,.0f} | {null_this / null:.2f} |"
+            )
+        seconds: dict[type, list[float]] = {LearnedPolicy: [], PredictPolicy: []}
+        for policy_class in (LearnedPolicy, PredictPolicy, PredictPolicy, LearnedPolicy):
+            seconds[policy_class].append(curve_point_seconds(policy_class))
+        print(
+            f"\na curve point (50 episodes, median of 2): "
+            f"{statistics.median(seconds[LearnedPolicy]):.2f} s with LearnedPolicy's actor, "
+            f"{statistics.median(seconds[PredictPolicy]):.2f} s through model.predict"
+        )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

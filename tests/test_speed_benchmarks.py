@@ -44,9 +44,18 @@ def test_env_speed_reports_mj_steps_stages_at_the_timestep_asked(capsys):
 
 
 def test_ppo_speed_compares_the_env_with_a_null_env(capsys):
-    ppo_speed.main(steps=512, n_envs=1)
+    assert ppo_speed.main(["--steps", "512", "--n-envs", "2"]) == 0
     ratio = float(re.search(r"ratio env / null: ([0-9.]+)", capsys.readouterr().out).group(1))
     assert 0.0 < ratio < 2.0
+
+
+@pytest.mark.slow
+def test_ppo_speed_undoes_each_learner_change_on_its_own(capsys):
+    assert ppo_speed.main(["--steps", "512", "--n-envs", "2", "--ablate"]) == 0
+    out = capsys.readouterr().out
+    for label in ppo_speed.LEARNER_CHANGES:
+        assert f"| {label} |" in out
+    assert re.search(r"a curve point \(50 episodes\): [0-9.]+ s .* [0-9.]+ s through", out)
 
 
 @pytest.mark.slow
