@@ -106,13 +106,17 @@ class FreshInfoDummyVecEnv(DummyVecEnv):
 def make_training_env(
     env_kwargs: dict[str, Any], n_envs: int, seed: int, subprocess: bool = False
 ) -> VecNormalize:
-    """Vectorised, normalised training envs. ``subprocess=True`` runs one process per env."""
+    """Vectorised, normalised training envs. ``subprocess=True`` runs one process per env.
+
+    Env ``i`` draws its episodes from seed ``seed * n_envs + i`` (SB3 alone would give
+    ``seed + i``, and runs with neighbouring seeds would then share all but one of their envs'
+    episode streams): runs with different seeds train on disjoint episode streams."""
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     venv = make_vec_env(
         "envs:PegInHole-v1",
         n_envs=n_envs,
-        seed=seed,
+        seed=seed * n_envs,
         env_kwargs=env_kwargs,
         vec_env_cls=SubprocVecEnv if subprocess else FreshInfoDummyVecEnv,
         wrapper_class=leave_stop_signals_to_the_parent if subprocess else None,

@@ -11,6 +11,7 @@ repeated ``--repeats`` times) so that both see the same machine.
 
     python benchmarks/study_speed.py --old /tmp/old --old-python /tmp/old/.venv/bin/python
     python benchmarks/study_speed.py --budget 20000 --eval-interval 10000   # a quick look
+    python benchmarks/study_speed.py --old /tmp/old --at-once 2 --repeats 2 # pairs only
 """
 
 from __future__ import annotations
@@ -83,6 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--final-episodes", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=1, help="passes over (alone, pair)")
+    parser.add_argument(
+        "--at-once",
+        type=int,
+        nargs="+",
+        default=[1, 2],
+        choices=(1, 2),
+        help="how many runs at once to time (1: alone, 2: a pair, as a study runs them)",
+    )
     args = parser.parse_args(argv)
     for name in ("budget", "eval_interval", "eval_episodes", "final_episodes", "repeats"):
         if getattr(args, name) < 1:
@@ -95,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
 
     measured: dict[tuple[str, int], list[dict]] = {}
     for _ in range(args.repeats):
-        for count in (1, 2):
+        for count in args.at_once:
             for name, (python, root) in trees.items():
                 result = runs_at_once(python, root, count, args)
                 measured.setdefault((name, count), []).append(result)
@@ -127,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
             f"| {name} | {count} | {wall[name, count]:.0f} | {rate:,.0f} | {own:.0f} | {n_envs} |"
         )
     if "old" in trees:
-        for count in (1, 2):
+        for count in args.at_once:
             print(f"speed-up, {count} at once: {wall['old', count] / wall['new', count]:.2f}x")
     return 0
 

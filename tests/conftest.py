@@ -75,8 +75,8 @@ TINY_RUN = [
     "2",
     "--no-progress-bar",
 ]
-"""A train/ppo.py run of a few seconds: two rollouts of 2 envs x 512 steps, evaluated and saved
-after each."""
+"""A train/ppo.py run of a few seconds: eight rollouts of 2 envs x 128 steps, evaluated and saved
+every 1024 steps."""
 
 
 @pytest.fixture(scope="session")

@@ -130,6 +130,23 @@ def test_the_training_vec_env_steps_like_sb3s_without_copying_the_infos():
     assert len({id(info) for infos, _ in handed_out for info in infos}) == 2 * len(actions)
 
 
+def test_runs_with_different_seeds_train_on_disjoint_episode_streams():
+    """Env ``i`` of run seed ``s`` is seeded ``s * n_envs + i``: its first episode is that of
+    ``reset(seed=s * n_envs + i)``, and seeds 0 and 1 share no stream (SB3's ``s + i`` shares
+    all but one)."""
+    firsts = {}
+    for seed in (0, 1):
+        venv = make_training_env({"mode": "residual"}, n_envs=3, seed=seed)
+        venv.reset()
+        for i, env in enumerate(venv.venv.envs):
+            firsts[seed, i] = env.unwrapped.episode.tether_force.copy()
+    single = gym.make("PegInHole-v1", mode="residual").unwrapped
+    for (seed, i), tether in firsts.items():
+        single.reset(seed=seed * 3 + i)
+        np.testing.assert_array_equal(tether, single.episode.tether_force)
+    assert all(not np.array_equal(firsts[0, i], firsts[1, j]) for i in range(3) for j in range(3))
+
+
 def test_a_training_run_has_16_envs_of_128_steps_and_fused_adam():
     """The rollout is 2048 frames as 16 envs x 128 steps; Adam is SB3's (``eps=1e-5``) as torch's
     fused kernel; the Gaussians' argument checks are off (they cost torch calls every step)."""

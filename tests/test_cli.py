@@ -75,6 +75,10 @@ PPO_CASES = {
         ["--resume", "/nonexistent/ckpt.zip"],
         "checkpoint file not found",
     ),
+    "checkpoint with other envs": lambda run, tmp: (
+        ["--n-envs", "3", "--resume", str(run / "model.zip"), "--out", str(run)],
+        "was trained with 2 envs (a rollout of 2 x 128 steps); resume it with --n-envs 2, got 3",
+    ),
     "checkpoint of another mode": lambda run, tmp: (
         ["--mode", "scratch", "--resume", str(run / "model.zip")],
         "trained in mode 'residual'",

@@ -285,9 +285,16 @@ def _fresh(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any], out: Path
 
 def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out: Path):
     # Fresh episodes after resuming: the training seed moves on by the steps already done
-    # (and stays below the evaluation seeds).
+    # (and its envs' seeds, seed x n_envs + i, stay below the evaluation seeds).
+    trained_with = resume["model"].n_envs
+    if trained_with != args.n_envs:
+        raise RunError(
+            f"checkpoint {resume['path']} was trained with {trained_with} envs (a rollout of "
+            f"{trained_with} x {resume['model'].n_steps} steps); resume it with --n-envs "
+            f"{trained_with}, got {args.n_envs}"
+        )
     resumed_seed = (args.seed + int(resume["meta"]["num_timesteps"])) % (
-        EVAL_SEED_OFFSET - args.n_envs
+        EVAL_SEED_OFFSET // args.n_envs
     )
     raw = make_training_env(env_kwargs, args.n_envs, resumed_seed, args.subprocess)
     try:

@@ -187,10 +187,11 @@ def validate(args: Args) -> None:
     )
     for name in ("beta", "max_rotation"):
         positive(name, getattr(args, name))
-    if not 0 <= args.seed < EVAL_SEED_OFFSET - args.n_envs:
+    if not 0 <= args.seed < EVAL_SEED_OFFSET // args.n_envs:
         raise RunError(
-            f"--seed must lie in [0, {EVAL_SEED_OFFSET - args.n_envs}) so that training episodes "
-            f"never reuse the evaluation seeds ({EVAL_SEED_OFFSET} and up), got {args.seed}"
+            f"--seed must lie in [0, {EVAL_SEED_OFFSET // args.n_envs}) so that training episodes "
+            f"(seeds seed x n_envs + i) never reuse the evaluation seeds ({EVAL_SEED_OFFSET} and "
+            f"up), got {args.seed}"
         )
 
 
