@@ -8,13 +8,13 @@ standard deviation), so that the comparison between modes changes what ``a = 0``
 the action can reach, not how far the learner explores; ``noise_units="action"`` uses
 ``log_std_init`` in every action dimension instead (SB3's usual set-up).
 
-The learner's own cost is half of a run on 2 cores, so the set-up avoids work that does not change
-the algorithm: a rollout of 2048 frames is 16 envs x 128 steps (one policy call per 16 frames, not
-per 4), the per-step infos are not deep-copied (:class:`FreshInfoDummyVecEnv`), the Gaussian's
-arguments are not re-validated at every call (``torch.distributions``' checks only raise), and Adam
-is torch's fused kernel (the same update in one call instead of a dozen per parameter; its rounding
-differs in the last bits). ``benchmarks/ppo_speed.py`` and ``benchmarks/study_speed.py`` measure
-what each buys.
+The learner's own cost is half of a run on 2 cores, so the set-up cuts it: a rollout of 2048 frames
+is 16 envs x 128 steps (one policy call per 16 frames, not per 4; the rollout's size is the same,
+its shape is not: 16 shorter segments, each bootstrapped at its end), the per-step infos are not
+deep-copied (:class:`FreshInfoDummyVecEnv`), the Gaussian's arguments are not re-validated at
+every call (``torch.distributions``' checks only raise), and Adam is torch's fused kernel (the same
+update in one call instead of a dozen per parameter; its rounding differs in the last bits).
+``benchmarks/ppo_speed.py`` and ``benchmarks/study_speed.py`` measure what each buys.
 """
 
 from __future__ import annotations

@@ -165,7 +165,7 @@ def test_a_training_run_has_16_envs_of_128_steps_and_fused_adam():
 
 def test_a_learned_policys_deterministic_action_is_sb3s_bit_for_bit():
     """``LearnedPolicy`` computes the mean action with the actor alone: for random weights and
-    observations (one, or a batch, in float64 as the normaliser gives them) it equals
+    observations (one, or a batch, in float64) it equals
     ``model.predict``'s exactly, clipped to the action space included."""
     import torch
 
