@@ -106,6 +106,12 @@ class LearnedPolicy:
 
     def _mean_action(self, observation: np.ndarray) -> np.ndarray:
         policy, space = self.model.policy, self.model.action_space
+        shape = policy.observation_space.shape
+        if observation.shape[-len(shape) :] != shape or observation.ndim > len(shape) + 1:
+            raise ValueError(
+                f"observation must have shape {shape} or (n, {', '.join(map(str, shape))}), "
+                f"got {observation.shape}"
+            )
         with torch.no_grad():
             batch = torch.as_tensor(observation, dtype=torch.float32).reshape(
                 -1, *policy.observation_space.shape

@@ -184,6 +184,8 @@ def test_a_learned_policys_deterministic_action_is_sb3s_bit_for_bit():
         single, _ = policy.predict(observation)
         assert single.shape == (6,)
         np.testing.assert_array_equal(single, model.predict(observation, deterministic=True)[0])
+    with pytest.raises(ValueError, match=r"observation must have shape \(37,\)"):
+        policy.predict(np.zeros(74))
     stochastic, _ = policy.predict(observations, deterministic=False)
     assert not np.array_equal(stochastic, batch)  # sampled by SB3
 
