@@ -94,9 +94,10 @@ class _SharedInfos(list):
 
 
 class FreshInfoDummyVecEnv(DummyVecEnv):
-    """``DummyVecEnv`` without the deep copy of every step's infos (about a tenth of an env step
-    here: each info holds a 3x3 stiffness and a dozen scalars). Safe because the envs return a new
-    info dict at every step and ``reset``; the observations are still copied."""
+    """``DummyVecEnv`` without the deep copy of every step's infos (each holds a 3x3 stiffness and
+    a dozen scalars; 1-5% of PPO's frames/s here, ``benchmarks/ppo_speed.py --ablate``). Safe
+    because the envs return a new info dict at every step and ``reset``, and nothing downstream
+    keeps one across steps; the observations are still copied."""
 
     def __init__(self, env_fns):
         super().__init__(env_fns)
