@@ -7,7 +7,7 @@ A run is ``train.study.train_and_evaluate`` with the study's settings (``RunSpec
 ``train/benchmark.py``'s: 300k steps, a curve point every 25k steps on 50 episodes, 200 final
 episodes), each in a fresh process as the study's pool starts it. Both codes run the same
 learner and seeds; the old and the new are interleaved (old alone, new alone, old pair, new pair,
-repeated ``--repeats`` times) so that both see the same machine.
+then the next pass in the other order: new before old) so that both see the same machine.
 
     python benchmarks/study_speed.py --old /tmp/old --old-python /tmp/old/.venv/bin/python
     python benchmarks/study_speed.py --budget 20000 --eval-interval 10000   # a quick look
@@ -103,9 +103,10 @@ def main(argv: list[str] | None = None) -> int:
         trees = {"old": (args.old_python, args.old.resolve()), **trees}
 
     measured: dict[tuple[str, int], list[dict]] = {}
-    for _ in range(args.repeats):
+    for repeat in range(args.repeats):
         for count in args.at_once:
-            for name, (python, root) in trees.items():
+            order = list(trees.items())
+            for name, (python, root) in order if repeat % 2 == 0 else order[::-1]:
                 result = runs_at_once(python, root, count, args)
                 measured.setdefault((name, count), []).append(result)
                 runs = ", ".join(

@@ -55,7 +55,8 @@ def test_ppo_speed_undoes_each_learner_change_on_its_own(capsys):
     out = capsys.readouterr().out
     for label in ppo_speed.LEARNER_CHANGES:
         assert f"| {label} |" in out
-    assert re.search(r"a curve point \(50 episodes\): [0-9.]+ s .* [0-9.]+ s through", out)
+    curve_point = r"a curve point \(50 episodes, median of 2\): [0-9.]+ s .* [0-9.]+ s through"
+    assert re.search(curve_point, out)
 
 
 @pytest.mark.slow
