@@ -113,13 +113,11 @@ class LearnedPolicy:
                 f"got {observation.shape}"
             )
         with torch.no_grad():
-            batch = torch.as_tensor(observation, dtype=torch.float32).reshape(
-                -1, *policy.observation_space.shape
-            )
+            batch = torch.as_tensor(observation, dtype=torch.float32).reshape(-1, *shape)
             features = policy.extract_features(batch, policy.pi_features_extractor)
             mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
         action = np.clip(mean.numpy().reshape(-1, *space.shape), space.low, space.high)
-        return action if observation.ndim > len(policy.observation_space.shape) else action[0]
+        return action if observation.ndim > len(shape) else action[0]
 
 
 SWITCH_STIFF = np.diag([8000.0, 8000.0, 3000.0])  # N/m: holds the peg against the cable

@@ -122,6 +122,11 @@ def make_training_env(
         vec_env_cls=SubprocVecEnv if subprocess else FreshInfoDummyVecEnv,
         wrapper_class=leave_stop_signals_to_the_parent if subprocess else None,
     )
+    return normalise(venv)
+
+
+def normalise(venv: VecEnv) -> VecNormalize:
+    """The training envs' observation and reward normalisation (saved with every checkpoint)."""
     return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.98)
 
 

@@ -20,13 +20,19 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
 from agents.policies import LearnedPolicy  # noqa: E402
-from agents.ppo import N_ENVS, FreshInfoDummyVecEnv, make_ppo, make_training_env  # noqa: E402
+from agents.ppo import (  # noqa: E402
+    N_ENVS,
+    FreshInfoDummyVecEnv,
+    make_ppo,
+    make_training_env,
+    normalise,
+)
 
 
 class NullEnv(gym.Env):
@@ -81,14 +87,14 @@ def venvs(n_envs: int, undo: str | None = None) -> tuple[VecEnv, VecEnv]:
     if undo == "four_envs":
         n_envs = 4
     if undo == "deep_copied_infos":
-        raw = make_vec_env("envs:PegInHole-v1", n_envs, 0, env_kwargs={"mode": "residual"})
-        real = VecNormalize(raw, clip_obs=10.0, gamma=0.98)  # make_training_env's normaliser
+        real = normalise(
+            make_vec_env("envs:PegInHole-v1", n_envs, 0, env_kwargs={"mode": "residual"})
+        )
     else:
         real = make_training_env({"mode": "residual"}, n_envs, seed=0)
     vec_env = DummyVecEnv if undo == "deep_copied_infos" else FreshInfoDummyVecEnv
     spaces = (real.observation_space, real.action_space)
-    null = VecNormalize(vec_env([lambda: NullEnv(*spaces)] * n_envs), gamma=0.98)
-    return real, null
+    return real, normalise(vec_env([lambda: NullEnv(*spaces)] * n_envs))
 
 
 def measure(steps: int, n_envs: int, undo: str | None = None) -> tuple[float, float]:

@@ -5,7 +5,8 @@ printed as ratios.
 
 A run is ``train.study.train_and_evaluate`` with the study's settings (``RunSpec``'s defaults and
 ``train/benchmark.py``'s: 300k steps, a curve point every 25k steps on 50 episodes, 200 final
-episodes), each in a fresh process as the study's pool starts it. Both codes run the same
+episodes), each in a fresh process (a study's pool reuses its workers, so the processes'
+start-up, printed apart, is a study's once per worker). Both codes run the same
 learner and seeds; the old and the new are interleaved (old alone, new alone, old pair, new pair,
 then the next pass in the other order: new before old) so that both see the same machine.
 
