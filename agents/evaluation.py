@@ -22,12 +22,24 @@ from human_prior.metrics import model_error
 
 EVAL_SEED_OFFSET = 1_000_000
 """Evaluation episode ``i`` is ``reset(seed=EVAL_SEED_OFFSET + i)``; training uses seeds below."""
+CALIBRATION_SEED_OFFSET = 2_000_000
+"""The task's and the operator model's constants are tuned on these episodes only."""
+FRESH_SEED_OFFSET = 3_000_000
+"""A check set no tuning and no earlier evaluation saw, run once when a calibration is done."""
+EPISODE_SETS = {
+    "evaluation": EVAL_SEED_OFFSET,
+    "calibration": CALIBRATION_SEED_OFFSET,
+    "fresh": FRESH_SEED_OFFSET,
+}
 
 
-def evaluation_seeds(n_episodes: int) -> list[int]:
+def evaluation_seeds(n_episodes: int, episode_set: str = "evaluation") -> list[int]:
+    """The first ``n_episodes`` seeds of an episode set (``EPISODE_SETS``)."""
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
-    return [EVAL_SEED_OFFSET + i for i in range(n_episodes)]
+    if episode_set not in EPISODE_SETS:
+        raise ValueError(f"episode_set must be one of {sorted(EPISODE_SETS)}, got {episode_set!r}")
+    return [EPISODE_SETS[episode_set] + i for i in range(n_episodes)]
 
 
 class Predictor(Protocol):
@@ -146,8 +158,8 @@ def evaluate(
     name: str,
     keep_traces: bool = False,
 ) -> tuple[EvaluationSummary, list[EpisodeRecord]]:
-    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v1", **env_kwargs)`` for each seed."""
-    env = gym.make("PegInHole-v1", **env_kwargs)
+    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v2", **env_kwargs)`` for each seed."""
+    env = gym.make("PegInHole-v2", **env_kwargs)
     try:
         policy = policy_factory(env)
         records = [run_episode(env, policy, seed, keep_traces) for seed in seeds]
@@ -171,6 +183,20 @@ def results_table(summaries: list[EvaluationSummary]) -> str:
             f"{100 * s.success_ci_high:.0f}) | {time} | {s.peak_force:.1f} | "
             f"{100 * s.stiffness_error:.1f}% | {outcomes} |"
         )
+    return "\n".join(lines)
+
+
+def fresh_set_table(summaries: list[EvaluationSummary], fresh: list[EvaluationSummary]) -> str:
+    """The same policies on two episode sets side by side (success with 95% CIs, outcomes)."""
+
+    def cell(s: EvaluationSummary) -> str:
+        low, high = 100 * s.success_ci_low, 100 * s.success_ci_high
+        return f"{100 * s.success_rate:.0f}% ({low:.0f}-{high:.0f})"
+
+    lines = ["| policy | success | fresh set | fresh-set outcomes |", "|---|---|---|---|"]
+    for s, f in zip(summaries, fresh, strict=True):
+        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(f.outcomes.items()))
+        lines.append(f"| {s.policy} | {cell(s)} | {cell(f)} | {outcomes} |")
     return "\n".join(lines)
 
 

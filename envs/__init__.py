@@ -1,6 +1,6 @@
 """Peg-in-hole MuJoCo environments with a human arm stiffness prior.
 
-``import envs`` registers ``PegInHole-v1`` (``mode=`` selects the action mode, ``residual`` by
+``import envs`` registers ``PegInHole-v2`` (``mode=`` selects the action mode, ``residual`` by
 default; ``robot=`` the robot) and one id per mode for tools that take only an id. The env owns its
 time limit (``TaskConfig.episode_seconds``), so the ids add no ``TimeLimit`` wrapper.
 """
@@ -15,14 +15,14 @@ from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.tasks import TaskConfig  # noqa: E402
 
 ENV_IDS = {
-    "PegInHole-v1": {},
-    "PegInHoleResidual-v1": {"mode": "residual"},
-    "PegInHolePrior-v1": {"mode": "prior"},
-    "PegInHoleScratch-v1": {"mode": "scratch"},
-    "PegInHoleDiagonal-v1": {"mode": "diagonal"},
-    "PegInHoleArm-v1": {"robot": "arm"},
+    "PegInHole-v2": {},
+    "PegInHoleResidual-v2": {"mode": "residual"},
+    "PegInHolePrior-v2": {"mode": "prior"},
+    "PegInHoleScratch-v2": {"mode": "scratch"},
+    "PegInHoleDiagonal-v2": {"mode": "diagonal"},
+    "PegInHoleArm-v2": {"robot": "arm"},
 }
-DEFAULT_ID = "PegInHole-v1"
+DEFAULT_ID = "PegInHole-v2"
 
 for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:

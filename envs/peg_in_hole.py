@@ -26,6 +26,7 @@ from envs.tasks.peg_in_hole import (
     TaskConfig,
     sample_episodes,
     stiffness_schedules,
+    with_robot_gain,
 )
 from human_prior.model import compose_spd
 
@@ -44,8 +45,9 @@ _WARNINGS = (
 class PegInHoleEnv(MujocoEnv, EzPickle):
     r"""
     ## Description
-    A square peg (20 x 20 mm) held by a Cartesian impedance controller is inserted 20 mm into a
-    frictionless hole with a rounded 3 mm entry, while a cable pulls it sideways.
+    A square peg (20 x 20 mm, bottom edges rounded 1.5 mm) held by a Cartesian impedance
+    controller is inserted 20 mm into a frictionless hole with a rounded 3 mm entry, while a cable
+    pulls it sideways.
     The reference path and the prior stiffness come from an operator's teleimpedance demonstration
     on this very part (``human_prior.strategy``): the arm endpoint stiffness model of Wu et al.
     turns the operator's posture and EMG into ``K_hat(t)``, the operator's true stiffness is
@@ -112,6 +114,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     - truncation: the time limit ``TaskConfig.episode_seconds`` (this env owns it; the registered
       ids add no ``TimeLimit``), or a physics blow-up (``info["physics_unstable"]``).
 
+    ## Version History
+    - v2: the task recalibrated on calibration episodes of its own (rounded peg edges, a push that
+      leans 0.12-0.22 rad, a per-robot teleimpedance gain, the arm's softer tool mount).
+    - v1: the cable, the registration error and the operator's switch (a constant solved v0).
+    - v0: first version.
+
     ## Arguments
     | argument | default | description |
     |----------|---------|-------------|
@@ -126,7 +134,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
     | ``physics_timestep`` | ``0.003125`` | s per physics step (16 per control step) |
-    | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges |
+    | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges; its ``stiffness_gain`` ``None`` is the robot's teleimpedance gain (1.9 floating peg, 2.6 arm) |
     | ``progress_weight``, ``success_bonus``, ``force_weight``, ``failure_penalty``, ``prior_weight`` | 1, 5, 0.5, 5, 0.1 | reward weights |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` draws the stiffness ellipsoid at the peg |
     """
@@ -191,7 +199,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         )  # fmt: skip
         self.mode = mode
         self.stiffness_source = stiffness_source
-        self.task_config = TaskConfig() if task is None else task
+        self.task_config = with_robot_gain(
+            TaskConfig() if task is None else task, ROBOTS[robot].stiffness_gain
+        )
         self.weights = dict(
             progress=progress_weight,
             success=success_bonus,

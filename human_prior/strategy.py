@@ -94,7 +94,7 @@ class StrategyConfig:
     approach_speed: tuple[float, float] = (0.08, 0.14)  # m/s, peak speed of the approach
     dwell: tuple[float, float] = (0.10, 0.22)  # s, pause on contact before pushing
     insertion_time: tuple[float, float] = (0.40, 0.60)  # s
-    push_lean: tuple[float, float] = (0.06, 0.14)  # rad, push direction from the hole's axis
+    push_lean: tuple[float, float] = (0.12, 0.22)  # rad, push direction from the hole's axis
     reaction_time: tuple[float, float] = (0.0, 0.04)  # s, from meeting the part to relaxing
     relax_time: tuple[float, float] = (0.03, 0.05)  # s, time constant of relaxing and of onsets
     relaxed_activation: tuple[float, float] = (0.005, 0.025)  # MVC

@@ -4,9 +4,11 @@ Over demonstrations of the task's episodes (``--episodes``, drawn as the env dra
 the correlation of prior features (the upper-arm co-contraction, K_hat's level before the touch,
 the time K_hat drops) with the hidden episode parameters (the cable's pull, the time the peg meets
 the part), and the K_hat / K_star gap with this package's metrics in the shoulder frame next to
-the paper's section-4 figures.
+the paper's section-4 figures: over whole demonstrations, and over the control steps an expert
+replay actually runs (``--replayed-episodes`` evaluation episodes on ``--robot``: an episode ends at
+its insertion or failure, so the press after it, where the model misses the most, is cut short).
 
-    python scripts/prior_information.py --episodes 300
+    python scripts/prior_information.py --episodes 300 --replayed-episodes 200
 """
 
 from __future__ import annotations
@@ -15,11 +17,16 @@ import argparse
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from envs.tasks.peg_in_hole import TaskConfig, sample_episode  # noqa: E402
+import envs  # noqa: E402, F401  (registers the ids)
+from agents.evaluation import evaluation_seeds  # noqa: E402
+from envs.robots import ROBOTS  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, sample_episode, with_robot_gain  # noqa: E402
+from human_prior.metrics import compare_stiffness  # noqa: E402
 from human_prior.strategy import demonstrate, prior_expert_gap, prior_features  # noqa: E402
 
 PAPER = {
@@ -34,11 +41,13 @@ PAPER = {
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--replayed-episodes", type=int, default=200)
+    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
     args = parser.parse_args(argv)
-    if args.episodes < 10:
-        print("error: --episodes must be at least 10", file=sys.stderr)
+    if args.episodes < 10 or args.replayed_episodes < 1:
+        print("error: --episodes must be >= 10, --replayed-episodes >= 1", file=sys.stderr)
         return 2
-    config = TaskConfig()
+    config = with_robot_gain(TaskConfig(), ROBOTS["floating_peg"].stiffness_gain)
     rng = np.random.default_rng(7)
     demonstrations, heights = [], []
     for _ in range(args.episodes):
@@ -68,18 +77,52 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"| time of K_hat's steepest drop | part height | {corr(height, drop):.2f} |")
     print(f"\nmean lag of the drop after the touch: {1000 * np.mean(drop - touch):.0f} ms\n")
-    pooled, per_subject = prior_expert_gap(demonstrations)
-    gap = pooled.as_dict()
-    subjects = {s: comparison.model_error for s, comparison in per_subject.items()}
-    print("| K_hat vs K_star (shoulder frame) | ours | paper (section 4) |")
-    print("|---|---|---|")
+    whole = prior_expert_gap(demonstrations)
+    replayed = replayed_gap(args.robot, args.replayed_episodes)
+    print(
+        f"| K_hat vs K_star (shoulder frame) | whole demonstrations ({args.episodes}) | control "
+        f"steps of expert replays ({args.replayed_episodes}, {args.robot}) | paper (section 4) |"
+    )
+    print("|---|---|---|---|")
     for name, paper in PAPER.items():
-        value = gap[name]
-        ours = f"{100 * value:.1f}%" if name == "model_error" else f"{value:.2f}"
-        if name == "model_error":
-            ours += " (" + ", ".join(f"{s} {100 * v:.1f}%" for s, v in subjects.items()) + ")"
-        print(f"| {name} | {ours} | {paper} |")
+        cells = [gap_cell(name, pooled, per_subject) for pooled, per_subject in (whole, replayed)]
+        print(f"| {name} | {cells[0]} | {cells[1]} | {paper} |")
     return 0
+
+
+def gap_cell(name: str, pooled, per_subject: dict) -> str:
+    value = pooled.as_dict()[name]
+    if name != "model_error":
+        return f"{value:.2f}"
+    subjects = ", ".join(f"{s} {100 * c.model_error:.1f}%" for s, c in per_subject.items())
+    return f"{100 * value:.1f}% ({subjects})"
+
+
+def replayed_gap(robot: str, n_episodes: int):
+    """``compare_stiffness`` of K_hat and K_star (human units, shoulder frame) over the control
+    steps the expert replay runs on the first ``n_episodes`` evaluation episodes: pooled and per
+    subject."""
+    env = gym.make("PegInHole-v2", mode="scratch", robot=robot).unwrapped
+    gain = env.task_config.stiffness_gain
+    samples: dict[str, tuple[list, list]] = {}
+    for seed in evaluation_seeds(n_episodes):
+        env.reset(seed=seed)
+        episode, priors, experts, done = env.episode, [], [], False
+        while not done:
+            priors.append(env.prior_stiffness / gain)
+            experts.append(env.own_expert_stiffness / gain)
+            *_, terminated, truncated, _ = env.step(env.reference_action("expert"))
+            done = terminated or truncated
+        to_shoulder = episode.strategy.demonstration.to_shoulder_frame
+        prior_list, expert_list = samples.setdefault(episode.subject, ([], []))
+        prior_list.append(to_shoulder(np.array(priors)))
+        expert_list.append(to_shoulder(np.array(experts)))
+
+    def compare(priors: list, experts: list):
+        return compare_stiffness(np.concatenate(priors), np.concatenate(experts))
+
+    everything = [sum((samples[s][i] for s in samples), []) for i in (0, 1)]
+    return compare(*everything), {s: compare(*samples[s]) for s in sorted(samples)}
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_map import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import XML_TIMESTEP  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
+from envs.robots import ROBOTS  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, replace_config, with_robot_gain  # noqa: E402
 from train.study import non_learned_entries  # noqa: E402
 
 
@@ -31,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     entries = non_learned_entries()
     seeds = evaluation_seeds(args.episodes)
-    default = TaskConfig()
+    default = with_robot_gain(TaskConfig(), ROBOTS["floating_peg"].stiffness_gain)
     settings = {
         f"gain {default.stiffness_gain} (default)": {},
         "gain 1.5": {"task": replace_config(default, stiffness_gain=1.5)},

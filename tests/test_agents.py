@@ -8,7 +8,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 from stable_baselines3.common.env_util import make_vec_env
 
-from agents.evaluation import evaluate, evaluation_seeds, results_table, wilson_interval
+from agents.evaluation import (
+    EPISODE_SETS,
+    evaluate,
+    evaluation_seeds,
+    results_table,
+    wilson_interval,
+)
 from agents.policies import (
     ConstantStiffnessPolicy,
     ExpertReplayPolicy,
@@ -16,15 +22,21 @@ from agents.policies import (
     PureModelPolicy,
 )
 from agents.ppo import N_ENVS, PPO_DEFAULTS, FreshInfoDummyVecEnv, make_ppo, make_training_env
-from agents.stiffness_map import evaluate_entries, grid_entries, reference_entries
+from agents.stiffness_map import (
+    constant_entry,
+    evaluate_entries,
+    grid_entries,
+    reference_entries,
+)
+from train.study import BEST_CONSTANTS
 
 
 def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
-    env = gym.make("PegInHole-v1")
+    env = gym.make("PegInHole-v2")
     obs, _ = env.reset(seed=0)
     action, _ = PureModelPolicy(env).predict(obs)
     np.testing.assert_array_equal(action, np.zeros(6))
-    scratch = gym.make("PegInHoleScratch-v1")
+    scratch = gym.make("PegInHoleScratch-v2")
     obs, _ = scratch.reset(seed=0)
     prior = scratch.unwrapped.prior_stiffness
     _, _, _, _, info = scratch.step(PureModelPolicy(scratch).predict(obs)[0])
@@ -32,7 +44,7 @@ def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
 
 
 def test_expert_replay_commands_k_star_exactly():
-    env = gym.make("PegInHoleScratch-v1")
+    env = gym.make("PegInHoleScratch-v2")
     obs, _ = env.reset(seed=1)
     policy = ExpertReplayPolicy(env)
     for _ in range(10):
@@ -44,7 +56,7 @@ def test_expert_replay_commands_k_star_exactly():
 
 
 def test_constant_policy_checks_its_matrix():
-    env = gym.make("PegInHoleScratch-v1")
+    env = gym.make("PegInHoleScratch-v2")
     with pytest.raises(ValueError, match="positive definite"):
         ConstantStiffnessPolicy(env, np.diag([1.0, -1.0, 1.0]))
     with pytest.raises(ValueError, match="3x3"):
@@ -69,7 +81,7 @@ def test_policies_command_their_stiffness_through_a_vec_env():
     """The VecEnv path (env_method per env): a constant full matrix is commanded exactly in every
     env, the expert replay commands each env's own K_star, and the pure model in residual mode is
     a = 0 and commands each env's K_hat."""
-    venv = make_vec_env("envs:PegInHoleScratch-v1", n_envs=2, seed=0)
+    venv = make_vec_env("envs:PegInHoleScratch-v2", n_envs=2, seed=0)
     turn = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
     wanted = turn @ np.diag([300.0, 800.0, 3000.0]) @ turn.T
     for _, _, used in command(venv, ConstantStiffnessPolicy(venv, wanted)):
@@ -77,7 +89,7 @@ def test_policies_command_their_stiffness_through_a_vec_env():
     for _, expected, used in command(venv, ExpertReplayPolicy(venv)):
         np.testing.assert_allclose(used, expected["expert"], rtol=1e-5)
         assert not np.allclose(used[0], used[1])  # two episodes, two demonstrations
-    residual = make_vec_env("envs:PegInHole-v1", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
+    residual = make_vec_env("envs:PegInHole-v2", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
     for actions, expected, used in command(residual, PureModelPolicy(residual)):
         np.testing.assert_array_equal(actions, np.zeros((2, 6)))
         np.testing.assert_allclose(used, expected["prior"], rtol=1e-5)
@@ -102,7 +114,7 @@ def test_the_training_vec_env_steps_like_sb3s_without_copying_the_infos():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     def make():
-        return [lambda: gym.make("PegInHole-v1", mode="residual")] * 2
+        return [lambda: gym.make("PegInHole-v2", mode="residual")] * 2
 
     ours, sb3 = FreshInfoDummyVecEnv(make()), DummyVecEnv(make())
     for venv in (ours, sb3):
@@ -140,7 +152,7 @@ def test_runs_with_different_seeds_train_on_disjoint_episode_streams():
         venv.reset()
         for i, env in enumerate(venv.venv.envs):
             firsts[seed, i] = env.unwrapped.episode.tether_force.copy()
-    single = gym.make("PegInHole-v1", mode="residual").unwrapped
+    single = gym.make("PegInHole-v2", mode="residual").unwrapped
     for (seed, i), tether in firsts.items():
         single.reset(seed=seed * 3 + i)
         np.testing.assert_array_equal(tether, single.episode.tether_force)
@@ -204,6 +216,18 @@ def test_evaluation_is_on_fixed_episodes_and_reports_everything():
         evaluation_seeds(0)
 
 
+def test_episode_sets_are_disjoint_and_named():
+    """Calibration, evaluation and the fresh check set never share an episode (README, "The
+    stiffness map"); an unknown set is refused by name."""
+    sets = {name: set(evaluation_seeds(1000, name)) for name in EPISODE_SETS}
+    assert set(sets) == {"evaluation", "calibration", "fresh"}
+    assert sets["evaluation"] == set(evaluation_seeds(1000))
+    for a, b in [("evaluation", "calibration"), ("evaluation", "fresh"), ("calibration", "fresh")]:
+        assert not sets[a] & sets[b]
+    with pytest.raises(ValueError, match="episode_set.*'tuning'"):
+        evaluation_seeds(5, "tuning")
+
+
 def test_wilson_interval():
     low, high = wilson_interval(50, 100)
     assert low == pytest.approx(0.404, abs=1e-3) and high == pytest.approx(0.596, abs=1e-3)
@@ -211,14 +235,20 @@ def test_wilson_interval():
 
 
 @pytest.mark.slow
-def test_stiffness_map_calibration():
-    """The published calibration on 100 evaluation episodes (the README's table has 200): the
-    expert near the ceiling, the pure model, the best constant of a dense grid, another episode's
-    schedule and the population-mean schedule each clearly below it; soft constants are dragged
-    off by the cable (time-out), stiff ones fail on the side load."""
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_stiffness_map_calibration(robot):
+    """The task's four requirements on 100 evaluation episodes (the README's maps have 200, and a
+    fresh set of 300), on both robots: the expert near the ceiling; the pure model, the best
+    constant (the published CMA-ES one and a dense grid), another episode's schedule and the
+    population-mean schedule each clearly below it; soft constants are dragged off by the cable
+    (time-out), stiff ones fail on the side load."""
     seeds = evaluation_seeds(100)
-    entries = {e.name: e for e in reference_entries() + grid_entries()}
-    summaries = {s.policy: s for s in evaluate_entries(list(entries.values()), seeds, workers=2)}
+    best = constant_entry("best constant (CMA-ES)", np.array(BEST_CONSTANTS[robot]))
+    entries = {e.name: e for e in [*reference_entries(), best, *grid_entries()]}
+    summaries = {
+        s.policy: s
+        for s in evaluate_entries(list(entries.values()), seeds, 2, env_overrides={"robot": robot})
+    }
     expert = summaries["expert replay K_star"].success_rate
     constants = [s for name, s in summaries.items() if entries[name].kind == "constant"]
     assert expert >= 0.85
@@ -227,7 +257,7 @@ def test_stiffness_map_calibration():
     assert summaries["expert replay, another episode's K_star"].success_rate <= expert - 0.10
     assert summaries["expert replay, population-mean K_star"].success_rate <= expert - 0.10
     soft = summaries["isotropic 300"]
-    stiff = summaries["lateral 6000 / axial 3000"]
+    stiff = summaries["isotropic 8000"]
     assert soft.success_rate < 0.1 and soft.outcomes.get("timeout", 0) >= 50
     assert stiff.outcomes.get("side_load", 0) >= 30
 
@@ -255,7 +285,7 @@ def test_the_residual_reaches_the_expert_only_on_the_priors_axes(capsys):
     one row per action space."""
     from scripts import residual_reach
 
-    env = gym.make("PegInHole-v1").unwrapped
+    env = gym.make("PegInHole-v2").unwrapped
     env.reset(seed=1_000_000)
     for _ in range(20):
         prior = env.prior_stiffness
@@ -264,7 +294,7 @@ def test_the_residual_reaches_the_expert_only_on_the_priors_axes(capsys):
         assert np.allclose(K @ prior, prior @ K, rtol=0, atol=1e-6 * np.abs(K @ prior).max())
         if terminated or truncated:
             break
-    scratch = gym.make("PegInHole-v1", mode="scratch").unwrapped
+    scratch = gym.make("PegInHole-v2", mode="scratch").unwrapped
     scratch.reset(seed=1_000_000)
     expert = scratch.expert_stiffness
     _, _, _, _, info = scratch.step(scratch.reference_action("expert"))

@@ -16,31 +16,36 @@ import envs
 from envs import PegInHoleEnv, physics_loop
 from envs.modes import MODES
 from envs.peg_in_hole import EPISODES_PER_DRAW
-from envs.tasks.peg_in_hole import replace_config, sample_episode, sample_episodes
+from envs.tasks.peg_in_hole import (
+    replace_config,
+    sample_episode,
+    sample_episodes,
+    with_robot_gain,
+)
 
 MODE_IDS = {
-    "residual": "PegInHoleResidual-v1",
-    "prior": "PegInHolePrior-v1",
-    "scratch": "PegInHoleScratch-v1",
-    "diagonal": "PegInHoleDiagonal-v1",
+    "residual": "PegInHoleResidual-v2",
+    "prior": "PegInHolePrior-v2",
+    "scratch": "PegInHoleScratch-v2",
+    "diagonal": "PegInHoleDiagonal-v2",
 }
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_gymnasium_and_sb3_checkers_pass(mode):
-    env = gym.make("PegInHole-v1", mode=mode)
+    env = gym.make("PegInHole-v2", mode=mode)
     gym_check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(PegInHoleEnv(mode=mode), warn=True)
 
 
 def test_ids_are_registered_and_the_env_owns_its_time_limit():
-    assert set(envs.ENV_IDS) >= {"PegInHole-v1", *MODE_IDS.values()}
-    assert gym.make("PegInHole-v1").unwrapped.mode == "residual"
+    assert set(envs.ENV_IDS) >= {"PegInHole-v2", *MODE_IDS.values()}
+    assert gym.make("PegInHole-v2").unwrapped.mode == "residual"
     for mode, env_id in MODE_IDS.items():
         env = gym.make(env_id)
         assert env.unwrapped.mode == mode
         assert env.spec.max_episode_steps is None  # no TimeLimit wrapper: one owner of the limit
-    short = gym.make("PegInHole-v1", task=envs.TaskConfig(episode_seconds=0.5))
+    short = gym.make("PegInHole-v2", task=envs.TaskConfig(episode_seconds=0.5))
     short.reset(seed=0)
     steps = 0
     while True:
@@ -52,7 +57,7 @@ def test_ids_are_registered_and_the_env_owns_its_time_limit():
 
 
 def test_conventions_of_gymnasium_mujoco_envs():
-    env = gym.make("PegInHole-v1").unwrapped
+    env = gym.make("PegInHole-v2").unwrapped
     assert isinstance(env.model, mujoco.MjModel) and isinstance(env.data, mujoco.MjData)
     assert env.frame_skip == 16 and env.dt == pytest.approx(0.05)
     assert env.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -89,7 +94,7 @@ def _rollout(env, seed, actions):
 
 
 def test_same_seed_same_episode():
-    env = gym.make("PegInHoleScratch-v1")
+    env = gym.make("PegInHoleScratch-v2")
     actions = np.random.default_rng(0).uniform(-1, 1, size=(50, 6))
     first = _rollout(env, 11, actions)
     np.testing.assert_array_equal(first, _rollout(env, 11, actions))
@@ -116,7 +121,8 @@ def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
     """The env draws up to EPISODES_PER_DRAW episodes at a time, yet every episode and the
     generator's state after every reset equal those of one draw per reset, whatever happens to
     ``np_random`` in between: a draw, a state restored, a reseed."""
-    config, env = envs.TaskConfig(), PegInHoleEnv()
+    env = PegInHoleEnv()
+    config = env.task_config
     single = np.random.default_rng(4)  # what reset(seed=4) seeds, drawn one episode at a time
 
     def check():
@@ -168,7 +174,7 @@ def test_episodes_are_those_of_the_code_before_batched_draws():
 
 
 def test_a_batch_of_episodes_leaves_the_generator_where_single_draws_do():
-    config = envs.TaskConfig()
+    config = with_robot_gain(envs.TaskConfig(), 1.9)
     batch_rng, single_rng = np.random.default_rng(3), np.random.default_rng(3)
     batch = sample_episodes(batch_rng, config, 0.05, 50, 5)
     singles = [sample_episode(single_rng, config, 0.05, 50) for _ in range(5)]
@@ -294,7 +300,7 @@ def test_the_stiffest_gain_is_critically_damped_and_stable():
 
 
 def test_reward_terms_add_up_and_are_reported():
-    env = gym.make("PegInHolePrior-v1")
+    env = gym.make("PegInHolePrior-v2")
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(50):
@@ -381,6 +387,26 @@ def test_task_config_validation():
         replace_config(envs.TaskConfig(), strategy_subjects=("Z",))
     from_json = envs.TaskConfig(tether_force=[1.0, 2.0])  # a list, as read from config.json
     assert from_json.tether_force == (1.0, 2.0) and hash(from_json)
+    for gain in (0.0, -1.0, float("inf"), "2"):
+        with pytest.raises(ValueError, match="stiffness_gain"):
+            envs.TaskConfig(stiffness_gain=gain)
+    with pytest.raises(ValueError, match="stiffness_gain is None"):
+        sample_episode(np.random.default_rng(0), envs.TaskConfig(), 0.05, 50)
+
+
+def test_each_robot_replays_the_human_stiffness_at_its_own_gain():
+    """Teleimpedance scales the operator's stiffness per robot: the env resolves ``None`` to the
+    robot's gain, an explicit gain wins, and the schedules scale with it exactly."""
+    for robot, gain in (("floating_peg", 1.9), ("arm", 2.6)):
+        assert PegInHoleEnv(robot=robot).task_config.stiffness_gain == gain
+    own = PegInHoleEnv(mode="scratch", task=envs.TaskConfig(stiffness_gain=3.8))
+    default = PegInHoleEnv(mode="scratch")
+    own.reset(seed=5)
+    default.reset(seed=5)
+    np.testing.assert_allclose(own.episode.expert, 2.0 * default.episode.expert, rtol=1e-12)
+    np.testing.assert_allclose(
+        own.episode.prior.eigenvalues, 2.0 * default.episode.prior.eigenvalues, rtol=1e-12
+    )
 
 
 def test_physics_blow_up_truncates_with_flag_and_finite_observation():
@@ -466,7 +492,7 @@ def test_limits_are_checked_at_every_physics_step():
 
 def test_vectorised_sync_async_and_subproc():
     for mode in ("sync", "async"):
-        vec = gym.make_vec("PegInHole-v1", num_envs=2, vectorization_mode=mode)
+        vec = gym.make_vec("PegInHole-v2", num_envs=2, vectorization_mode=mode)
         obs, _ = vec.reset(seed=0)
         assert obs.shape == (2, 37)
         for _ in range(3):
@@ -474,7 +500,7 @@ def test_vectorised_sync_async_and_subproc():
         assert np.all(np.isfinite(obs))
         vec.close()
     # "envs:<id>" makes the worker import envs (and so register the ids) itself
-    sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v1")] * 2)
+    sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v2")] * 2)
     sub.reset()
     obs, *_ = sub.step(np.zeros((2, 6), dtype=np.float32))
     assert obs.shape == (2, 25)
@@ -482,7 +508,7 @@ def test_vectorised_sync_async_and_subproc():
 
 
 def test_rgb_array_render_draws_the_ellipsoid():
-    env = gym.make("PegInHole-v1", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("PegInHole-v2", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     frame = env.render()  # a missing GL library raises a RuntimeError that says what to install
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8

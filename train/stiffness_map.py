@@ -2,7 +2,10 @@
 stiffnesses, the best constant SPD stiffness found by CMA-ES on training episodes (its best 5
 re-evaluated here), the pure model K_hat, the expert replay K_star, the controls that keep a
 schedule's quality but not its episode (another episode's schedule, the population-mean schedule)
-and a scripted force-triggered switch. Success rates with 95% Wilson intervals.
+and a scripted force-triggered switch. Success rates with 95% Wilson intervals. The
+non-learned reference rows and the five best constants are then run once more on a fresh set of
+episodes (``--fresh-episodes``, seeds no calibration or earlier evaluation used) and printed beside
+their evaluation figures: the check that the calibration did not fit the evaluation episodes.
 
     python train/stiffness_map.py --episodes 200 --workers 2 --out results/stiffness_map
     python train/stiffness_map.py --episodes 50 --search-candidates 24    # a quick look
@@ -14,6 +17,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -41,12 +45,26 @@ def run(argv: list[str] | None) -> int:
         choices=sorted(ROBOTS),
         help="the robot that holds the peg",
     )
+    parser.add_argument(
+        "--episode-set",
+        default="evaluation",
+        choices=("evaluation", "calibration"),
+        help="the episodes the rows are evaluated on (calibration: while tuning the task)",
+    )
+    parser.add_argument(
+        "--fresh-episodes",
+        type=int,
+        default=300,
+        help="fresh-set episodes for the reference rows and the best constants (0: none)",
+    )
     parser.add_argument("--out", default="results/stiffness_map", help="output folder")
     args = parser.parse_args(argv)
     positive_integers(args, "episodes", "workers", "search_candidates", "search_episodes")
+    if args.fresh_episodes < 0:
+        parser.error(f"--fresh-episodes must be >= 0, got {args.fresh_episodes}")
     out = output_folder(args.out)
 
-    from agents.evaluation import evaluation_seeds, results_table, write_results
+    from agents.evaluation import evaluation_seeds, fresh_set_table, results_table, write_results
     from agents.stiffness_map import (
         constant_entry,
         evaluate_entries,
@@ -65,9 +83,17 @@ def run(argv: list[str] | None) -> int:
         constant_entry(f"best constant #{i + 1} (CMA-ES)", stiffness_from_parameters(x))
         for i, x in enumerate(search.best(5))
     ]
-    seeds = evaluation_seeds(args.episodes)
+    seeds = evaluation_seeds(args.episodes, args.episode_set)
     entries = reference_entries() + best + grid_entries()
     summaries = evaluate_entries(entries, seeds, args.workers, env_overrides=overrides)
+    checked = reference_entries() + best
+    fresh = (
+        evaluate_entries(
+            checked, evaluation_seeds(args.fresh_episodes, "fresh"), args.workers, overrides
+        )
+        if args.fresh_episodes
+        else []
+    )
     search_rows = [
         {"train_success": score, "parameters": x.tolist()} for score, x in search.candidates
     ]
@@ -78,7 +104,9 @@ def run(argv: list[str] | None) -> int:
         stem="stiffness_map",
         extra={
             "episodes": args.episodes,
+            "episode_set": args.episode_set,
             "robot": args.robot,
+            "fresh": [asdict(s) for s in fresh],
             "wall_time_s": time.time() - started,
             "search": {"candidates": search.evaluated, "episodes": args.search_episodes},
             "stiffness": stiffness,
@@ -86,8 +114,16 @@ def run(argv: list[str] | None) -> int:
     )
     (out / "constant_search.json").write_text(json.dumps(search_rows, indent=1))
     print(results_table(summaries))
+    if fresh:
+        table = fresh_set_table(summaries[: len(checked)], fresh)
+        (out / "fresh_set.md").write_text(table + "\n")
+        print(
+            f"\n{args.episode_set} ({args.episodes}) against the fresh set ({args.fresh_episodes}):"
+        )
+        print(table)
     print(
-        f"\n{args.episodes} evaluation episodes per row; CMA-ES: {search.evaluated} candidates on "
+        f"\n{args.episodes} {args.episode_set} episodes per row; CMA-ES: {search.evaluated} "
+        "candidates on "
         f"{args.search_episodes} training episodes; {time.time() - started:.0f} s; written to {out}"
     )
     return 0

@@ -35,16 +35,17 @@ from train.cli import RunError, StoppedError, StopRequest, read_json, signal_nam
 # README). The start of "scratch from the best constant" (a well-tuned engineer's starting point)
 # and the study's best-constant row.
 BEST_CONSTANTS = {
+    # best #1 of 360 CMA-ES candidates: 72% on the 200 evaluation episodes, 71% on the fresh 300
     "floating_peg": (
-        (1949.6, 69.6, -312.6),
-        (69.6, 2067.7, 322.8),
-        (-312.6, 322.8, 2983.3),
+        (1235.9, -8.8, 22.3),
+        (-8.8, 1187.5, -106.4),
+        (22.3, -106.4, 3603.9),
     ),
-    # `train/stiffness_map.py --robot arm`: best #1 of 240 CMA-ES candidates, 58% on 200 episodes
+    # `--robot arm`: best #1 of 360 candidates, 74% on the evaluation episodes, 73% on the fresh set
     "arm": (
-        (2456.6, 233.4, 69.7),
-        (233.4, 3001.9, 138.0),
-        (69.7, 138.0, 2415.5),
+        (1766.2, 355.7, -121.6),
+        (355.7, 1925.0, 142.8),
+        (-121.6, 142.8, 1899.0),
     ),
 }
 BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]

@@ -40,6 +40,7 @@ class Arm(Robot):
     compensates_inertia = True
     interpolates_reference = True
     camera = "overview"
+    stiffness_gain = 2.6
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         super().__init__(model, data)

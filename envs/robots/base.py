@@ -23,6 +23,10 @@ class Robot:
     # a real 1 kHz torque controller does) instead of holding it.
     interpolates_reference: bool = False
     camera: str = "side"  # the camera rgb_array renders from
+    # Teleimpedance gain: robot stiffness = gain x human stiffness, per robot as in real
+    # set-ups (the operator's stiffness is scaled to the robot that replays it); calibrated on
+    # the calibration episodes (README, "The stiffness map"); TaskConfig.stiffness_gain overrides.
+    stiffness_gain: float = 1.9
     # The joint torques the actuators apply (a view of qfrc_actuator) and their limits; empty for
     # a robot without torque limits.
     actuator_torque: np.ndarray = np.zeros(0)

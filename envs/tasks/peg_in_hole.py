@@ -59,7 +59,9 @@ class TaskConfig:
     force_limit: float = 40.0  # N: a net contact force above it ends the episode (failure)
     lateral_force_limit: float = 10.0  # N: the side load the part tolerates
     episode_seconds: float = 2.5  # the one owner of the time limit
-    stiffness_gain: float = 1.9  # robot stiffness = gain x human stiffness (K_hat and K_star)
+    # robot stiffness = gain x human stiffness (K_hat and K_star); None: the robot's own
+    # teleimpedance gain (``Robot.stiffness_gain``: 1.9 floating peg, 2.6 arm)
+    stiffness_gain: float | None = None
     part_height: tuple[float, float] = (-0.015, 0.015)  # m, top face above the nominal one
     registration_error: tuple[float, float] = (1.2e-3, 2.0e-3)  # m, hole offset, random direction
     hole_tilt: tuple[float, float] = (0.0, 0.01)  # rad, random direction, unknown to the reference
@@ -71,7 +73,11 @@ class TaskConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.strategy, StrategyConfig):
             raise ValueError(f"TaskConfig.strategy must be a StrategyConfig, got {self.strategy!r}")
-        check_config_ranges(self, skip=("strategy",), signed=("part_height",))
+        check_config_ranges(self, skip=("strategy", "stiffness_gain"), signed=("part_height",))
+        gain = self.stiffness_gain
+        valid = isinstance(gain, int | float) and math.isfinite(gain) and gain > 0
+        if gain is not None and not valid:
+            raise ValueError(f"TaskConfig.stiffness_gain must be None or > 0, got {gain!r}")
         for name in ("success_depth", "force_limit", "lateral_force_limit", "episode_seconds"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"TaskConfig.{name} must be > 0, got {getattr(self, name)}")
@@ -179,6 +185,11 @@ def sample_episodes(
     would (the same draws in the same order), their demonstrations computed at once.
     ``generator_states``, when given, receives ``rng.bit_generator.state`` after each episode's
     draws: where single draws would have left the generator."""
+
+    if config.stiffness_gain is None:
+        raise ValueError(
+            "TaskConfig.stiffness_gain is None: give the robot's gain (with_robot_gain) first"
+        )
 
     def draw(name: str) -> float:
         return float(rng.uniform(*getattr(config, name)))
@@ -375,6 +386,13 @@ class PegInHoleTask:
     def depth(self, tip: np.ndarray) -> float:
         """Depth of the tip below the hole's top face along its axis (m, >= 0)."""
         return max(-float(self.hole_frame_offset(tip)[2]), 0.0)
+
+
+def with_robot_gain(config: TaskConfig, robot_gain: float) -> TaskConfig:
+    """``config`` with its stiffness gain resolved: its own when set, else the robot's."""
+    if config.stiffness_gain is not None:
+        return config
+    return dataclasses.replace(config, stiffness_gain=float(robot_gain))
 
 
 def replace_config(config: TaskConfig, **changes) -> TaskConfig:

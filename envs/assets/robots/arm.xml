@@ -18,11 +18,14 @@
     links nor the peg; the peg (contype 1) touches the fixture.
 
   * the tool: the peg hangs from the flange on a compliant mount, three sprung slides (joints
-    wrist_x, wrist_y: 12000 N/m; wrist_z: 8000 N/m; damping 40 N s/m), the translational part of
+    wrist_x, wrist_y: 5000 N/m; wrist_z: 8000 N/m; damping 40 N s/m), the translational part of
     the remote-centre-compliance devices real insertion tools carry. It decouples the 0.2 kg peg
     from the arm's 2-9 kg of operational-space inertia when it meets the part: without it the
     arm's impacts broke the 10 N side-load limit whatever the stiffness (the expert replay
-    inserted 31% of 200 episodes, the best constant 38-42%).
+    inserted 31% of 200 episodes, the best constant 38-42%). At 12000 N/m across, the arm's
+    expert replay still broke the side-load limit on impact in 31 of 200 calibration episodes;
+    5000 N/m (a soft remote-centre-compliance device) left 6-13.
+  * the peg's bottom edges are rounded (1.5 mm), as on the floating peg (see its MJCF).
 
   Contract with the tasks and the controller: bodies peg; sites tcp (peg tip, frame = world frame
   when the peg points straight down), tcp_ctrl (the controlled point on the flange: where the tip
@@ -100,14 +103,22 @@
                             rgba="0 1 0 0.5"/>
                       <body name="peg" pos="0 0 0" gravcomp="1">
                         <!-- The compliant tool mount: three sprung slides. -->
-                        <joint name="wrist_x" type="slide" axis="1 0 0" stiffness="12000"
+                        <joint name="wrist_x" type="slide" axis="1 0 0" stiffness="5000"
                                damping="40" armature="1e-3"/>
-                        <joint name="wrist_y" type="slide" axis="0 1 0" stiffness="12000"
+                        <joint name="wrist_y" type="slide" axis="0 1 0" stiffness="5000"
                                damping="40" armature="1e-3"/>
                         <joint name="wrist_z" type="slide" axis="0 0 1" stiffness="8000"
                                damping="40" armature="1e-3"/>
-                        <geom name="peg" type="box" size="0.01 0.01 0.03" pos="0 0 0.03"
+                        <geom name="peg" type="box" size="0.01 0.01 0.02925" pos="0 0 0.02925"
                               mass="0.2" material="peg"/>
+                        <geom type="capsule" size="0.0015" fromto="0.0085 -0.0085 0.05850 0.0085 0.0085 0.05850" mass="0.001" material="peg"
+                              contype="4" conaffinity="0"/>
+                        <geom type="capsule" size="0.0015" fromto="-0.0085 -0.0085 0.05850 -0.0085 0.0085 0.05850" mass="0.001" material="peg"
+                              contype="4" conaffinity="0"/>
+                        <geom type="capsule" size="0.0015" fromto="-0.0085 0.0085 0.05850 0.0085 0.0085 0.05850" mass="0.001" material="peg"
+                              contype="4" conaffinity="0"/>
+                        <geom type="capsule" size="0.0015" fromto="-0.0085 -0.0085 0.05850 0.0085 -0.0085 0.05850" mass="0.001" material="peg"
+                              contype="4" conaffinity="0"/>
                         <!-- The tip, 60 mm out; its frame is the world frame when the peg points
                              down (a half turn about x from the flange). -->
                         <site name="tcp" pos="0 0 0.06" quat="0 1 0 0" size="0.002"

@@ -2,6 +2,10 @@
   Robot "floating peg": the robot's effective mass at the tool centre point as a handle on three
   slide joints (Coulomb joint friction set per episode), a wrist of three sprung hinges (the fixed
   rotational impedance) and the peg, a 20 x 20 x 60 mm box whose tip is the tool centre point.
+  The peg's bottom edges are rounded (1.5 mm: four capsules around a thin box), as real pegs are
+  chamfered: with square edges a peg whose edge came to rest on the apex of the hole's rounded
+  entry met a horizontal contact normal there and balanced on it while the push built up to the
+  force limit (most of the expert replay's force failures on the calibration episodes).
 
   Contract with the tasks and the controller (names the code looks up):
   bodies handle, peg; site tcp (peg tip), site ft (wrist force/torque sensor); joints x y z
@@ -23,7 +27,15 @@
       <inertial pos="0 0 0.06" mass="1.0" diaginertia="0.002 0.002 0.002"/>
       <site name="tcp" pos="0 0 0" size="0.002" rgba="1 0 0 1"/>
       <body name="peg" pos="0 0 0" gravcomp="1">
-        <geom name="peg" type="box" size="0.01 0.01 0.03" pos="0 0 0.03" mass="0.2" material="peg"/>
+        <geom name="peg" type="box" size="0.01 0.01 0.02925" pos="0 0 0.03075" mass="0.2" material="peg"/>
+        <geom type="capsule" size="0.0015" fromto="0.0085 -0.0085 0.0015 0.0085 0.0085 0.0015" mass="0.001" material="peg"
+              contype="4" conaffinity="0"/>
+        <geom type="capsule" size="0.0015" fromto="-0.0085 -0.0085 0.0015 -0.0085 0.0085 0.0015" mass="0.001" material="peg"
+              contype="4" conaffinity="0"/>
+        <geom type="capsule" size="0.0015" fromto="-0.0085 0.0085 0.0015 0.0085 0.0085 0.0015" mass="0.001" material="peg"
+              contype="4" conaffinity="0"/>
+        <geom type="capsule" size="0.0015" fromto="-0.0085 -0.0085 0.0015 0.0085 -0.0085 0.0015" mass="0.001" material="peg"
+              contype="4" conaffinity="0"/>
         <site name="ft" pos="0 0 0.06" size="0.003"/>
       </body>
     </body>

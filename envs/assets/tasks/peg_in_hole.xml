@@ -24,24 +24,29 @@
     <default class="wall">
       <geom type="box" material="fixture" priority="1" condim="1" conaffinity="3"/>
     </default>
+    <!-- The top faces and the rounded entry also take contype 4: the peg's rounded bottom edges,
+         which touch nothing else (the peg's box meets the walls). -->
+    <default class="top">
+      <geom type="box" material="fixture" priority="1" condim="1" conaffinity="7"/>
+    </default>
     <default class="edge">
-      <geom type="capsule" material="fixture" priority="1" condim="1" conaffinity="3"/>
+      <geom type="capsule" material="fixture" priority="1" condim="1" conaffinity="7"/>
     </default>
   </default>
 
   <worldbody>
     <body name="hole" pos="0 0 0">
       <geom name="wall_px" class="wall" pos="0.02525 0 -0.019" size="0.015 0.05 0.016" euler="0 0 0"/>
-      <geom name="top_px" class="wall" pos="0.02675 0 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 0"/>
+      <geom name="top_px" class="top" pos="0.02675 0 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 0"/>
       <geom name="edge_px" class="edge" pos="0.01325 0 -0.003" size="0.003 0.01325" zaxis="0 1 0"/>
       <geom name="wall_nx" class="wall" pos="-0.02525 0 -0.019" size="0.015 0.05 0.016" euler="0 0 3.14159265358979"/>
-      <geom name="top_nx" class="wall" pos="-0.02675 0 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 3.14159265358979"/>
+      <geom name="top_nx" class="top" pos="-0.02675 0 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 3.14159265358979"/>
       <geom name="edge_nx" class="edge" pos="-0.01325 0 -0.003" size="0.003 0.01325" zaxis="0 -1 0"/>
       <geom name="wall_py" class="wall" pos="0 0.02525 -0.019" size="0.015 0.05 0.016" euler="0 0 1.5707963267949"/>
-      <geom name="top_py" class="wall" pos="0 0.02675 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 1.5707963267949"/>
+      <geom name="top_py" class="top" pos="0 0.02675 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 1.5707963267949"/>
       <geom name="edge_py" class="edge" pos="0 0.01325 -0.003" size="0.003 0.01325" zaxis="-1 0 0"/>
       <geom name="wall_ny" class="wall" pos="0 -0.02525 -0.019" size="0.015 0.05 0.016" euler="0 0 -1.5707963267949"/>
-      <geom name="top_ny" class="wall" pos="0 -0.02675 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 -1.5707963267949"/>
+      <geom name="top_ny" class="top" pos="0 -0.02675 -0.0015" size="0.0135 0.05 0.0015" euler="0 0 -1.5707963267949"/>
       <geom name="edge_ny" class="edge" pos="0 -0.01325 -0.003" size="0.003 0.01325" zaxis="1 0 0"/>
       <geom name="bottom" class="wall" size="0.04 0.04 0.005" pos="0 0 -0.04"/>
     </body>

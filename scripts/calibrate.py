@@ -1,0 +1,84 @@
+"""Try a calibration of the task on its calibration episodes only (seeds 2,000,000 + i, never the
+evaluation episodes): the rows the task's four requirements are about, for the task as it is and
+for each setting given, so that a change of the operator model or of the teleimpedance gain is
+judged before the stiffness map is published.
+
+    python scripts/calibrate.py --robot arm --gain 2.3 --gain 2.6 --gain 3.0
+    python scripts/calibrate.py --set strategy_load_deflection=0.0015,0.0025
+
+Rows: the expert replay, another episode's and the population-mean ``K_star``, the pure model and
+the robot's published best constant (``train.study.BEST_CONSTANTS``; after a change that can move
+the constants, run ``train/stiffness_map.py --episode-set calibration`` for a new CMA-ES search).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from agents.evaluation import evaluation_seeds  # noqa: E402
+from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries  # noqa: E402
+from envs.robots import ROBOTS  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
+from train.study import BEST_CONSTANTS  # noqa: E402
+
+ROWS = (
+    "expert replay K_star",
+    "expert replay, another episode's K_star",
+    "expert replay, population-mean K_star",
+    "pure model K_hat",
+)
+
+
+def parse_setting(text: str) -> tuple[str, float | tuple[float, float]]:
+    """``name=value`` or ``name=low,high`` (a ``TaskConfig`` field or ``strategy_<field>``)."""
+    name, _, value = text.partition("=")
+    numbers = tuple(float(v) for v in value.split(",")) if value else ()
+    if not name or len(numbers) not in (1, 2):
+        raise ValueError(f"--set must be name=value or name=low,high, got {text!r}")
+    return name, numbers[0] if len(numbers) == 1 else numbers
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--episodes", type=int, default=200, help="calibration episodes")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--gain", type=float, action="append", default=[], help="a gain to try")
+    parser.add_argument("--set", action="append", default=[], help="name=value[,high] to try")
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.workers < 1:
+        parser.error("--episodes and --workers must be positive")
+    try:
+        settings = {"as it is": {}}
+        settings |= {f"gain {g:g}": {"stiffness_gain": g} for g in args.gain}
+        settings |= {text: dict([parse_setting(text)]) for text in args.set}
+        tasks = {name: replace_config(TaskConfig(), **kw) for name, kw in settings.items()}
+    except (TypeError, ValueError) as error:
+        parser.error(str(error))
+    entries = [e for e in reference_entries() if e.name in ROWS]
+    entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[args.robot])))
+    seeds = evaluation_seeds(args.episodes, "calibration")
+    print(f"{args.robot}, {args.episodes} calibration episodes: success (outcomes)\n")
+    print("| setting | " + " | ".join(e.name for e in entries) + " |")
+    print("|---|" + "---|" * len(entries))
+    for name, task in tasks.items():
+        overrides = {"robot": args.robot, "task": task}
+        summaries = evaluate_entries(entries, seeds, args.workers, overrides)
+        cells = [
+            f"{100 * s.success_rate:.0f}% ("
+            + ", ".join(f"{k} {v}" for k, v in sorted(s.outcomes.items()) if k != "success")
+            + ")"
+            for s in summaries
+        ]
+        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
