@@ -5,6 +5,12 @@ judged before the stiffness map is published.
 
     python scripts/calibrate.py --robot arm --gain 2.3 --gain 2.6 --gain 3.0
     python scripts/calibrate.py --set strategy_load_deflection=0.0015,0.0025
+    python scripts/calibrate.py --robot arm --undo peg --undo lean --undo mount --undo gain
+
+``--undo`` measures each of ``v2``'s changes on its own: the task with that one change taken back
+(``peg``: the square-edged peg, its box restored and its rounded edges out of the collision;
+``lean``: the push's lean of ``v1``; ``mount``: the arm's 12 kN/m tool mount across; ``gain``: the
+arm at the floating peg's gain).
 
 Rows: the expert replay, another episode's and the population-mean ``K_star``, the pure model and
 the robot's published best constant (``train.study.BEST_CONSTANTS``; after a change that can move
@@ -17,12 +23,14 @@ import argparse
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries  # noqa: E402
+from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
 from train.study import BEST_CONSTANTS  # noqa: E402
@@ -33,6 +41,48 @@ ROWS = (
     "expert replay, population-mean K_star",
     "pure model K_hat",
 )
+
+
+V1_LEAN = (0.06, 0.14)  # rad
+V1_MOUNT = 12000.0  # N/m, the arm's tool mount across
+V1_GAIN = 1.9
+
+
+def square_peg(model: mujoco.MjModel) -> None:
+    """``v1``'s peg in a loaded model: the box down to the tip, the rounded edges out."""
+    box = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "peg")
+    edges = [
+        g
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == model.geom_bodyid[box]
+        and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
+    ]
+    radius = float(model.geom_size[edges[0], 0])
+    towards_tip = np.sign(model.geom_pos[edges[0], 2] - model.geom_pos[box, 2])
+    model.geom_size[box, 2] += radius / 2
+    model.geom_pos[box, 2] += towards_tip * radius / 2
+    model.geom_contype[edges] = 0
+    model.geom_conaffinity[edges] = 0
+
+
+def stiff_mount(model: mujoco.MjModel) -> None:
+    """``v1``'s tool mount on the arm: 12 kN/m across."""
+    for name in ("wrist_x", "wrist_y"):
+        model.jnt_stiffness[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)] = V1_MOUNT
+
+
+MODEL_UNDO = {"peg": square_peg, "mount": stiff_mount}
+
+
+def patch_models(change) -> None:
+    """Apply ``change`` to every env's model from now on (workers fork after this)."""
+    init = PegInHoleEnv.__init__
+
+    def patched(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        change(self.model)
+
+    PegInHoleEnv.__init__ = patched
 
 
 def parse_setting(text: str) -> tuple[str, float | tuple[float, float]]:
@@ -51,13 +101,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--gain", type=float, action="append", default=[], help="a gain to try")
     parser.add_argument("--set", action="append", default=[], help="name=value[,high] to try")
+    parser.add_argument(
+        "--undo", action="append", default=[], choices=("peg", "lean", "mount", "gain")
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:
         parser.error("--episodes and --workers must be positive")
+    if args.robot != "arm" and {"mount", "gain"} & set(args.undo):
+        parser.error("--undo mount and --undo gain are changes of the arm (--robot arm)")
     try:
         settings = {"as it is": {}}
         settings |= {f"gain {g:g}": {"stiffness_gain": g} for g in args.gain}
         settings |= {text: dict([parse_setting(text)]) for text in args.set}
+        undo_task = {"lean": {"strategy_push_lean": V1_LEAN}, "gain": {"stiffness_gain": V1_GAIN}}
+        settings |= {f"v2 without its {u}": undo_task.get(u, {}) for u in args.undo}
         tasks = {name: replace_config(TaskConfig(), **kw) for name, kw in settings.items()}
     except (TypeError, ValueError) as error:
         parser.error(str(error))
@@ -67,7 +124,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.robot}, {args.episodes} calibration episodes: success (outcomes)\n")
     print("| setting | " + " | ".join(e.name for e in entries) + " |")
     print("|---|" + "---|" * len(entries))
+    original_init = PegInHoleEnv.__init__
     for name, task in tasks.items():
+        PegInHoleEnv.__init__ = original_init
+        for undo, change in MODEL_UNDO.items():
+            if name == f"v2 without its {undo}":
+                patch_models(change)
         overrides = {"robot": args.robot, "task": task}
         summaries = evaluate_entries(entries, seeds, args.workers, overrides)
         cells = [

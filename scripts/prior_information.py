@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -27,7 +28,12 @@ from agents.evaluation import evaluation_seeds  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, sample_episode, with_robot_gain  # noqa: E402
 from human_prior.metrics import compare_stiffness  # noqa: E402
-from human_prior.strategy import demonstrate, prior_expert_gap, prior_features  # noqa: E402
+from human_prior.strategy import (  # noqa: E402
+    demonstrate,
+    demonstrate_many,
+    prior_expert_gap,
+    prior_features,
+)
 
 PAPER = {
     "model_error": "20.7% (13.3-30.8)",
@@ -78,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"| time of K_hat's steepest drop | part height | {corr(height, drop):.2f} |")
     print(f"\nmean lag of the drop after the touch: {1000 * np.mean(drop - touch):.0f} ms\n")
     whole = prior_expert_gap(demonstrations)
+    print("E_K's parts over whole demonstrations: " + decomposition(demonstrations) + "\n")
     replayed = replayed_gap(args.robot, args.replayed_episodes)
     print(
         f"| K_hat vs K_star (shoulder frame) | whole demonstrations ({args.episodes}) | control "
@@ -88,6 +95,27 @@ def main(argv: list[str] | None = None) -> int:
         cells = [gap_cell(name, pooled, per_subject) for pooled, per_subject in (whole, replayed)]
         print(f"| {name} | {cells[0]} | {cells[1]} | {paper} |")
     return 0
+
+
+def decomposition(demonstrations: list) -> str:
+    """E_K with only one of K_star's two departures from the model: the selective stiffening
+    (no personal deviation) and the personal deviation (no selective part)."""
+    operators = [d.operator for d in demonstrations]
+    conditions = [d.conditions for d in demonstrations]
+    no_deviation = [
+        replace(o, deviation_log_scale=np.zeros(3), deviation_rotation=np.zeros(3))
+        for o in operators
+    ]
+    no_selective = [replace(o, load_deflection=1e9, push_deflection=1e9) for o in operators]
+    parts = {
+        "selective stiffening alone": no_deviation,
+        "personal deviation alone": no_selective,
+        "both": operators,
+    }
+    return ", ".join(
+        f"{name} {100 * prior_expert_gap(demonstrate_many(conditions, ops))[0].model_error:.1f}%"
+        for name, ops in parts.items()
+    )
 
 
 def gap_cell(name: str, pooled, per_subject: dict) -> str:

@@ -151,8 +151,9 @@ def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
 
 
 def test_episodes_are_those_of_the_code_before_batched_draws():
-    """Values pinned from the code that drew one episode per reset (commit 4ccea04)."""
-    env = PegInHoleEnv()
+    """Values pinned from the code that drew one episode per reset (commit 4ccea04), with that
+    code's push lean (``v2`` maps the same uniform draw to a larger lean)."""
+    env = PegInHoleEnv(task=replace_config(envs.TaskConfig(), strategy_push_lean=(0.06, 0.14)))
     env.reset(seed=123)
     pinned = {
         0: (0.005470555897444305, 0.0012983407583362866, 0.45663502208459583, 2618.3572491312893,

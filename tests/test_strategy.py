@@ -42,7 +42,7 @@ def test_gap_between_prior_and_expert_matches_the_paper(population):
     """K_hat vs K_star with the package's own metrics in the shoulder frame (every 5th sample of
     200 demonstrations). The paper (section 4): E_K 13-31% across subjects (mean 20.7%), major-axis
     angle errors 0.42 rad X-Y (0.29-0.64 across subjects), 0.66 rad X-Z (0.63-0.72), area errors
-    0.48 X-Y (0.41-0.56) and 0.51 X-Z (0.30-0.64). Ours (README): E_K 15.9%, 0.55 and 0.49 rad,
+    0.48 X-Y (0.41-0.56) and 0.51 X-Z (0.30-0.64). Ours (README): E_K 16.0%, 0.55 and 0.49 rad,
     areas 0.50 and 0.69. The bounds below are the paper's ranges widened where ours differ: the
     X-Z angle (0.45-0.75) and area (up to 0.85: the press along the hole's axis that the upper-arm
     EMG does not see), the X-Y area (0.40-0.65) and E_K per subject (from 12%)."""
