@@ -125,9 +125,10 @@ def make_training_env(
     return normalise(venv)
 
 
-def normalise(venv: VecEnv) -> VecNormalize:
-    """The training envs' observation and reward normalisation (saved with every checkpoint)."""
-    return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.98)
+def normalise(venv: VecEnv, gamma: float = PPO_DEFAULTS["gamma"]) -> VecNormalize:
+    """The training envs' observation and reward normalisation (saved with every checkpoint);
+    :func:`make_ppo` sets its reward discount to the run's ``gamma``."""
+    return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=gamma)
 
 
 def zero_initial_action(model: PPO) -> None:
@@ -150,6 +151,8 @@ def make_ppo(
     """PPO with :func:`ppo_settings` (``overrides`` replace single settings) and a zero initial
     mean action."""
     settings = ppo_settings(**overrides)
+    if isinstance(venv, VecNormalize):  # rewards scaled by the return PPO discounts
+        venv.gamma = settings["gamma"]
     noise = {key: settings.pop(key) for key in EXPLORATION}
     policy_kwargs = {key: settings.pop(key) for key in ("log_std_init", "net_arch")}
     policy_kwargs["optimizer_kwargs"] = dict(OPTIMIZER_KWARGS)

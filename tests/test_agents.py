@@ -216,6 +216,22 @@ def test_evaluation_is_on_fixed_episodes_and_reports_everything():
         evaluation_seeds(0)
 
 
+def test_rewards_are_normalised_with_the_runs_own_discount():
+    """``VecNormalize`` scales rewards by the discounted return PPO optimises: a run's ``gamma``
+    reaches it (a config with another gamma once normalised with 0.98 regardless)."""
+    for gamma in (0.9, PPO_DEFAULTS["gamma"]):
+        venv = make_training_env({"mode": "residual"}, 1, seed=0)
+        model = make_ppo(venv, 0, gamma=gamma)
+        assert model.gamma == gamma and model.get_env().gamma == gamma
+        venv.reset()
+        venv.step(np.zeros((1, 6)))
+        np.testing.assert_allclose(venv.returns, venv.get_original_reward())  # one step: r
+        reward = venv.get_original_reward()
+        venv.step(np.zeros((1, 6)))
+        np.testing.assert_allclose(venv.returns, gamma * reward + venv.get_original_reward())
+        venv.close()
+
+
 def test_episode_sets_are_disjoint_and_named():
     """Calibration, evaluation and the fresh check set never share an episode (README, "The
     stiffness map"); an unknown set is refused by name."""

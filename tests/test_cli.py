@@ -61,6 +61,18 @@ def run(tiny_run, tmp_path):
 # Each case: (run, tmp) -> (argv, what the error says). The output folder is tmp/x unless given.
 PPO_CASES = {
     "unknown mode": lambda run, tmp: (["--mode", "bogus"], "--mode must be one of"),
+    "unknown robot": lambda run, tmp: (
+        ["--robot", "ur5"],
+        "--robot must be one of floating_peg, arm, got 'ur5'",
+    ),
+    "unknown stiffness source": lambda run, tmp: (
+        ["--stiffness-source", "other"],
+        "--stiffness-source must be one of own, shuffled, mean, got 'other'",
+    ),
+    "checkpoint of another robot": lambda run, tmp: (
+        ["--robot", "arm", "--n-envs", "2", "--resume", str(run / "model.zip"), "--out", str(run)],
+        "was trained with robot 'floating_peg'; resume it with --robot floating_peg, got 'arm'",
+    ),
     "negative budget": lambda run, tmp: (
         ["--total-timesteps", "-5"],
         "--total-timesteps must be a positive integer, got -5",

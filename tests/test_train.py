@@ -13,9 +13,12 @@ import time
 from dataclasses import asdict, fields
 from pathlib import Path
 
+import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
+from agents.evaluation import evaluate, evaluation_seeds
+from agents.policies import PureModelPolicy
 from agents.ppo import ppo_settings
 from tests.conftest import TINY_RUN, start_script
 from train import evaluate as evaluate_script
@@ -96,6 +99,36 @@ def test_flags_come_from_the_args_fields():
     assert args == ppo.Args() and settings == ppo_settings()
     args, _ = ppo.parse_args(["--no-residual-rotation", "--beta", "0.5", "--n-envs", "3"])
     assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
+
+
+def test_a_run_on_the_arm_with_another_episodes_prior_compares_like_with_like(tmp_path):
+    """``--robot`` and ``--stiffness-source`` reach the training envs, the config and the
+    reference rows: the pure model and the expert of the table are those of the same robot and
+    schedules, on the same episodes; the default folder name says which."""
+    out = tmp_path / "arm"
+    argv = [*TINY_RUN, "--robot", "arm", "--stiffness-source", "shuffled", "--out", str(out)]
+    assert ppo.main(argv) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["env_kwargs"] == {
+        "mode": "residual",
+        "robot": "arm",
+        "stiffness_source": "shuffled",
+        "residual_rotation": True,
+        "beta": 1.0,
+        "max_rotation": 0.6,
+    }
+    results = json.loads((out / "results.json").read_text())
+    seeds = evaluation_seeds(len(np.load(out / "eval_seeds.npy")))
+    pure, _ = evaluate(
+        PureModelPolicy,
+        {"mode": "residual", "robot": "arm", "stiffness_source": "shuffled"},
+        seeds,
+        "pure model (K_hat)",
+    )
+    assert results["summaries"][1] == asdict(pure)
+    args = ppo.Args(mode="scratch", robot="arm", stiffness_source="mean", seed=3)
+    assert ppo.default_out(args) == "runs/ppo-scratch-arm-mean-s3"
+    assert ppo.default_out(ppo.Args()) == "runs/ppo-residual-s0"
 
 
 def test_tiny_run_writes_everything(tiny_run):

@@ -30,7 +30,7 @@ from agents.evaluation import (
 )
 from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy
 from agents.ppo import make_ppo, make_training_env, observation_signature
-from train.cli import RunError, StopRequest, read_json, signal_name, write_json_atomic
+from train.cli import RunError, StopRequest, flag, read_json, signal_name, write_json_atomic
 
 __all__ = ["RunError"]  # re-exported: scripts and tests import it from here
 
@@ -38,8 +38,18 @@ PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
 """The packages whose versions a run folder records (with Python's)."""
 
 
+ENV_DEFAULTS = (("robot", "floating_peg"), ("stiffness_source", "own"))
+"""The run arguments that choose the env's robot and schedules, with their defaults."""
+
+
 def env_kwargs_of(args: Any) -> dict[str, Any]:
+    """The env's kwargs of a run: its mode, and its robot, stiffness source and residual bounds
+    where they are not the defaults (a default run's kwargs stay those of earlier runs)."""
     kwargs: dict[str, Any] = {"mode": args.mode}
+    for name, default in ENV_DEFAULTS:
+        value = getattr(args, name, default)
+        if value != default:
+            kwargs[name] = value
     if args.mode == "residual":
         kwargs.update(
             residual_rotation=args.residual_rotation, beta=args.beta, max_rotation=args.max_rotation
@@ -293,6 +303,16 @@ def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out:
             f"{trained_with} x {resume['model'].n_steps} steps); resume it with --n-envs "
             f"{trained_with}, got {args.n_envs}"
         )
+    for name, default in ENV_DEFAULTS:
+        trained, given = (
+            resume["meta"]["env_kwargs"].get(name, default),
+            env_kwargs.get(name, default),
+        )
+        if trained != given:
+            raise RunError(
+                f"checkpoint {resume['path']} was trained with {name} {trained!r}; resume it "
+                f"with {flag(name)} {trained}, got {given!r}"
+            )
     resumed_seed = (args.seed + int(resume["meta"]["num_timesteps"])) % (
         EVAL_SEED_OFFSET // args.n_envs
     )
@@ -381,16 +401,17 @@ def train_with_checkpoints(
     return model, venv, stopped_by
 
 
-def reference_summaries(seeds: list[int]) -> list[EvaluationSummary]:
+def reference_summaries(
+    seeds: list[int], env_kwargs: dict[str, Any] | None = None
+) -> list[EvaluationSummary]:
     """The pure model (residual mode, a = 0: exact) and the expert replay (scratch mode, which
-    represents ``K_star`` exactly) on the given evaluation episodes."""
-    pure, _ = evaluate(
-        PureModelPolicy,
-        {"mode": "residual"},
-        seeds,
-        "pure model (K_hat)",
+    represents ``K_star`` exactly) on the given evaluation episodes, with a run's robot and
+    stiffness source (``env_kwargs``; the defaults when absent)."""
+    same = {k: v for k, v in (env_kwargs or {}).items() if k in ("robot", "stiffness_source")}
+    pure, _ = evaluate(PureModelPolicy, {"mode": "residual"} | same, seeds, "pure model (K_hat)")
+    expert, _ = evaluate(
+        ExpertReplayPolicy, {"mode": "scratch"} | same, seeds, "expert replay (K_star)"
     )
-    expert, _ = evaluate(ExpertReplayPolicy, {"mode": "scratch"}, seeds, "expert replay (K_star)")
     return [pure, expert]
 
 
@@ -407,7 +428,7 @@ def evaluate_run(
     learned, _ = evaluate(
         lambda env: LearnedPolicy(model, venv), env_kwargs_of(args), seeds, f"PPO {args.mode}"
     )
-    summaries = [learned, *reference_summaries(seeds)]
+    summaries = [learned, *reference_summaries(seeds, env_kwargs_of(args))]
     write_results(
         summaries,
         out,

@@ -59,6 +59,12 @@ class Args:
         "action mode: residual (fine-tune the human prior), prior (full authority, pulled towards "
         "the prior), scratch (no prior) or diagonal (task-frame diagonal gains)",
     )
+    robot: str = option("floating_peg", "the robot that holds the peg: floating_peg or arm")
+    stiffness_source: str = option(
+        "own",
+        "the schedules the prior and the expert come from: the episode's own, another episode's "
+        "(shuffled) or the population mean (mean): the information controls",
+    )
     total_timesteps: int = option(300_000, "environment steps to train for (all envs together)")
     seed: int = option(
         0, "seed of the training episodes, the network initialisation and PPO's sampling"
@@ -177,9 +183,18 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
 
 def validate(args: Args) -> None:
     from envs.modes import MODES
+    from envs.robots import ROBOTS
+    from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
 
-    if args.mode not in MODES:
-        raise RunError(f"--mode must be one of {', '.join(MODES)}, got {args.mode!r}")
+    for name, choices in (
+        ("mode", MODES),
+        ("robot", ROBOTS),
+        ("stiffness_source", STIFFNESS_SOURCES),
+    ):
+        if getattr(args, name) not in choices:
+            raise RunError(
+                f"{flag(name)} must be one of {', '.join(choices)}, got {getattr(args, name)!r}"
+            )
     from agents.evaluation import EVAL_SEED_OFFSET
 
     positive_integers(
@@ -195,13 +210,21 @@ def validate(args: Args) -> None:
         )
 
 
+def default_out(args: Args) -> str:
+    """``runs/ppo-<mode>[-<robot>][-<stiffness source>]-s<seed>``: the defaults left out."""
+    parts = [args.mode]
+    parts += [args.robot] if args.robot != "floating_peg" else []
+    parts += [args.stiffness_source] if args.stiffness_source != "own" else []
+    return f"runs/ppo-{'-'.join(parts)}-s{args.seed}"
+
+
 def run(argv: list[str] | None) -> int:
     """Train, evaluate, print the table; 128 + the signal's number when Ctrl-C or SIGTERM stopped
     training (after saving a checkpoint and evaluating what was learned)."""
     args, ppo = parse_args(argv)
     validate(args)
     resume = load_checkpoint(args.resume, args.mode) if args.resume else None
-    out = Path(args.out or f"runs/ppo-{args.mode}-s{args.seed}")
+    out = Path(args.out or default_out(args))
     if (out / "results.json").exists() and not (args.force or args.resume):
         raise RunError(f"{out} already holds a finished run; use --out, --force or --resume")
     output_folder(str(out))
