@@ -15,10 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from envs import kernels
-from envs.stiffness import LogEigenRange, smallest_rotation
+from envs.stiffness import LogEigenRange, eigen_assignments, smallest_rotation
 
 MODES = ("residual", "prior", "scratch", "diagonal")
+RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
+RESIDUAL_FRAMES = ("prior", "task")
 FULL_ROTATION = 0.5 * math.pi  # rad per action unit of the full-authority modes
+_DIAGONAL = (np.arange(3), np.arange(3))
+_UPPER = (np.array([0, 0, 1]), np.array([1, 2, 2]))
+_LOWER = (_UPPER[1], _UPPER[0])
 
 
 class ActionMode:
@@ -74,14 +79,88 @@ class ResidualMode(ActionMode):
         )
 
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
-        """The projection of ``K`` on the prior's current axes (no rotation)."""
-        along = np.einsum("ji,jk,ki->i", prior_axes, K, prior_axes)
-        action = np.zeros(self.action_size)
-        action[:3] = np.clip(np.log(along / prior_eigenvalues) / self.beta, -1.0, 1.0)
-        return action
+        """The action commanding ``K``: of the 24 ways to write ``K`` as eigenvalues along the
+        prior's axes turned by a rotation, the one that fits the action box best (smallest
+        largest component), clipped to it: exact whenever one of them lies inside the box.
+        Without rotation, ``K`` projected on the prior's axes."""
+        if not self.rotation:
+            along = np.einsum("ji,jk,ki->i", prior_axes, K, prior_axes)
+            return np.clip(np.log(along / prior_eigenvalues) / self.beta, -1.0, 1.0)
+        eigenvalues, rotations = eigen_assignments(K, prior_axes)
+        candidates = np.hstack(
+            (np.log(eigenvalues / prior_eigenvalues) / self.beta, rotations / self.max_rotation)
+        )
+        best = candidates[int(np.argmin(np.abs(candidates).max(axis=1)))]
+        return np.clip(best, -1.0, 1.0)
 
     def exploration_scale(self) -> np.ndarray:
         return np.array([self.beta] * 3 + [self.max_rotation] * (self.action_size - 3))
+
+
+@dataclass
+class LogEuclideanResidualMode(ActionMode):
+    """``log K = F (F^T log K_hat F + S(a)) F^T``: a symmetric correction ``S`` of the prior's
+    matrix logarithm, written in the frame ``F``, the prior's own axes (``frame="prior"``: the
+    diagonal scales along them, the off-diagonal couples them) or the task frame (``"task"``, the
+    wrist sensor's). ``S``'s diagonal is ``diagonal_bound * a[:3]``, its (0,1), (0,2), (1,2)
+    entries ``off_diagonal_bound * a[3:6]``. ``a = 0`` is exactly the prior; ``K`` is smooth in
+    ``a`` whatever the prior's shape (no eigenvector of ``K_hat`` has to be chosen for ``a`` to
+    act), and every ``K`` whose correction is within the bounds has its action
+    (``action_for`` is exact there)."""
+
+    diagonal_bound: float = 1.7
+    off_diagonal_bound: float = 1.2
+    frame: str = "prior"
+    name = "residual"
+    observes_prior = True
+    action_size = 6
+
+    def __post_init__(self) -> None:
+        for field_name in ("diagonal_bound", "off_diagonal_bound"):
+            value = getattr(self, field_name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{field_name} must be positive, got {value}")
+        if self.frame not in RESIDUAL_FRAMES:
+            raise ValueError(f"frame must be one of {RESIDUAL_FRAMES}, got {self.frame!r}")
+        self._scale = np.array([self.diagonal_bound] * 3 + [self.off_diagonal_bound] * 3)
+
+    def _frame(self, prior_axes: np.ndarray) -> np.ndarray:
+        return prior_axes if self.frame == "prior" else np.eye(3)
+
+    def stiffness(self, action, prior_eigenvalues, prior_axes):
+        action = np.clip(self._checked(action), -1.0, 1.0)
+        if not action.any():
+            return prior_eigenvalues.copy(), prior_axes.copy()
+        frame = self._frame(prior_axes)
+        correction = np.zeros((3, 3))
+        correction[_DIAGONAL] = self.diagonal_bound * action[:3]
+        correction[_UPPER] = correction[_LOWER] = self.off_diagonal_bound * action[3:]
+        in_frame = frame.T @ prior_axes
+        log_matrix = (in_frame * np.log(prior_eigenvalues)) @ in_frame.T + correction
+        log_eigenvalues, vectors = np.linalg.eigh(log_matrix)
+        axes = frame @ vectors[:, ::-1]
+        axes[:, 2] *= np.sign(np.linalg.det(axes))
+        return np.exp(log_eigenvalues[::-1]), axes
+
+    def correction(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
+        """``S``, unbounded: ``F^T (log K - log K_hat) F`` as its 6 components (diagonal, then
+        the (0,1), (0,2), (1,2) entries)."""
+        frame = self._frame(prior_axes)
+        eigenvalues, vectors = np.linalg.eigh(0.5 * (K + K.T))
+        log_K = (vectors * np.log(eigenvalues)) @ vectors.T
+        log_prior = (prior_axes * np.log(prior_eigenvalues)) @ prior_axes.T
+        S = frame.T @ (log_K - log_prior) @ frame
+        return np.concatenate((S[_DIAGONAL], S[_UPPER]))
+
+    def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
+        """Exact when ``K``'s correction lies within the bounds; each component clipped alone."""
+        correction = self.correction(np.asarray(K, float), prior_eigenvalues, prior_axes)
+        return np.clip(correction / self._scale, -1.0, 1.0)
+
+    def exploration_scale(self) -> np.ndarray:
+        """Log-units per action unit: the diagonal's and the couplings' (the couplings stand in
+        for the rotation components of the other modes)."""
+        return self._scale.copy()
 
 
 @dataclass
@@ -174,8 +253,25 @@ def make_mode(
     max_rotation: float = 0.6,
     stiffness_range: tuple[float, float] = (30.0, 8000.0),
     origin_stiffness: np.ndarray | None = None,
+    residual_parameterization: str = "eigen",
+    residual_frame: str = "prior",
+    residual_bounds: tuple[float, float] = (1.7, 1.2),
 ) -> ActionMode:
-    """The mode called ``name`` with its options (``ValueError`` for an unknown name)."""
+    """The mode called ``name`` with its options (``ValueError`` for an unknown name).
+    ``residual_parameterization``: ``"eigen"`` (eigenvalue factors and a rotation: ``beta``,
+    ``max_rotation``, ``residual_rotation``) or ``"log_euclidean"`` (a bounded correction of
+    ``log K_hat`` in ``residual_frame``, with the diagonal and off-diagonal bounds
+    ``residual_bounds``)."""
+    if residual_parameterization not in RESIDUAL_PARAMETERIZATIONS:
+        raise ValueError(
+            f"residual_parameterization must be one of {RESIDUAL_PARAMETERIZATIONS}, "
+            f"got {residual_parameterization!r}"
+        )
+    if name == "residual" and residual_parameterization == "log_euclidean":
+        bounds = tuple(residual_bounds)
+        if len(bounds) != 2:
+            raise ValueError(f"residual_bounds must be (diagonal, off_diagonal), got {bounds}")
+        return LogEuclideanResidualMode(*bounds, frame=residual_frame)
     if name == "residual":
         return ResidualMode(beta, max_rotation, residual_rotation)
     if name == "prior":

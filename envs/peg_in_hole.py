@@ -67,7 +67,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     | mode | shape | meaning |
     |------|-------|---------|
-    | ``residual`` | (6,) or (3,) | ``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation vector ``max_rotation * a[3:6]`` (omitted with ``residual_rotation=False``); ``a = 0`` is exactly the pure model |
+    | ``residual`` | (6,) or (3,) | ``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation vector ``max_rotation * a[3:6]`` (omitted with ``residual_rotation=False``); or, with ``residual_parameterization="log_euclidean"``, a bounded symmetric correction of ``log K_hat`` (Arguments); ``a = 0`` is exactly the pure model |
     | ``prior`` | (6,) | as ``scratch``; the prior is observed and a penalty pulls ``K`` towards it |
     | ``scratch`` | (6,) | ``log lambda = log lambda_0 + s a[:3]`` (clipped to ``stiffness_range``, ``s`` half its log-span); ``V = R((pi/2) a[3:6]) V_0``; ``a = 0`` is ``origin_stiffness`` (default isotropic at the range's geometric mean) |
     | ``diagonal`` | (3,) | task-frame diagonal gains, log scale over ``stiffness_range`` (robosuite's ``variable_kp``) |
@@ -130,6 +130,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``max_rotation`` | ``0.6`` | rad, residual axis rotation bound per component |
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
     | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
+    | ``residual_parameterization`` | ``"eigen"`` | ``residual`` mode: ``eigen`` (the factors and rotation above) or ``log_euclidean``: ``log K = F (F^T log K_hat F + S(a)) F^T``, ``S`` symmetric with diagonal ``b_d a[:3]`` and off-diagonal ``b_o a[3:6]`` |
+    | ``residual_frame`` | ``"prior"`` | ``log_euclidean``'s frame ``F``: the prior's axes or the task frame (``"task"``) |
+    | ``residual_bounds`` | ``(1.7, 1.2)`` | ``log_euclidean``'s ``(b_d, b_o)``, log-units |
     | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
@@ -150,6 +153,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         max_rotation: float = 0.6,
         stiffness_range: tuple[float, float] = (30.0, 8000.0),
         origin_stiffness: np.ndarray | None = None,
+        residual_parameterization: str = "eigen",
+        residual_frame: str = "prior",
+        residual_bounds: tuple[float, float] = (1.7, 1.2),
         stiffness_source: str = "own",
         damping_ratio: float = 1.0,
         control_dt: float = 0.05,
@@ -171,6 +177,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             max_rotation=max_rotation,
             stiffness_range=tuple(stiffness_range),
             origin_stiffness=None if origin_stiffness is None else np.asarray(origin_stiffness),
+            residual_parameterization=residual_parameterization,
+            residual_frame=residual_frame,
+            residual_bounds=tuple(residual_bounds),
         )
         if robot not in ROBOTS:
             raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
@@ -193,7 +202,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
         EzPickle.__init__(
             self, mode, robot, residual_rotation, beta, max_rotation, stiffness_range,
-            origin_stiffness, stiffness_source, damping_ratio, control_dt, physics_timestep, task,
+            origin_stiffness, residual_parameterization, residual_frame, residual_bounds,
+            stiffness_source, damping_ratio, control_dt, physics_timestep, task,
             progress_weight, success_bonus, force_weight, failure_penalty, prior_weight,
             render_mode, width, height,
         )  # fmt: skip

@@ -52,14 +52,22 @@ _AXIS_PERMUTATIONS = np.array(
 )
 
 
-def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues of ``K`` and the rotation vector (task frame) turning ``frame`` onto its
-    eigenvectors, choosing among the 24 equivalent orderings and signs the smallest rotation
-    (largest component smallest), so that the rotation fits the action box."""
+def eigen_assignments(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every way of writing ``K`` as eigenvalues along ``frame``'s columns turned by a rotation:
+    the 24 orderings and signs of its eigenvectors that make a proper rotation, as eigenvalues
+    ``(24, 3)`` (the one along each column of ``frame``) and rotation vectors ``(24, 3)``."""
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (K + K.T))
     candidates = eigenvectors @ _AXIS_PERMUTATIONS  # all 48 orderings and signs
     proper = np.linalg.det(candidates) > 0
     rotvecs = kernels.rotation_vectors(candidates[proper] @ frame.T)
+    orders = np.abs(_AXIS_PERMUTATIONS[proper]).argmax(axis=1)
+    return eigenvalues[orders], rotvecs
+
+
+def smallest_rotation(K: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of ``K`` and the rotation vector (task frame) turning ``frame`` onto its
+    eigenvectors, choosing among the 24 equivalent orderings and signs the smallest rotation
+    (largest component smallest), so that the rotation fits the action box."""
+    eigenvalues, rotvecs = eigen_assignments(K, frame)
     best = int(np.argmin(np.abs(rotvecs).max(axis=1)))
-    order = np.abs(_AXIS_PERMUTATIONS[proper][best]).argmax(axis=0)
-    return eigenvalues[order], rotvecs[best]
+    return eigenvalues[best], rotvecs[best]

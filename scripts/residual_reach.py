@@ -1,9 +1,14 @@
-"""How close each action space gets to the expert, without training: the expert's ``K_star(t)``
-projected on the mode's actions (``stiffness_to_action``: for ``residual`` the prior's axes and
-eigenvalue factors ``e^(beta a)``, no rotation), clipped to ``[-1, 1]`` by the env, and replayed on
-the evaluation episodes. A ceiling on what the residual can learn without turning its axes.
+"""How close each action space gets to the expert, without training: the action that commands the
+expert's ``K_star(t)`` in the mode (``stiffness_to_action``, the mode's exact inverse, clipped to
+``[-1, 1]`` by the env where ``K_star`` lies outside the bounds), replayed on the evaluation
+episodes. A ceiling on what a learner in that action space can reach.
 
-    python scripts/residual_reach.py --episodes 200
+``--bounds`` first measures the correction the log-Euclidean residual must express,
+``F^T (log K_star - log K_hat) F`` over every control step of calibration episodes (never the
+evaluation ones), in the prior's axes and in the task frame: the percentiles its default bounds
+(1.7 on the diagonal, 1.2 off it) were chosen from.
+
+    python scripts/residual_reach.py --episodes 200 --bounds
 """
 
 from __future__ import annotations
@@ -12,33 +17,77 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import envs  # noqa: E402, F401  (registers the ids)
 from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
 from agents.policies import ExpertReplayPolicy  # noqa: E402
+from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
+from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 
+LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
 ACTION_SPACES = {
     "scratch (full authority: K_star exactly)": {"mode": "scratch"},
-    "residual, beta 1 (default)": {"mode": "residual"},
-    "residual, beta 2": {"mode": "residual", "beta": 2.0},
-    "residual, beta 1, no rotation": {"mode": "residual", "residual_rotation": False},
+    "residual, eigen, beta 1, rotation 0.6 (default)": {"mode": "residual"},
+    "residual, eigen, beta 2, rotation 1.2": {"mode": "residual", "beta": 2.0, "max_rotation": 1.2},
+    "residual, eigen, beta 1, no rotation": {"mode": "residual", "residual_rotation": False},
+    "residual, log-Euclidean, prior's axes, bounds 1.7 / 1.2": LOG_EUCLIDEAN,
+    "residual, log-Euclidean, task frame, bounds 1.7 / 1.2": LOG_EUCLIDEAN
+    | {"residual_frame": "task"},
     "diagonal (task-frame gains)": {"mode": "diagonal"},
 }
+PERCENTILES = (50, 90, 99, 99.5)
+
+
+def corrections(n_episodes: int, frame: str) -> tuple[np.ndarray, np.ndarray]:
+    """|diagonal| and |off-diagonal| components of ``F^T (log K_star - log K_hat) F`` at every
+    control step of the first ``n_episodes`` calibration episodes (both schedules in robot units:
+    the gain cancels in the difference, so the figures hold for either robot)."""
+    mode = LogEuclideanResidualMode(frame=frame)
+    env = PegInHoleEnv(mode="scratch")
+    rows = []
+    for seed in evaluation_seeds(n_episodes, "calibration"):
+        env.reset(seed=seed)
+        prior, expert = env.episode.prior, env.episode.expert
+        rows += [
+            mode.correction(expert[k], prior.eigenvalues[k], prior.axes[k])
+            for k in range(len(expert))
+        ]
+    rows = np.abs(np.array(rows))
+    return rows[:, :3].ravel(), rows[:, 3:].ravel()
+
+
+def print_bounds(n_episodes: int) -> None:
+    print(f"|correction| over every control step of {n_episodes} calibration episodes\n")
+    print("| frame | part | " + " | ".join(f"{p}th percentile" for p in PERCENTILES) + " |")
+    print("|---|---|" + "---|" * len(PERCENTILES))
+    for frame in RESIDUAL_FRAMES:
+        parts = zip(("diagonal", "off-diagonal"), corrections(n_episodes, frame), strict=True)
+        for part, values in parts:
+            cells = " | ".join(f"{np.percentile(values, p):.2f}" for p in PERCENTILES)
+            print(f"| {frame} | {part} | {cells} |")
+    print()
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--robot", default="floating_peg", choices=("floating_peg", "arm"))
+    parser.add_argument("--bounds", action="store_true", help="measure the correction first")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         print(f"error: --episodes must be positive, got {args.episodes}", file=sys.stderr)
         return 2
+    if args.bounds:
+        print_bounds(args.episodes)
     seeds = evaluation_seeds(args.episodes)
-    print(f"K_star projected on each action space, {args.episodes} evaluation episodes\n")
-    print("| action space | expert's projection: success (95% CI) | outcomes |")
+    print(f"K_star commanded in each action space, {args.episodes} evaluation episodes\n")
+    print("| action space | expert's action: success (95% CI) | outcomes |")
     print("|---|---|---|")
     for name, env_kwargs in ACTION_SPACES.items():
-        summary, _ = evaluate(ExpertReplayPolicy, env_kwargs, seeds, name)
+        summary, _ = evaluate(ExpertReplayPolicy, env_kwargs | {"robot": args.robot}, seeds, name)
         outcomes = ", ".join(f"{k} {v}" for k, v in sorted(summary.outcomes.items()))
         print(
             f"| {name} | {100 * summary.success_rate:.0f}% ({100 * summary.success_ci_low:.0f}-"

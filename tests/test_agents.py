@@ -295,26 +295,21 @@ def test_constant_search_finds_the_better_of_two_constants(monkeypatch):
     assert len(result.best(5)) == 5
 
 
-def test_the_residual_reaches_the_expert_only_on_the_priors_axes(capsys):
-    """``scripts/residual_reach.py``'s premise: the residual's projection of ``K_star`` keeps
-    ``K_hat``'s axes (the two commute) and scratch commands ``K_star`` itself; the script prints
-    one row per action space."""
+def test_each_action_space_commands_the_expert_through_its_inverse(capsys):
+    """``scripts/residual_reach.py``'s premise: within its bounds a mode's ``stiffness_to_action``
+    of ``K_star`` commands ``K_star`` itself (scratch and the log-Euclidean residual on the
+    first steps of an episode, whose correction lies inside the bounds); the script prints one row
+    per action space."""
     from scripts import residual_reach
 
-    env = gym.make("PegInHole-v2").unwrapped
-    env.reset(seed=1_000_000)
-    for _ in range(20):
-        prior = env.prior_stiffness
-        _, _, terminated, truncated, info = env.step(env.reference_action("expert"))
-        K = info["stiffness"]
-        assert np.allclose(K @ prior, prior @ K, rtol=0, atol=1e-6 * np.abs(K @ prior).max())
-        if terminated or truncated:
-            break
-    scratch = gym.make("PegInHole-v2", mode="scratch").unwrapped
-    scratch.reset(seed=1_000_000)
-    expert = scratch.expert_stiffness
-    _, _, _, _, info = scratch.step(scratch.reference_action("expert"))
-    assert np.allclose(info["stiffness"], expert, rtol=1e-6)
+    for kwargs in ({"mode": "scratch"}, residual_reach.LOG_EUCLIDEAN):
+        env = gym.make("PegInHole-v2", **kwargs).unwrapped
+        env.reset(seed=1_000_000)
+        for _ in range(5):
+            expert = env.expert_stiffness
+            _, _, terminated, _, info = env.step(env.reference_action("expert"))
+            np.testing.assert_allclose(info["stiffness"], expert, rtol=1e-6, atol=1e-6)
+            assert not terminated
     assert residual_reach.main(["--episodes", "2"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]
     assert len(rows) == 1 + len(residual_reach.ACTION_SPACES)
