@@ -33,10 +33,16 @@ EPISODE_SETS = {
 }
 
 
+SET_SIZE = 1_000_000
+"""Each set holds this many episodes: the next set's seeds start after it."""
+
+
 def evaluation_seeds(n_episodes: int, episode_set: str = "evaluation") -> list[int]:
     """The first ``n_episodes`` seeds of an episode set (``EPISODE_SETS``)."""
-    if n_episodes < 1:
-        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    if not 1 <= n_episodes <= SET_SIZE:
+        raise ValueError(
+            f"n_episodes must be in [1, {SET_SIZE}] (one set's size), got {n_episodes}"
+        )
     if episode_set not in EPISODE_SETS:
         raise ValueError(f"episode_set must be one of {sorted(EPISODE_SETS)}, got {episode_set!r}")
     return [EPISODE_SETS[episode_set] + i for i in range(n_episodes)]

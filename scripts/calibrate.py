@@ -20,6 +20,7 @@ the constants, run ``train/stiffness_map.py --episode-set calibration`` for a ne
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import sys
 from pathlib import Path
 
@@ -61,6 +62,9 @@ def square_peg(model: mujoco.MjModel) -> None:
     towards_tip = np.sign(model.geom_pos[edges[0], 2] - model.geom_pos[box, 2])
     model.geom_size[box, 2] += radius / 2
     model.geom_pos[box, 2] += towards_tip * radius / 2
+    # MuJoCo's broad phase reads the bounding box and sphere compiled from the old size
+    model.geom_aabb[box, 3:] = model.geom_size[box]
+    model.geom_rbound[box] = np.linalg.norm(model.geom_size[box])
     model.geom_contype[edges] = 0
     model.geom_conaffinity[edges] = 0
 
@@ -124,6 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.robot}, {args.episodes} calibration episodes: success (outcomes)\n")
     print("| setting | " + " | ".join(e.name for e in entries) + " |")
     print("|---|" + "---|" * len(entries))
+    workers = args.workers
+    if set(args.undo) & set(MODEL_UNDO) and multiprocessing.get_start_method() != "fork":
+        print("(--undo peg/mount patch the model in this process: the rows run in it alone)")
+        workers = 1
     original_init = PegInHoleEnv.__init__
     for name, task in tasks.items():
         PegInHoleEnv.__init__ = original_init
@@ -131,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             if name == f"v2 without its {undo}":
                 patch_models(change)
         overrides = {"robot": args.robot, "task": task}
-        summaries = evaluate_entries(entries, seeds, args.workers, overrides)
+        summaries = evaluate_entries(entries, seeds, workers, overrides)
         cells = [
             f"{100 * s.success_rate:.0f}% ("
             + ", ".join(f"{k} {v}" for k, v in sorted(s.outcomes.items()) if k != "success")

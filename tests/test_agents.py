@@ -242,6 +242,8 @@ def test_episode_sets_are_disjoint_and_named():
         assert not sets[a] & sets[b]
     with pytest.raises(ValueError, match="episode_set.*'tuning'"):
         evaluation_seeds(5, "tuning")
+    with pytest.raises(ValueError, match="one set's size"):
+        evaluation_seeds(1_000_001, "evaluation")  # would run into the calibration set
 
 
 def test_wilson_interval():

@@ -388,9 +388,10 @@ def test_task_config_validation():
         replace_config(envs.TaskConfig(), strategy_subjects=("Z",))
     from_json = envs.TaskConfig(tether_force=[1.0, 2.0])  # a list, as read from config.json
     assert from_json.tether_force == (1.0, 2.0) and hash(from_json)
-    for gain in (0.0, -1.0, float("inf"), "2"):
+    for gain in (0.0, -1.0, float("inf"), "2", True):
         with pytest.raises(ValueError, match="stiffness_gain"):
             envs.TaskConfig(stiffness_gain=gain)
+    assert envs.TaskConfig(stiffness_gain=np.float32(2.0)).stiffness_gain == 2.0
     with pytest.raises(ValueError, match="stiffness_gain is None"):
         sample_episode(np.random.default_rng(0), envs.TaskConfig(), 0.05, 50)
 
@@ -534,3 +535,38 @@ def test_hundred_thousand_random_steps_no_nan_no_memory_growth():
             if step % 10_000 == 0:
                 rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
     assert rss[-1] - rss[1] < 50_000  # kB: no growth beyond noise after warm-up
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_calibrate_undo_peg_restores_the_square_edged_box(robot, tmp_path):
+    """``scripts/calibrate.py --undo peg`` must measure ``v1``'s peg: its patch of a loaded
+    ``v2`` model gives the box (size, position and the bounding volumes MuJoCo's broad phase
+    reads) of a model compiled with one 20 x 20 x 60 mm box, and no rounded edge collides."""
+    import shutil
+
+    from envs.peg_in_hole import ASSETS
+    from scripts.calibrate import square_peg
+
+    assets = tmp_path / "assets"
+    shutil.copytree(ASSETS, assets)
+    robot_xml = assets / "robots" / f"{robot}.xml"
+    text = robot_xml.read_text()
+    text = re.sub(r'\s*<geom type="capsule" size="0\.0015"[^/]*/>', "", text)
+    text = re.sub(
+        r'<geom name="peg" type="box" size="0\.01 0\.01 0\.02925" pos="0 0 [0-9.]+"',
+        '<geom name="peg" type="box" size="0.01 0.01 0.03" pos="0 0 0.03"',
+        text,
+    )
+    robot_xml.write_text(text)
+    square = mujoco.MjModel.from_xml_path(str(assets / f"peg_in_hole_{robot}.xml"))
+    patched = mujoco.MjModel.from_xml_path(str(ASSETS / f"peg_in_hole_{robot}.xml"))
+    square_peg(patched)
+    box = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "peg") for m in (square, patched)]
+    for field in ("geom_size", "geom_pos", "geom_aabb", "geom_rbound"):
+        np.testing.assert_allclose(
+            getattr(patched, field)[box[1]], getattr(square, field)[box[0]], atol=1e-12
+        )
+    body = patched.geom_bodyid[box[1]]
+    others = [g for g in range(patched.ngeom) if patched.geom_bodyid[g] == body and g != box[1]]
+    assert others and not patched.geom_contype[others].any()
+    assert not patched.geom_conaffinity[others].any()

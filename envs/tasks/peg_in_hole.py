@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -75,7 +76,8 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.strategy must be a StrategyConfig, got {self.strategy!r}")
         check_config_ranges(self, skip=("strategy", "stiffness_gain"), signed=("part_height",))
         gain = self.stiffness_gain
-        valid = isinstance(gain, int | float) and math.isfinite(gain) and gain > 0
+        number = isinstance(gain, numbers.Real) and not isinstance(gain, bool)
+        valid = number and math.isfinite(gain) and gain > 0
         if gain is not None and not valid:
             raise ValueError(f"TaskConfig.stiffness_gain must be None or > 0, got {gain!r}")
         for name in ("success_depth", "force_limit", "lateral_force_limit", "episode_seconds"):

@@ -2,10 +2,11 @@
   Robot "floating peg": the robot's effective mass at the tool centre point as a handle on three
   slide joints (Coulomb joint friction set per episode), a wrist of three sprung hinges (the fixed
   rotational impedance) and the peg, a 20 x 20 x 60 mm box whose tip is the tool centre point.
-  The peg's bottom edges are rounded (1.5 mm: four capsules around a thin box), as real pegs are
-  chamfered: with square edges a peg whose edge came to rest on the apex of the hole's rounded
-  entry met a horizontal contact normal there and balanced on it while the push built up to the
-  force limit (most of the expert replay's force failures on the calibration episodes).
+  The peg's bottom edges are rounded (1.5 mm: four capsules, which collide only with the part's top
+  faces and rounded entry, contype 4), as real pegs are chamfered: with square edges a peg landing
+  on the hole's rounded entry near its apex was pushed up and out over it instead of sliding in,
+  and the cable dragged it across the top face while the push built up to the force limit (most
+  of the expert replay's force failures on the calibration episodes).
 
   Contract with the tasks and the controller (names the code looks up):
   bodies handle, peg; site tcp (peg tip), site ft (wrist force/torque sensor); joints x y z
