@@ -80,9 +80,10 @@ class ResidualMode(ActionMode):
 
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         """The action commanding ``K``: of the 24 ways to write ``K`` as eigenvalues along the
-        prior's axes turned by a rotation, the one that fits the action box best (smallest
-        largest component), clipped to it: exact whenever one of them lies inside the box.
-        Without rotation, ``K`` projected on the prior's axes."""
+        prior's axes turned by a rotation, the one that needs the least clipping to fit the
+        action box (then the smallest largest component), clipped to it: exact whenever one of
+        them lies inside the box (and ``K``'s eigenvalues are distinct). Without rotation, ``K``
+        projected on the prior's axes."""
         if not self.rotation:
             along = np.einsum("ji,jk,ki->i", prior_axes, K, prior_axes)
             return np.clip(np.log(along / prior_eigenvalues) / self.beta, -1.0, 1.0)
@@ -90,7 +91,9 @@ class ResidualMode(ActionMode):
         candidates = np.hstack(
             (np.log(eigenvalues / prior_eigenvalues) / self.beta, rotations / self.max_rotation)
         )
-        best = candidates[int(np.argmin(np.abs(candidates).max(axis=1)))]
+        size = np.abs(candidates)
+        outside = np.square(np.maximum(size - 1.0, 0.0)).sum(axis=1)
+        best = candidates[int(np.lexsort((size.max(axis=1), outside))[0])]
         return np.clip(best, -1.0, 1.0)
 
     def exploration_scale(self) -> np.ndarray:
@@ -106,7 +109,9 @@ class LogEuclideanResidualMode(ActionMode):
     entries ``off_diagonal_bound * a[3:6]``. ``a = 0`` is exactly the prior; ``K`` is smooth in
     ``a`` whatever the prior's shape (no eigenvector of ``K_hat`` has to be chosen for ``a`` to
     act), and every ``K`` whose correction is within the bounds has its action
-    (``action_for`` is exact there)."""
+    (``action_for`` is exact there). Like the eigen residual it has no stiffness range: at the
+    bounds' corners the eigenvalues reach up to ``e^(+-4.1)`` times the prior's (Gershgorin).
+    One ``eigh`` per control step (about 60 us)."""
 
     diagonal_bound: float = 1.7
     off_diagonal_bound: float = 1.2
@@ -266,6 +271,12 @@ def make_mode(
         raise ValueError(
             f"residual_parameterization must be one of {RESIDUAL_PARAMETERIZATIONS}, "
             f"got {residual_parameterization!r}"
+        )
+    if residual_frame not in RESIDUAL_FRAMES:
+        raise ValueError(f"residual_frame must be one of {RESIDUAL_FRAMES}, got {residual_frame!r}")
+    if residual_parameterization == "log_euclidean" and not residual_rotation:
+        raise ValueError(
+            "residual_rotation=False is the eigen residual's option, not log_euclidean's"
         )
     if name == "residual" and residual_parameterization == "log_euclidean":
         bounds = tuple(residual_bounds)

@@ -275,8 +275,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         return self.action_mode.stiffness(action, prior.eigenvalues[step], prior.axes[step])
 
     def stiffness_to_action(self, K: np.ndarray) -> np.ndarray:
-        """The action that commands ``K`` now (exact within the mode's range; for ``residual`` the
-        projection of ``K`` on the prior's current axes, for ``diagonal`` its diagonal)."""
+        """The action that commands ``K`` now: each mode's inverse, exact within its bounds
+        (``residual`` turns the prior's axes too; without rotation it projects on them), clipped
+        outside them; for ``diagonal``, ``K``'s diagonal."""
         k = self._k()
         action = self.action_mode.action_for(
             np.asarray(K, dtype=float), self._prior.eigenvalues[k], self._prior.axes[k]

@@ -1,7 +1,8 @@
 """Stiffness parameterisations shared by the action modes.
 
 Every map returns eigenvalues ``(3,)`` (N/m) and axes ``(3, 3)`` (columns, task frame), the form
-the impedance actuators take directly, so no eigen-decomposition runs in the control loop.
+the impedance actuators take directly, so no eigen-decomposition runs in the control loop (but
+in the log-Euclidean residual's, whose correction mixes the prior's axes).
 """
 
 from __future__ import annotations

@@ -41,14 +41,14 @@ ACTION_SPACES = {
 PERCENTILES = (50, 90, 99, 99.5)
 
 
-def corrections(n_episodes: int, frame: str) -> tuple[np.ndarray, np.ndarray]:
+def corrections(n_episodes: int, frame: str, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """|diagonal| and |off-diagonal| components of ``F^T (log K_star - log K_hat) F`` at every
-    control step of the first ``n_episodes`` calibration episodes (both schedules in robot units:
-    the gain cancels in the difference, so the figures hold for either robot)."""
+    control step of ``n_episodes`` calibration episodes from the ``first`` on (both schedules in
+    robot units: the gain cancels in the difference, so the figures hold for either robot)."""
     mode = LogEuclideanResidualMode(frame=frame)
     env = PegInHoleEnv(mode="scratch")
     rows = []
-    for seed in evaluation_seeds(n_episodes, "calibration"):
+    for seed in evaluation_seeds(first + n_episodes, "calibration")[first:]:
         env.reset(seed=seed)
         prior, expert = env.episode.prior, env.episode.expert
         rows += [

@@ -36,11 +36,14 @@ RESIDUALS = {
 @settings(max_examples=60, deadline=None)
 @given(seed=seeds)
 def test_zero_action_is_the_prior_exactly(name, seed):
+    """Exactly at zero, and continuously so: a tiny action commands nearly the prior (the
+    log-Euclidean form's shortcut at ``a = 0`` hides no jump)."""
     eigenvalues, axes = random_prior(seed)
+    prior = compose_spd(eigenvalues, axes)
     got_eigenvalues, got_axes = RESIDUALS[name].stiffness(np.zeros(6), eigenvalues, axes)
-    np.testing.assert_array_equal(
-        compose_spd(got_eigenvalues, got_axes), compose_spd(eigenvalues, axes)
-    )
+    np.testing.assert_array_equal(compose_spd(got_eigenvalues, got_axes), prior)
+    tiny = compose_spd(*RESIDUALS[name].stiffness(np.full(6, 1e-9), eigenvalues, axes))
+    np.testing.assert_allclose(tiny, prior, rtol=0, atol=1e-7 * np.abs(prior).max())
 
 
 @pytest.mark.parametrize("name", RESIDUALS)
@@ -89,6 +92,10 @@ def test_bad_residual_options_are_refused_by_name():
         LogEuclideanResidualMode(diagonal_bound=0.0)
     with pytest.raises(ValueError, match="residual_bounds"):
         make_mode("residual", residual_parameterization="log_euclidean", residual_bounds=(1.0,))
+    with pytest.raises(ValueError, match="residual_frame"):
+        make_mode("scratch", residual_frame="tool")
+    with pytest.raises(ValueError, match="residual_rotation"):
+        make_mode("residual", residual_parameterization="log_euclidean", residual_rotation=False)
 
 
 def test_exploration_scales_are_what_an_action_unit_is_worth():
@@ -103,11 +110,11 @@ def test_exploration_scales_are_what_an_action_unit_is_worth():
 
 
 def test_the_default_bounds_hold_the_measured_correction():
-    """The bounds (1.7 on the diagonal, 1.2 off it) are the 99th percentiles of the correction
-    ``F^T (log K_star - log K_hat) F`` over every control step of 100 calibration episodes
-    (``scripts/residual_reach.py --bounds``: 200 episodes for the README); at least 98.5% of the
-    components lie within them here."""
-    diagonal, off_diagonal = residual_reach.corrections(100, "prior")
+    """The bounds (1.7 on the diagonal, 1.2 off it) were read from the correction
+    ``F^T (log K_star - log K_hat) F`` over every control step of the first 200 calibration
+    episodes (``scripts/residual_reach.py --bounds``: 99th percentiles 1.72 and 1.11); on 100
+    calibration episodes that choice did not see, at least 98.5% of the components lie within."""
+    diagonal, off_diagonal = residual_reach.corrections(100, "prior", first=200)
     assert np.mean(np.abs(diagonal) <= 1.7) >= 0.985
     assert np.mean(np.abs(off_diagonal) <= 1.2) >= 0.985
 
