@@ -31,8 +31,6 @@ EPISODE_SETS = {
     "calibration": CALIBRATION_SEED_OFFSET,
     "fresh": FRESH_SEED_OFFSET,
 }
-
-
 SET_SIZE = 1_000_000
 """Each set holds this many episodes: the next set's seeds start after it."""
 

@@ -125,9 +125,10 @@ def make_training_env(
     return normalise(venv)
 
 
-def normalise(venv: VecEnv, gamma: float = PPO_DEFAULTS["gamma"]) -> VecNormalize:
+def normalise(venv: VecEnv) -> VecNormalize:
     """The training envs' observation and reward normalisation (saved with every checkpoint);
     :func:`make_ppo` sets its reward discount to the run's ``gamma``."""
+    gamma = PPO_DEFAULTS["gamma"]
     return VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=gamma)
 
 

@@ -16,6 +16,8 @@ import numpy as np
 
 from envs import kernels
 from envs.stiffness import LogEigenRange, eigen_assignments, smallest_rotation
+from human_prior.metrics import spd_log
+from human_prior.model import compose_spd
 
 MODES = ("residual", "prior", "scratch", "diagonal")
 RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
@@ -140,8 +142,7 @@ class LogEuclideanResidualMode(ActionMode):
         correction = np.zeros((3, 3))
         correction[_DIAGONAL] = self.diagonal_bound * action[:3]
         correction[_UPPER] = correction[_LOWER] = self.off_diagonal_bound * action[3:]
-        in_frame = frame.T @ prior_axes
-        log_matrix = (in_frame * np.log(prior_eigenvalues)) @ in_frame.T + correction
+        log_matrix = compose_spd(np.log(prior_eigenvalues), frame.T @ prior_axes) + correction
         log_eigenvalues, vectors = np.linalg.eigh(log_matrix)
         axes = frame @ vectors[:, ::-1]
         axes[:, 2] *= np.sign(np.linalg.det(axes))
@@ -151,10 +152,8 @@ class LogEuclideanResidualMode(ActionMode):
         """``S``, unbounded: ``F^T (log K - log K_hat) F`` as its 6 components (diagonal, then
         the (0,1), (0,2), (1,2) entries)."""
         frame = self._frame(prior_axes)
-        eigenvalues, vectors = np.linalg.eigh(0.5 * (K + K.T))
-        log_K = (vectors * np.log(eigenvalues)) @ vectors.T
-        log_prior = (prior_axes * np.log(prior_eigenvalues)) @ prior_axes.T
-        S = frame.T @ (log_K - log_prior) @ frame
+        log_prior = compose_spd(np.log(prior_eigenvalues), prior_axes)
+        S = frame.T @ (spd_log(K) - log_prior) @ frame
         return np.concatenate((S[_DIAGONAL], S[_UPPER]))
 
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:

@@ -407,18 +407,26 @@ def prior_expert_gap(
 ) -> tuple[StiffnessComparison, dict[str, StiffnessComparison]]:
     """``K_hat`` against ``K_star`` with the paper's section-4 figures in the shoulder frame, on
     every ``every``-th sample: over all demonstrations, and per subject."""
-    pooled: tuple[list, list] = ([], [])
-    per_subject: dict[str, tuple[list, list]] = {}
+    samples = []
     for d in demonstrations:
         to_shoulder = d.demonstration.to_shoulder_frame
         prior = to_shoulder(compose_spd(*d.prior_eig()))[::every]
-        expert = to_shoulder(d.expert_stiffness)[::every]
-        subject = per_subject.setdefault(d.operator.subject, ([], []))
-        for prior_list, expert_list in (pooled, subject):
-            prior_list.append(prior)
-            expert_list.append(expert)
+        samples.append((d.operator.subject, prior, to_shoulder(d.expert_stiffness)[::every]))
+    return compare_by_subject(samples)
 
-    def compare(samples: tuple[list, list]) -> StiffnessComparison:
-        return compare_stiffness(np.concatenate(samples[0]), np.concatenate(samples[1]))
 
-    return compare(pooled), {s: compare(samples) for s, samples in sorted(per_subject.items())}
+def compare_by_subject(
+    samples: Sequence[tuple[str, np.ndarray, np.ndarray]],
+) -> tuple[StiffnessComparison, dict[str, StiffnessComparison]]:
+    """``compare_stiffness`` of model against measured stiffness, ``(subject, K_model (n, 3, 3),
+    K_measured (n, 3, 3))`` per demonstration: pooled over all of them, and per subject."""
+
+    def compare(rows: list) -> StiffnessComparison:
+        return compare_stiffness(
+            np.concatenate([row[1] for row in rows]), np.concatenate([row[2] for row in rows])
+        )
+
+    subjects = sorted({row[0] for row in samples})
+    return compare(list(samples)), {
+        s: compare([row for row in samples if row[0] == s]) for s in subjects
+    }

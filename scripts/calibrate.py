@@ -12,9 +12,10 @@ judged before the stiffness map is published.
 ``lean``: the push's lean of ``v1``; ``mount``: the arm's 12 kN/m tool mount across; ``gain``: the
 arm at the floating peg's gain).
 
-Rows: the expert replay, another episode's and the population-mean ``K_star``, the pure model and
-the robot's published best constant (``train.study.BEST_CONSTANTS``; after a change that can move
-the constants, run ``train/stiffness_map.py --episode-set calibration`` for a new CMA-ES search).
+Rows: the study's non-learned rows but the scripted switch (``train.study.non_learned_entries``):
+the pure model, the expert replay, another episode's and the population-mean ``K_star``, and the
+robot's published best constant (after a change that can move the constants, run
+``train/stiffness_map.py --episode-set calibration`` for a new CMA-ES search).
 """
 
 from __future__ import annotations
@@ -30,19 +31,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
-from agents.stiffness_map import constant_entry, evaluate_entries, reference_entries  # noqa: E402
+from agents.stiffness_map import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
-from train.study import BEST_CONSTANTS  # noqa: E402
-
-ROWS = (
-    "expert replay K_star",
-    "expert replay, another episode's K_star",
-    "expert replay, population-mean K_star",
-    "pure model K_hat",
-)
-
+from train.study import non_learned_entries  # noqa: E402
 
 V1_LEAN = (0.06, 0.14)  # rad
 V1_MOUNT = 12000.0  # N/m, the arm's tool mount across
@@ -75,18 +68,28 @@ def stiff_mount(model: mujoco.MjModel) -> None:
         model.jnt_stiffness[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)] = V1_MOUNT
 
 
-MODEL_UNDO = {"peg": square_peg, "mount": stiff_mount}
+UNDO = {  # v2's change taken back: (TaskConfig changes, a change of the loaded model)
+    "peg": ({}, square_peg),
+    "lean": ({"strategy_push_lean": V1_LEAN}, None),
+    "mount": ({}, stiff_mount),
+    "gain": ({"stiffness_gain": V1_GAIN}, None),
+}
 
 
 def patch_models(change) -> None:
-    """Apply ``change`` to every env's model from now on (workers fork after this)."""
-    init = PegInHoleEnv.__init__
+    """Apply ``change`` to every env's model from now on (``None``: the models as they load)
+    (workers fork after this)."""
+    if change is None:
+        return
 
     def patched(self, *args, **kwargs):
-        init(self, *args, **kwargs)
+        ORIGINAL_INIT(self, *args, **kwargs)
         change(self.model)
 
     PegInHoleEnv.__init__ = patched
+
+
+ORIGINAL_INIT = PegInHoleEnv.__init__
 
 
 def parse_setting(text: str) -> tuple[str, float | tuple[float, float]]:
@@ -105,39 +108,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--gain", type=float, action="append", default=[], help="a gain to try")
     parser.add_argument("--set", action="append", default=[], help="name=value[,high] to try")
-    parser.add_argument(
-        "--undo", action="append", default=[], choices=("peg", "lean", "mount", "gain")
-    )
+    parser.add_argument("--undo", action="append", default=[], choices=tuple(UNDO))
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:
         parser.error("--episodes and --workers must be positive")
     if args.robot != "arm" and {"mount", "gain"} & set(args.undo):
         parser.error("--undo mount and --undo gain are changes of the arm (--robot arm)")
-    try:
-        settings = {"as it is": {}}
-        settings |= {f"gain {g:g}": {"stiffness_gain": g} for g in args.gain}
-        settings |= {text: dict([parse_setting(text)]) for text in args.set}
-        undo_task = {"lean": {"strategy_push_lean": V1_LEAN}, "gain": {"stiffness_gain": V1_GAIN}}
-        settings |= {f"v2 without its {u}": undo_task.get(u, {}) for u in args.undo}
-        tasks = {name: replace_config(TaskConfig(), **kw) for name, kw in settings.items()}
+    try:  # name -> (TaskConfig changes, model change)
+        settings = {"as it is": ({}, None)}
+        settings |= {f"gain {g:g}": ({"stiffness_gain": g}, None) for g in args.gain}
+        settings |= {text: (dict([parse_setting(text)]), None) for text in args.set}
+        settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
+        tasks = {
+            name: (replace_config(TaskConfig(), **changes), model_change)
+            for name, (changes, model_change) in settings.items()
+        }
     except (TypeError, ValueError) as error:
         parser.error(str(error))
-    entries = [e for e in reference_entries() if e.name in ROWS]
-    entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[args.robot])))
+    entries = [e for e in non_learned_entries(args.robot) if e.kind != "switch"]
     seeds = evaluation_seeds(args.episodes, "calibration")
     print(f"{args.robot}, {args.episodes} calibration episodes: success (outcomes)\n")
     print("| setting | " + " | ".join(e.name for e in entries) + " |")
     print("|---|" + "---|" * len(entries))
     workers = args.workers
-    if set(args.undo) & set(MODEL_UNDO) and multiprocessing.get_start_method() != "fork":
+    patched = any(model_change for _, model_change in tasks.values())
+    if patched and multiprocessing.get_start_method() != "fork":
         print("(--undo peg/mount patch the model in this process: the rows run in it alone)")
         workers = 1
-    original_init = PegInHoleEnv.__init__
-    for name, task in tasks.items():
-        PegInHoleEnv.__init__ = original_init
-        for undo, change in MODEL_UNDO.items():
-            if name == f"v2 without its {undo}":
-                patch_models(change)
+    for name, (task, model_change) in tasks.items():
+        PegInHoleEnv.__init__ = ORIGINAL_INIT
+        patch_models(model_change)
         overrides = {"robot": args.robot, "task": task}
         summaries = evaluate_entries(entries, seeds, workers, overrides)
         cells = [

@@ -27,8 +27,8 @@ import envs  # noqa: E402, F401  (registers the ids)
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, sample_episode, with_robot_gain  # noqa: E402
-from human_prior.metrics import compare_stiffness  # noqa: E402
 from human_prior.strategy import (  # noqa: E402
+    compare_by_subject,
     demonstrate,
     demonstrate_many,
     prior_expert_gap,
@@ -132,7 +132,7 @@ def replayed_gap(robot: str, n_episodes: int):
     subject."""
     env = gym.make("PegInHole-v2", mode="scratch", robot=robot).unwrapped
     gain = env.task_config.stiffness_gain
-    samples: dict[str, tuple[list, list]] = {}
+    samples = []
     for seed in evaluation_seeds(n_episodes):
         env.reset(seed=seed)
         episode, priors, experts, done = env.episode, [], [], False
@@ -142,15 +142,10 @@ def replayed_gap(robot: str, n_episodes: int):
             *_, terminated, truncated, _ = env.step(env.reference_action("expert"))
             done = terminated or truncated
         to_shoulder = episode.strategy.demonstration.to_shoulder_frame
-        prior_list, expert_list = samples.setdefault(episode.subject, ([], []))
-        prior_list.append(to_shoulder(np.array(priors)))
-        expert_list.append(to_shoulder(np.array(experts)))
-
-    def compare(priors: list, experts: list):
-        return compare_stiffness(np.concatenate(priors), np.concatenate(experts))
-
-    everything = [sum((samples[s][i] for s in samples), []) for i in (0, 1)]
-    return compare(*everything), {s: compare(*samples[s]) for s in sorted(samples)}
+        samples.append(
+            (episode.subject, to_shoulder(np.array(priors)), to_shoulder(np.array(experts)))
+        )
+    return compare_by_subject(samples)
 
 
 if __name__ == "__main__":

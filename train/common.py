@@ -42,9 +42,18 @@ ENV_DEFAULTS = (("robot", "floating_peg"), ("stiffness_source", "own"))
 """The run arguments that choose the env's robot and schedules, with their defaults."""
 
 
+def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The robot and stiffness source that ``env_kwargs`` choose, where not the defaults: what
+    the reference rows of a run's table must share with it."""
+    return {
+        k: env_kwargs[k] for k, default in ENV_DEFAULTS if env_kwargs.get(k, default) != default
+    }
+
+
 def env_kwargs_of(args: Any) -> dict[str, Any]:
-    """The env's kwargs of a run: its mode, and its robot, stiffness source and residual bounds
-    where they are not the defaults (a default run's kwargs stay those of earlier runs)."""
+    """The env's kwargs of a run: its mode, its robot and stiffness source where they are not the
+    defaults (a default run's kwargs stay those of earlier runs), and in residual mode its
+    bounds."""
     kwargs: dict[str, Any] = {"mode": args.mode}
     for name, default in ENV_DEFAULTS:
         value = getattr(args, name, default)
@@ -407,7 +416,7 @@ def reference_summaries(
     """The pure model (residual mode, a = 0: exact) and the expert replay (scratch mode, which
     represents ``K_star`` exactly) on the given evaluation episodes, with a run's robot and
     stiffness source (``env_kwargs``; the defaults when absent)."""
-    same = {k: v for k, v in (env_kwargs or {}).items() if k in ("robot", "stiffness_source")}
+    same = env_choice(env_kwargs or {})
     pure, _ = evaluate(PureModelPolicy, {"mode": "residual"} | same, seeds, "pure model (K_hat)")
     expert, _ = evaluate(
         ExpertReplayPolicy, {"mode": "scratch"} | same, seeds, "expert replay (K_star)"

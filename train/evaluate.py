@@ -27,8 +27,8 @@ from agents.plots import plot_ellipses, plot_learning_curves, plot_traces  # noq
 from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy  # noqa: E402
 from train.cli import Parser, RunError, output_folder, run_cli  # noqa: E402
 from train.common import (  # noqa: E402
-    ENV_DEFAULTS,
     attach_normalizer,
+    env_choice,
     load_checkpoint,
     read_curve,
     reference_summaries,
@@ -81,10 +81,10 @@ def run(argv: list[str] | None) -> int:
     out = output_folder(args.out)
 
     seeds = evaluation_seeds(args.episodes)
-    same = [{k: kwargs.get(k, d) for k, d in ENV_DEFAULTS} for _, kwargs, _, _ in runs]
-    if any(s != same[0] for s in same):
-        raise RunError(f"the runs differ in robot or stiffness source ({same}): evaluate apart")
-    env = {k: v for k, v in (same[0] if same else {}).items() if v != dict(ENV_DEFAULTS)[k]}
+    choices = [env_choice(kwargs) for _, kwargs, _, _ in runs]
+    if any(choice != choices[0] for choice in choices):
+        raise RunError(f"the runs differ in robot or stiffness source ({choices}): evaluate apart")
+    env = choices[0] if choices else {}
     summaries = [evaluate(factory, kwargs, seeds, name)[0] for name, kwargs, factory, _ in runs]
     summaries += reference_summaries(seeds, env)
     write_results(summaries, out)
