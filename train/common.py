@@ -251,9 +251,10 @@ class CheckpointEveryN(EveryNSteps):
 
 
 class FixedEpisodeEvaluation(EveryNSteps):
-    """Every ``every`` steps, evaluates the current policy on the same fixed evaluation episodes;
-    logs to TensorBoard (``eval/success_rate`` ...) and appends to ``evaluations.json`` (the
-    learning curve)."""
+    """Every ``every`` steps, evaluates the current policy on the same fixed episodes (the first
+    ``n_episodes`` of ``episode_set``: evaluation episodes, or calibration episodes for tuning
+    runs); logs to TensorBoard (``eval/success_rate`` ...) and appends to ``evaluations.json``
+    (the learning curve)."""
 
     def __init__(
         self,
@@ -262,10 +263,11 @@ class FixedEpisodeEvaluation(EveryNSteps):
         n_episodes: int,
         path: Path,
         history: list[dict] | None = None,
+        episode_set: str = "evaluation",
     ):
         super().__init__(every)
         self.env_kwargs, self.path = env_kwargs, path
-        self.seeds = evaluation_seeds(n_episodes)
+        self.seeds = evaluation_seeds(n_episodes, episode_set)
         self.history = history if history is not None else []
 
     def evaluate_now(self) -> dict[str, Any]:

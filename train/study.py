@@ -16,6 +16,7 @@ at its next env step without writing a curve, finished runs keep theirs, and ``e
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import shutil
@@ -27,6 +28,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from agents.evaluation import EPISODE_SETS
 from agents.ppo import N_ENVS
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 
@@ -95,6 +97,24 @@ LEARNERS = {
     learner.name: learner
     for learner in (
         Learner("residual", "residual", role="fine-tunes the human prior K_hat(t)"),
+        Learner(
+            "residual-prior-axes",
+            "residual",
+            env=(("residual_parameterization", "log_euclidean"), ("residual_frame", "prior")),
+            role="log-Euclidean correction of K_hat written in the prior's own axes",
+        ),
+        Learner(
+            "residual-task-frame",
+            "residual",
+            env=(("residual_parameterization", "log_euclidean"), ("residual_frame", "task")),
+            role="log-Euclidean correction of K_hat written in the task frame (the wrist sensor's)",
+        ),
+        Learner(
+            "residual-eigen",
+            "residual",
+            env=(("residual_parameterization", "eigen"),),
+            role="v2's residual: eigenvalue factors e^(beta a) and a turn of the prior's axes",
+        ),
         Learner("prior", "prior", role="full authority, observes and is pulled towards K_hat"),
         Learner("scratch", "scratch", role="full authority, no prior"),
         Learner("diagonal", "diagonal", role="task-frame diagonal gains (robosuite variable_kp)"),
@@ -160,13 +180,22 @@ class RunSpec:
     budget: int  # env steps
     eval_interval: int  # env steps between the learning curve's evaluations
     eval_episodes: int  # episodes of each learning-curve evaluation
-    final_episodes: int = 200  # episodes of the final evaluation
+    final_episodes: int = 200  # episodes of the final evaluation (0: none, as in tuning runs)
     n_envs: int = N_ENVS
     robot: str = "floating_peg"
+    ppo: tuple = ()  # (key, value) PPO settings over the learner's own: a tuning setting
+    tag: str = ""  # names ``ppo`` in the run's key
+    eval_set: str = "evaluation"  # the curve's episodes (tuning runs: "calibration")
 
     def __post_init__(self) -> None:
         if self.learner not in LEARNERS:
             raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {self.learner!r}")
+        if self.eval_set not in EPISODE_SETS:
+            raise RunError(f"eval_set must be one of {sorted(EPISODE_SETS)}, got {self.eval_set!r}")
+        if self.final_episodes < 0:
+            raise RunError(f"final_episodes must be >= 0, got {self.final_episodes}")
+        if self.ppo and not self.tag:
+            raise RunError(f"a run with PPO settings {self.ppo} needs a tag for its key")
         if self.robot != "floating_peg" and "origin_stiffness" in dict(LEARNERS[self.learner].env):
             raise RunError(
                 f"learner {self.learner!r} starts at the floating peg's best constant; it is not "
@@ -176,12 +205,18 @@ class RunSpec:
     def env_kwargs(self) -> dict[str, Any]:
         return LEARNERS[self.learner].env_kwargs() | {"robot": self.robot}
 
+    def ppo_overrides(self) -> dict[str, Any]:
+        """The run's PPO settings over :func:`agents.ppo.ppo_settings`: the learner's, then the
+        spec's own."""
+        return dict(LEARNERS[self.learner].ppo) | dict(self.ppo)
+
     @property
     def key(self) -> str:
-        return f"{self.learner}-s{self.seed}"
+        return "-".join(filter(None, (self.learner, self.tag, f"s{self.seed}")))
 
     def settings(self) -> dict[str, Any]:
-        return asdict(self)
+        """The spec as its curve records it (JSON types: tuples become lists)."""
+        return json.loads(json.dumps(asdict(self)))
 
 
 def curve_path(out: Path, spec: RunSpec) -> Path:
@@ -198,8 +233,13 @@ def is_complete(out: Path, spec: RunSpec) -> bool:
     if not isinstance(record, dict):
         raise RunError(f"corrupt curve {path}: not a JSON object; delete it to redo the run")
     recorded = record.get("spec")
-    if isinstance(recorded, dict):
-        recorded = {"robot": "floating_peg"} | recorded  # curves written before the arm existed
+    if isinstance(recorded, dict):  # curves written before these fields existed
+        recorded = {
+            "robot": "floating_peg",
+            "ppo": [],
+            "tag": "",
+            "eval_set": "evaluation",
+        } | recorded
     return recorded == spec.settings()
 
 
@@ -258,12 +298,15 @@ def train_and_evaluate(
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     started = time.time()
-    learner = LEARNERS[spec.learner]
     env_kwargs = spec.env_kwargs()
     venv = make_training_env(env_kwargs, spec.n_envs, spec.seed)
-    model = make_ppo(venv, spec.seed, **dict(learner.ppo))
+    model = make_ppo(venv, spec.seed, **spec.ppo_overrides())
     evaluation = FixedEpisodeEvaluation(
-        spec.eval_interval, env_kwargs, spec.eval_episodes, folder / "progress.json"
+        spec.eval_interval,
+        env_kwargs,
+        spec.eval_episodes,
+        folder / "progress.json",
+        episode_set=spec.eval_set,
     )
     evaluation.init_callback(model)
     evaluation.evaluate_now()  # the starting point (the pure model in residual mode)
@@ -275,7 +318,9 @@ def train_and_evaluate(
     venv.close()
     if not finished:
         return None
-    final = final_evaluation(model, env_kwargs, spec.final_episodes)
+    final = (
+        final_evaluation(model, env_kwargs, spec.final_episodes) if spec.final_episodes else None
+    )
     record = {
         "spec": spec.settings(),
         "eval_seeds": [evaluation.seeds[0], evaluation.seeds[-1]],

@@ -1,0 +1,240 @@
+"""Tuning: each learner's initial exploration noise and learning rate, chosen with the same budget
+for every learner, on seeds and episodes of their own, by a rule fixed before the runs. The study
+then runs every learner at its choice on fresh seeds (``train/benchmark.py --tuned``).
+
+    python train/tune.py --workers 2                          # the README's tuning
+    python train/tune.py --learners residual scratch --seeds 2 --budget 4096 \
+        --eval-interval 2048 --eval-episodes 5 --noise 0.15 1.2 --learning-rates 1e-3
+
+The protocol (written before the runs; the README's "Tuning" section):
+
+- Seeds: ``TUNING_SEEDS`` (1000 ...); a run of seed s trains on episode streams 16 s .. 16 s + 15,
+  disjoint from those of the study's seeds (0 .. 99).
+- Episodes: the learning curve on the first ``--eval-episodes`` calibration episodes
+  (2,000,000 + i). A tuning run never sees an evaluation episode (it has no final evaluation).
+- Stage 1: the initial noise, ``--noise`` log-stiffness units (the rotation, or the couplings of
+  the log-Euclidean residual, ``ROTATION_SHARE`` times that: the default's 0.18 / 0.3), at the
+  default learning rate. Stage 2: ``--learning-rates`` at stage 1's chosen noise.
+- Score of a setting: the IQM over its seeds of each run's mean success over the curve's last
+  ``SCORED_POINTS`` evaluations (at the end and one interval before: two points halve the
+  binomial noise of one). (With 3 seeds rliable's IQM trims nothing: it is their mean.)
+- Choice: the highest score over both stages; a tie goes to the setting tried first (stage 1 in
+  the order of ``--noise``, then stage 2 in the order of ``--learning-rates``).
+
+Writes ``tuning.json`` (the protocol, every run's score, each setting's score and the choice) and
+``tuning.md``; re-running with the same ``--out`` skips finished runs.
+
+Exit codes: 0 done, 2 bad input (one line on stderr), 130 / 143 stopped by Ctrl-C / SIGTERM (the
+finished runs are kept; the same command continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+from agents.ppo import EXPLORATION, PPO_DEFAULTS  # noqa: E402
+from envs.robots import ROBOTS  # noqa: E402
+from train.cli import (  # noqa: E402
+    Parser,
+    RunError,
+    output_folder,
+    positive,
+    positive_integers,
+    run_cli,
+    write_json_atomic,
+)
+from train.study import LEARNERS, RunSpec, execute  # noqa: E402
+
+TUNING_SEED0 = 1000
+"""Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 99) shares their episode streams."""
+ROTATION_SHARE = EXPLORATION["noise_rotation"] / EXPLORATION["noise_log_stiffness"]
+"""The rotation's (or the couplings') initial noise per unit of the log-stiffness noise."""
+SCORED_POINTS = 2
+"""The curve's last evaluations that score a run."""
+TUNED_LEARNERS = (
+    "residual-prior-axes",
+    "residual-task-frame",
+    "residual-eigen",
+    "scratch",
+    "scratch-best-constant",
+    "prior",
+    "diagonal",
+)
+
+
+def setting(noise: float, learning_rate: float) -> tuple[str, tuple]:
+    """A tuning setting's tag and its PPO settings."""
+    ppo = (
+        ("noise_log_stiffness", noise),
+        ("noise_rotation", round(ROTATION_SHARE * noise, 6)),
+        ("learning_rate", learning_rate),
+    )
+    return f"n{noise:g}-lr{learning_rate:g}", ppo
+
+
+def run_score(record: dict[str, Any]) -> float:
+    """A run's mean success over its curve's last ``SCORED_POINTS`` evaluations."""
+    return float(np.mean(record["success_rate"][-SCORED_POINTS:]))
+
+
+def setting_score(scores: list[float]) -> float:
+    """The IQM over a setting's seeds (rliable's, as the study reports)."""
+    from train.statistics import iqm
+
+    return float(iqm(np.array(scores)[:, None])[0])
+
+
+def choose(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The row with the highest score; the first of equal ones (rows in the order tried)."""
+    return max(rows, key=lambda row: row["score"])  # max keeps the first maximum
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = Parser(__doc__)
+    parser.add_argument(
+        "--learners", nargs="+", default=list(TUNED_LEARNERS), choices=sorted(LEARNERS)
+    )
+    parser.add_argument("--noise", nargs="+", type=float, default=[0.15, 0.3, 0.6, 1.2])
+    parser.add_argument(
+        "--learning-rates",
+        nargs="+",
+        type=float,
+        default=[1e-4, 1e-3],
+        help="stage 2's learning rates (besides the default, which stage 1 ran)",
+    )
+    parser.add_argument("--seeds", type=int, default=3, help="tuning seeds per setting")
+    parser.add_argument("--budget", type=int, default=150_000, help="env steps per run")
+    parser.add_argument("--eval-interval", type=int, default=25_000)
+    parser.add_argument("--eval-episodes", type=int, default=50, help="calibration episodes")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--out", default="results/tuning")
+    args = parser.parse_args(argv)
+    positive_integers(args, "seeds", "budget", "eval_interval", "eval_episodes", "workers")
+    for name in ("noise", "learning_rates"):
+        for value in getattr(args, name):
+            positive(name, value)
+    for learner in args.learners:
+        if dict(LEARNERS[learner].ppo).get("noise_units") == "action":
+            raise RunError(f"learner {learner!r} sets its noise in action units; it is not tuned")
+    if args.eval_interval * SCORED_POINTS > args.budget:
+        raise RunError(
+            f"--budget ({args.budget}) must hold {SCORED_POINTS} curve evaluations of "
+            f"--eval-interval ({args.eval_interval})"
+        )
+    return args
+
+
+def specs_for(args: argparse.Namespace, learner: str, noise: float, lr: float) -> list[RunSpec]:
+    tag, ppo = setting(noise, lr)
+    return [
+        RunSpec(
+            learner,
+            TUNING_SEED0 + i,
+            args.budget,
+            args.eval_interval,
+            args.eval_episodes,
+            final_episodes=0,
+            robot=args.robot,
+            ppo=ppo,
+            tag=tag,
+            eval_set="calibration",
+        )
+        for i in range(args.seeds)
+    ]
+
+
+def stage(args, out, settings: dict[str, list[tuple[float, float]]]) -> dict[str, list[dict]]:
+    """Run every learner's settings (all in one pool); each setting's row with its scores."""
+    plan = {
+        learner: [(noise, lr, specs_for(args, learner, noise, lr)) for noise, lr in pairs]
+        for learner, pairs in settings.items()
+    }
+    specs = [spec for rows in plan.values() for *_, group in rows for spec in group]
+
+    def report_progress(spec, record):
+        print(f"  {spec.key}: {run_score(record):.2f} ({record['wall_time_s']:.0f} s)", flush=True)
+
+    records = execute(specs, out, args.workers, on_done=report_progress)
+    rows = {}
+    for learner, entries in plan.items():
+        rows[learner] = []
+        for noise, lr, group in entries:
+            scores = [run_score(records[spec.key]) for spec in group]
+            rows[learner].append(
+                {
+                    "tag": group[0].tag,
+                    "noise_log_stiffness": noise,
+                    "learning_rate": lr,
+                    "ppo": dict(group[0].ppo),
+                    "seeds": [spec.seed for spec in group],
+                    "run_scores": scores,
+                    "score": setting_score(scores),
+                }
+            )
+    return rows
+
+
+def markdown(rows: dict[str, list[dict]], choice: dict[str, dict], args) -> str:
+    lines = [
+        f"Tuning ({args.robot}): {args.seeds} seeds from {TUNING_SEED0}, {args.budget} steps, "
+        f"score = IQM over seeds of the mean success of the last {SCORED_POINTS} curve points "
+        f"({args.eval_episodes} calibration episodes).",
+        "",
+        "| learner | noise | learning rate | runs | score | chosen |",
+        "|---|---|---|---|---|---|",
+    ]
+    for learner, entries in rows.items():
+        for row in entries:
+            runs = " / ".join(f"{100 * s:.0f}" for s in row["run_scores"])
+            mark = "**yes**" if row["tag"] == choice[learner]["tag"] else ""
+            lines.append(
+                f"| {learner} | {row['noise_log_stiffness']:g} | {row['learning_rate']:g} | "
+                f"{runs} | {100 * row['score']:.1f}% | {mark} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def run(argv: list[str] | None) -> int:
+    args = parse_args(argv)
+    out = output_folder(args.out)
+    started = time.time()
+    default_lr = PPO_DEFAULTS["learning_rate"]
+    first = stage(
+        args, out, {learner: [(n, default_lr) for n in args.noise] for learner in args.learners}
+    )
+    best_noise = {learner: choose(rows)["noise_log_stiffness"] for learner, rows in first.items()}
+    extra = [lr for lr in args.learning_rates if lr != default_lr]
+    second = stage(
+        args, out, {learner: [(best_noise[learner], lr) for lr in extra] for learner in first}
+    )
+    rows = {learner: first[learner] + second[learner] for learner in first}
+    choice = {learner: choose(entries) for learner, entries in rows.items()}
+    settings = vars(args) | {
+        "tuning_seed0": TUNING_SEED0,
+        "rotation_share": ROTATION_SHARE,
+        "scored_points": SCORED_POINTS,
+        "wall_time_s": time.time() - started,
+    }
+    write_json_atomic(out / "tuning.json", {"settings": settings, "rows": rows, "choice": choice})
+    text = markdown(rows, choice, args)
+    (out / "tuning.md").write_text(text)
+    print(text)
+    print(f"tuning: {settings['wall_time_s'] / 60:.1f} min; written to {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(lambda: run(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
