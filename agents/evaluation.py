@@ -162,8 +162,8 @@ def evaluate(
     name: str,
     keep_traces: bool = False,
 ) -> tuple[EvaluationSummary, list[EpisodeRecord]]:
-    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v2", **env_kwargs)`` for each seed."""
-    env = gym.make("PegInHole-v2", **env_kwargs)
+    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v3", **env_kwargs)`` for each seed."""
+    env = gym.make("PegInHole-v3", **env_kwargs)
     try:
         policy = policy_factory(env)
         records = [run_episode(env, policy, seed, keep_traces) for seed in seeds]

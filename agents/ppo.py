@@ -115,7 +115,7 @@ def make_training_env(
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     venv = make_vec_env(
-        "envs:PegInHole-v2",
+        "envs:PegInHole-v3",
         n_envs=n_envs,
         seed=seed * n_envs,
         env_kwargs=env_kwargs,

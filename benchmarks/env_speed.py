@@ -208,7 +208,7 @@ def stage_times(model: mujoco.MjModel, data: mujoco.MjData, recording: list, nst
 
 def vector_rate(n_envs: int, steps: int, robot: str) -> float:
     vec = gym.make_vec(
-        "envs:PegInHole-v2", num_envs=n_envs, vectorization_mode="async", robot=robot
+        "envs:PegInHole-v3", num_envs=n_envs, vectorization_mode="async", robot=robot
     )
     vec.reset(seed=SEED0)
     actions = np.zeros((n_envs, *vec.single_action_space.shape), dtype=np.float32)

@@ -88,7 +88,7 @@ def venvs(n_envs: int, undo: str | None = None) -> tuple[VecEnv, VecEnv]:
         n_envs = 4
     if undo == "deep_copied_infos":
         real = normalise(
-            make_vec_env("envs:PegInHole-v2", n_envs, 0, env_kwargs={"mode": "residual"})
+            make_vec_env("envs:PegInHole-v3", n_envs, 0, env_kwargs={"mode": "residual"})
         )
     else:
         real = make_training_env({"mode": "residual"}, n_envs, seed=0)
@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps and --n-envs must be positive")
     torch.set_num_threads(1)
     fps_real, fps_null = measure(args.steps, args.n_envs)
-    print(f"PPO on PegInHole-v2 ({args.n_envs} envs): {fps_real:,.0f} frames/s")
+    print(f"PPO on PegInHole-v3 ({args.n_envs} envs): {fps_real:,.0f} frames/s")
     print(f"PPO on a null env, same spaces:   {fps_null:,.0f} frames/s")
     print(f"ratio env / null: {fps_real / fps_null:.2f}")
     if args.ablate:

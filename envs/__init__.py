@@ -1,6 +1,6 @@
 """Peg-in-hole MuJoCo environments with a human arm stiffness prior.
 
-``import envs`` registers ``PegInHole-v2`` (``mode=`` selects the action mode, ``residual`` by
+``import envs`` registers ``PegInHole-v3`` (``mode=`` selects the action mode, ``residual`` by
 default; ``robot=`` the robot) and one id per mode for tools that take only an id. The env owns its
 time limit (``TaskConfig.episode_seconds``), so the ids add no ``TimeLimit`` wrapper.
 """
@@ -15,14 +15,14 @@ from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.tasks import TaskConfig  # noqa: E402
 
 ENV_IDS = {
-    "PegInHole-v2": {},
-    "PegInHoleResidual-v2": {"mode": "residual"},
-    "PegInHolePrior-v2": {"mode": "prior"},
-    "PegInHoleScratch-v2": {"mode": "scratch"},
-    "PegInHoleDiagonal-v2": {"mode": "diagonal"},
-    "PegInHoleArm-v2": {"robot": "arm"},
+    "PegInHole-v3": {},
+    "PegInHoleResidual-v3": {"mode": "residual"},
+    "PegInHolePrior-v3": {"mode": "prior"},
+    "PegInHoleScratch-v3": {"mode": "scratch"},
+    "PegInHoleDiagonal-v3": {"mode": "diagonal"},
+    "PegInHoleArm-v3": {"robot": "arm"},
 }
-DEFAULT_ID = "PegInHole-v2"
+DEFAULT_ID = "PegInHole-v3"
 
 for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:

@@ -257,7 +257,7 @@ def make_mode(
     max_rotation: float = 0.6,
     stiffness_range: tuple[float, float] = (30.0, 8000.0),
     origin_stiffness: np.ndarray | None = None,
-    residual_parameterization: str = "eigen",
+    residual_parameterization: str = "log_euclidean",
     residual_frame: str = "prior",
     residual_bounds: tuple[float, float] = (1.7, 1.2),
 ) -> ActionMode:
@@ -273,10 +273,15 @@ def make_mode(
         )
     if residual_frame not in RESIDUAL_FRAMES:
         raise ValueError(f"residual_frame must be one of {RESIDUAL_FRAMES}, got {residual_frame!r}")
-    if residual_parameterization == "log_euclidean" and not residual_rotation:
-        raise ValueError(
-            "residual_rotation=False is the eigen residual's option, not log_euclidean's"
-        )
+    if residual_parameterization == "log_euclidean":
+        eigen_options = {"residual_rotation": (residual_rotation, True), "beta": (beta, 1.0)}
+        eigen_options["max_rotation"] = (max_rotation, 0.6)
+        for option, (value, default) in eigen_options.items():
+            if value != default:
+                raise ValueError(
+                    f"{option}={value!r} is the eigen residual's option; it needs "
+                    "residual_parameterization='eigen' (the default is 'log_euclidean')"
+                )
     if name == "residual" and residual_parameterization == "log_euclidean":
         bounds = tuple(residual_bounds)
         if len(bounds) != 2:

@@ -67,7 +67,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     | mode | shape | meaning |
     |------|-------|---------|
-    | ``residual`` | (6,) or (3,) | ``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation vector ``max_rotation * a[3:6]`` (omitted with ``residual_rotation=False``); or, with ``residual_parameterization="log_euclidean"``, a bounded symmetric correction of ``log K_hat`` (Arguments); ``a = 0`` is exactly the pure model |
+    | ``residual`` | (6,) | ``log K = F (F^T log K_hat F + S(a)) F^T``: a symmetric correction ``S`` of the prior's matrix logarithm, diagonal ``b_d a[:3]``, couplings ``b_o a[3:6]``, in the frame ``F`` (``residual_frame``: the prior's axes or the task frame); with ``residual_parameterization="eigen"`` (v2's residual), ``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation vector ``max_rotation * a[3:6]`` (shape (3,) with ``residual_rotation=False``); ``a = 0`` is exactly the pure model |
     | ``prior`` | (6,) | as ``scratch``; the prior is observed and a penalty pulls ``K`` towards it |
     | ``scratch`` | (6,) | ``log lambda = log lambda_0 + s a[:3]`` (clipped to ``stiffness_range``, ``s`` half its log-span); ``V = R((pi/2) a[3:6]) V_0``; ``a = 0`` is ``origin_stiffness`` (default isotropic at the range's geometric mean) |
     | ``diagonal`` | (3,) | task-frame diagonal gains, log scale over ``stiffness_range`` (robosuite's ``variable_kp``) |
@@ -115,6 +115,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
       ids add no ``TimeLimit``), or a physics blow-up (``info["physics_unstable"]``).
 
     ## Version History
+    - v3: the residual is the log-Euclidean correction of ``log K_hat`` (v2's eigenvalue factors
+      and rotation could not reach the expert's stiffness: ``residual_parameterization="eigen"``).
     - v2: the task recalibrated on calibration episodes of its own (rounded peg edges, a push that
       leans 0.12-0.22 rad, a per-robot teleimpedance gain, the arm's softer tool mount).
     - v1: the cable, the registration error and the operator's switch (a constant solved v0).
@@ -125,14 +127,14 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     |----------|---------|-------------|
     | ``mode`` | ``"residual"`` | one of ``residual``, ``prior``, ``scratch``, ``diagonal`` |
     | ``robot`` | ``"floating_peg"`` | the robot (``envs.robots.ROBOTS``) |
-    | ``residual_rotation`` | ``True`` | residual mode may turn the prior's axes |
-    | ``beta`` | ``1.0`` | residual eigenvalue scale: factors in ``[e^-beta, e^beta]`` |
-    | ``max_rotation`` | ``0.6`` | rad, residual axis rotation bound per component |
+    | ``residual_parameterization`` | ``"log_euclidean"`` | ``residual`` mode: ``log_euclidean`` (above) or ``eigen`` (v2's factors and rotation) |
+    | ``residual_frame`` | ``"prior"`` | ``log_euclidean``'s frame ``F``: the prior's axes or the task frame (``"task"``) |
+    | ``residual_bounds`` | ``(1.7, 1.2)`` | ``log_euclidean``'s ``(b_d, b_o)``, log-units (the correction's 99th percentiles on calibration episodes) |
+    | ``residual_rotation`` | ``True`` | ``eigen`` residual: may turn the prior's axes |
+    | ``beta`` | ``1.0`` | ``eigen`` residual: eigenvalue factors in ``[e^-beta, e^beta]`` |
+    | ``max_rotation`` | ``0.6`` | ``eigen`` residual: rad, axis rotation bound per component |
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
     | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
-    | ``residual_parameterization`` | ``"eigen"`` | ``residual`` mode: ``eigen`` (the factors and rotation above) or ``log_euclidean``: ``log K = F (F^T log K_hat F + S(a)) F^T``, ``S`` symmetric with diagonal ``b_d a[:3]`` and off-diagonal ``b_o a[3:6]`` |
-    | ``residual_frame`` | ``"prior"`` | ``log_euclidean``'s frame ``F``: the prior's axes or the task frame (``"task"``) |
-    | ``residual_bounds`` | ``(1.7, 1.2)`` | ``log_euclidean``'s ``(b_d, b_o)``, log-units |
     | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
@@ -153,7 +155,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         max_rotation: float = 0.6,
         stiffness_range: tuple[float, float] = (30.0, 8000.0),
         origin_stiffness: np.ndarray | None = None,
-        residual_parameterization: str = "eigen",
+        residual_parameterization: str = "log_euclidean",
         residual_frame: str = "prior",
         residual_bounds: tuple[float, float] = (1.7, 1.2),
         stiffness_source: str = "own",

@@ -130,7 +130,7 @@ def replayed_gap(robot: str, n_episodes: int):
     """``compare_stiffness`` of K_hat and K_star (human units, shoulder frame) over the control
     steps the expert replay runs on the first ``n_episodes`` evaluation episodes: pooled and per
     subject."""
-    env = gym.make("PegInHole-v2", mode="scratch", robot=robot).unwrapped
+    env = gym.make("PegInHole-v3", mode="scratch", robot=robot).unwrapped
     gain = env.task_config.stiffness_gain
     samples = []
     for seed in evaluation_seeds(n_episodes):

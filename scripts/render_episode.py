@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="docs/figures/arm_inserting.png")
     args = parser.parse_args(argv)
     env = gym.make(
-        "PegInHole-v2",
+        "PegInHole-v3",
         robot=args.robot,
         mode="scratch",
         render_mode="rgb_array",

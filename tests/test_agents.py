@@ -32,11 +32,11 @@ from train.study import BEST_CONSTANTS
 
 
 def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
-    env = gym.make("PegInHole-v2")
+    env = gym.make("PegInHole-v3")
     obs, _ = env.reset(seed=0)
     action, _ = PureModelPolicy(env).predict(obs)
     np.testing.assert_array_equal(action, np.zeros(6))
-    scratch = gym.make("PegInHoleScratch-v2")
+    scratch = gym.make("PegInHoleScratch-v3")
     obs, _ = scratch.reset(seed=0)
     prior = scratch.unwrapped.prior_stiffness
     _, _, _, _, info = scratch.step(PureModelPolicy(scratch).predict(obs)[0])
@@ -44,7 +44,7 @@ def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():
 
 
 def test_expert_replay_commands_k_star_exactly():
-    env = gym.make("PegInHoleScratch-v2")
+    env = gym.make("PegInHoleScratch-v3")
     obs, _ = env.reset(seed=1)
     policy = ExpertReplayPolicy(env)
     for _ in range(10):
@@ -56,7 +56,7 @@ def test_expert_replay_commands_k_star_exactly():
 
 
 def test_constant_policy_checks_its_matrix():
-    env = gym.make("PegInHoleScratch-v2")
+    env = gym.make("PegInHoleScratch-v3")
     with pytest.raises(ValueError, match="positive definite"):
         ConstantStiffnessPolicy(env, np.diag([1.0, -1.0, 1.0]))
     with pytest.raises(ValueError, match="3x3"):
@@ -81,7 +81,7 @@ def test_policies_command_their_stiffness_through_a_vec_env():
     """The VecEnv path (env_method per env): a constant full matrix is commanded exactly in every
     env, the expert replay commands each env's own K_star, and the pure model in residual mode is
     a = 0 and commands each env's K_hat."""
-    venv = make_vec_env("envs:PegInHoleScratch-v2", n_envs=2, seed=0)
+    venv = make_vec_env("envs:PegInHoleScratch-v3", n_envs=2, seed=0)
     turn = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
     wanted = turn @ np.diag([300.0, 800.0, 3000.0]) @ turn.T
     for _, _, used in command(venv, ConstantStiffnessPolicy(venv, wanted)):
@@ -89,7 +89,7 @@ def test_policies_command_their_stiffness_through_a_vec_env():
     for _, expected, used in command(venv, ExpertReplayPolicy(venv)):
         np.testing.assert_allclose(used, expected["expert"], rtol=1e-5)
         assert not np.allclose(used[0], used[1])  # two episodes, two demonstrations
-    residual = make_vec_env("envs:PegInHole-v2", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
+    residual = make_vec_env("envs:PegInHole-v3", n_envs=2, seed=0, env_kwargs={"mode": "residual"})
     for actions, expected, used in command(residual, PureModelPolicy(residual)):
         np.testing.assert_array_equal(actions, np.zeros((2, 6)))
         np.testing.assert_allclose(used, expected["prior"], rtol=1e-5)
@@ -114,7 +114,7 @@ def test_the_training_vec_env_steps_like_sb3s_without_copying_the_infos():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     def make():
-        return [lambda: gym.make("PegInHole-v2", mode="residual")] * 2
+        return [lambda: gym.make("PegInHole-v3", mode="residual")] * 2
 
     ours, sb3 = FreshInfoDummyVecEnv(make()), DummyVecEnv(make())
     for venv in (ours, sb3):
@@ -152,7 +152,7 @@ def test_runs_with_different_seeds_train_on_disjoint_episode_streams():
         venv.reset()
         for i, env in enumerate(venv.venv.envs):
             firsts[seed, i] = env.unwrapped.episode.tether_force.copy()
-    single = gym.make("PegInHole-v2", mode="residual").unwrapped
+    single = gym.make("PegInHole-v3", mode="residual").unwrapped
     for (seed, i), tether in firsts.items():
         single.reset(seed=seed * 3 + i)
         np.testing.assert_array_equal(tether, single.episode.tether_force)
@@ -305,7 +305,7 @@ def test_each_action_space_commands_the_expert_through_its_inverse(capsys):
     from scripts import residual_reach
 
     for kwargs in ({"mode": "scratch"}, residual_reach.LOG_EUCLIDEAN):
-        env = gym.make("PegInHole-v2", **kwargs).unwrapped
+        env = gym.make("PegInHole-v3", **kwargs).unwrapped
         env.reset(seed=1_000_000)
         for _ in range(5):
             expert = env.expert_stiffness

@@ -32,7 +32,7 @@ def _tool_jacobian(env: PegInHoleEnv) -> np.ndarray:
 
 
 def test_registered_id_and_checkers_pass():
-    env = gym.make("PegInHoleArm-v2")
+    env = gym.make("PegInHoleArm-v3")
     assert env.unwrapped.robot.name == "arm" and env.unwrapped.mode == "residual"
     gym_check_env(env.unwrapped, skip_render_check=True)
     for mode in ("residual", "scratch"):
@@ -123,7 +123,7 @@ def test_joint_speed_is_reported_against_the_datasheet_limits():
         assert info["joint_speed_ratio"] == pytest.approx(np.max(qdot / limit), rel=1e-12)
         speeds.append(info["joint_speed_ratio"])
     assert 0.0 < max(speeds) < 1.0
-    peg = gym.make("PegInHole-v2").unwrapped
+    peg = gym.make("PegInHole-v3").unwrapped
     peg.reset(seed=0)
     assert peg.step(np.zeros(6))[4]["joint_speed_ratio"] == 0.0
 
@@ -159,7 +159,7 @@ def test_null_space_torque_outside_the_clamp_is_a_fraction_of_a_percent_of_the_l
     """The posture torque goes through ``qfrc_applied``, outside MuJoCo's actuator clamp: over
     random full-authority episodes it stays below 1% of every joint's limit (0.6% measured over
     30 episodes), so a saturated joint's total torque can pass its limit by no more than that."""
-    env = gym.make("PegInHole-v2", robot="arm", mode="scratch").unwrapped
+    env = gym.make("PegInHole-v3", robot="arm", mode="scratch").unwrapped
     rng = np.random.default_rng(0)
     limit = env.robot.torque_limit
     env.reset(seed=7)
@@ -195,7 +195,7 @@ def test_episode_is_the_same_whatever_the_robot(robot):
 
 
 def test_rgb_array_shows_the_arm():
-    env = gym.make("PegInHoleArm-v2", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("PegInHoleArm-v3", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.std() > 5

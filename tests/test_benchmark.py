@@ -38,7 +38,7 @@ def test_statistics_on_known_scores():
             final = level + 0.01 * seed
             records[f"{learner}-s{seed}"] = {
                 "spec": {"learner": learner},
-                "timesteps": [0, 100, 200],
+                "timesteps": [0, 100_000, 200_000],
                 "success_rate": [0.2, 0.5 * level + 0.1 * seed / 5, final],
                 "final": {"success_rate": final},
             }
@@ -55,6 +55,17 @@ def test_statistics_on_known_scores():
     assert report["steps_to_target"]["residual"]["0.8"]["runs_reaching"] == 5
     assert report["steps_to_target"]["scratch"]["0.8"]["iqm_curve"] is None
     assert report["steps_to_target"]["scratch"]["0.5"]["iqm_curve"] is None
+    assert report["steps_to_target"]["residual"]["0.8"]["success"] == pytest.approx(0.76)
+    # the early pair reads the curves at 100k; the gap is (x - pure) / (expert - pure)
+    assert poi["residual > scratch at 100k (curve)"]["p"] == 1.0
+    gap = report["gap_recovered"]["residual"]
+    iqm = report["final_iqm"]["residual"]["iqm"]
+    assert gap["final"] == pytest.approx((iqm - 0.5) / 0.45)
+    assert gap["early"] == pytest.approx((report["curves"]["residual"]["iqm"][1] - 0.5) / 0.45)
+    assert report["gap_recovered"]["scratch"]["final"] < 0  # below the pure model
+    # AUC: the trapezoid of the IQM curve over its span, here two equal intervals
+    curve = report["curves"]["scratch"]["iqm"]
+    assert report["auc"]["scratch"] == pytest.approx((curve[0] + 2 * curve[1] + curve[2]) / 4)
 
 
 def test_learners_set_up_their_controls():

@@ -24,28 +24,28 @@ from envs.tasks.peg_in_hole import (
 )
 
 MODE_IDS = {
-    "residual": "PegInHoleResidual-v2",
-    "prior": "PegInHolePrior-v2",
-    "scratch": "PegInHoleScratch-v2",
-    "diagonal": "PegInHoleDiagonal-v2",
+    "residual": "PegInHoleResidual-v3",
+    "prior": "PegInHolePrior-v3",
+    "scratch": "PegInHoleScratch-v3",
+    "diagonal": "PegInHoleDiagonal-v3",
 }
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_gymnasium_and_sb3_checkers_pass(mode):
-    env = gym.make("PegInHole-v2", mode=mode)
+    env = gym.make("PegInHole-v3", mode=mode)
     gym_check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(PegInHoleEnv(mode=mode), warn=True)
 
 
 def test_ids_are_registered_and_the_env_owns_its_time_limit():
-    assert set(envs.ENV_IDS) >= {"PegInHole-v2", *MODE_IDS.values()}
-    assert gym.make("PegInHole-v2").unwrapped.mode == "residual"
+    assert set(envs.ENV_IDS) >= {"PegInHole-v3", *MODE_IDS.values()}
+    assert gym.make("PegInHole-v3").unwrapped.mode == "residual"
     for mode, env_id in MODE_IDS.items():
         env = gym.make(env_id)
         assert env.unwrapped.mode == mode
         assert env.spec.max_episode_steps is None  # no TimeLimit wrapper: one owner of the limit
-    short = gym.make("PegInHole-v2", task=envs.TaskConfig(episode_seconds=0.5))
+    short = gym.make("PegInHole-v3", task=envs.TaskConfig(episode_seconds=0.5))
     short.reset(seed=0)
     steps = 0
     while True:
@@ -57,7 +57,7 @@ def test_ids_are_registered_and_the_env_owns_its_time_limit():
 
 
 def test_conventions_of_gymnasium_mujoco_envs():
-    env = gym.make("PegInHole-v2").unwrapped
+    env = gym.make("PegInHole-v3").unwrapped
     assert isinstance(env.model, mujoco.MjModel) and isinstance(env.data, mujoco.MjData)
     assert env.frame_skip == 16 and env.dt == pytest.approx(0.05)
     assert env.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -78,7 +78,9 @@ def test_docstring_matches_spaces(mode):
     assert env.observation_space.shape == (_documented_obs_size(sees_prior),)
     expected_action = {"residual": 6, "prior": 6, "scratch": 6, "diagonal": 3}[mode]
     assert env.action_space.shape == (expected_action,)
-    assert PegInHoleEnv(mode="residual", residual_rotation=False).action_space.shape == (3,)
+    assert PegInHoleEnv(
+        mode="residual", residual_parameterization="eigen", residual_rotation=False
+    ).action_space.shape == (3,)
     assert f"``{mode}``" in PegInHoleEnv.__doc__
 
 
@@ -94,7 +96,7 @@ def _rollout(env, seed, actions):
 
 
 def test_same_seed_same_episode():
-    env = gym.make("PegInHoleScratch-v2")
+    env = gym.make("PegInHoleScratch-v3")
     actions = np.random.default_rng(0).uniform(-1, 1, size=(50, 6))
     first = _rollout(env, 11, actions)
     np.testing.assert_array_equal(first, _rollout(env, 11, actions))
@@ -238,7 +240,9 @@ def test_zero_residual_is_exactly_the_prior():
 
 
 def test_residual_scales_eigenvalues_by_exp_beta_a():
-    env = PegInHoleEnv(mode="residual", residual_rotation=False, beta=0.7)
+    env = PegInHoleEnv(
+        mode="residual", residual_parameterization="eigen", residual_rotation=False, beta=0.7
+    )
     env.reset(seed=3)
     action = np.array([1.0, -0.5, 0.25], dtype=np.float32)
     _, _, _, _, info = env.step(action)
@@ -301,7 +305,7 @@ def test_the_stiffest_gain_is_critically_damped_and_stable():
 
 
 def test_reward_terms_add_up_and_are_reported():
-    env = gym.make("PegInHolePrior-v2")
+    env = gym.make("PegInHolePrior-v3")
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(50):
@@ -494,7 +498,7 @@ def test_limits_are_checked_at_every_physics_step():
 
 def test_vectorised_sync_async_and_subproc():
     for mode in ("sync", "async"):
-        vec = gym.make_vec("PegInHole-v2", num_envs=2, vectorization_mode=mode)
+        vec = gym.make_vec("PegInHole-v3", num_envs=2, vectorization_mode=mode)
         obs, _ = vec.reset(seed=0)
         assert obs.shape == (2, 37)
         for _ in range(3):
@@ -502,7 +506,7 @@ def test_vectorised_sync_async_and_subproc():
         assert np.all(np.isfinite(obs))
         vec.close()
     # "envs:<id>" makes the worker import envs (and so register the ids) itself
-    sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v2")] * 2)
+    sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v3")] * 2)
     sub.reset()
     obs, *_ = sub.step(np.zeros((2, 6), dtype=np.float32))
     assert obs.shape == (2, 25)
@@ -510,7 +514,7 @@ def test_vectorised_sync_async_and_subproc():
 
 
 def test_rgb_array_render_draws_the_ellipsoid():
-    env = gym.make("PegInHole-v2", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("PegInHole-v3", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     frame = env.render()  # a missing GL library raises a RuntimeError that says what to install
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8

@@ -33,16 +33,16 @@ def test_residual_stiffness_is_the_formula(action, seed):
     rng = np.random.default_rng(seed)
     prior_eig, prior_axes = rng.uniform(50.0, 5000.0, 3), _random_axes(rng)
     a = np.clip(action, -1.0, 1.0)
-    eig, axes = make_mode("residual", beta=1.3, max_rotation=0.6).stiffness(
-        action, prior_eig, prior_axes
-    )
+    eig, axes = make_mode(
+        "residual", residual_parameterization="eigen", beta=1.3, max_rotation=0.6
+    ).stiffness(action, prior_eig, prior_axes)
     np.testing.assert_allclose(eig, prior_eig * np.exp(1.3 * a[:3]), rtol=1e-13)
     turned = Rotation.from_rotvec(0.6 * a[3:]).as_matrix() @ prior_axes
     np.testing.assert_allclose(axes, turned, atol=1e-13)
     np.testing.assert_allclose(axes.T @ axes, np.eye(3), atol=1e-13)  # still orthonormal
-    eig3, axes3 = make_mode("residual", residual_rotation=False).stiffness(
-        action[:3], prior_eig, prior_axes
-    )
+    eig3, axes3 = make_mode(
+        "residual", residual_parameterization="eigen", residual_rotation=False
+    ).stiffness(action[:3], prior_eig, prior_axes)
     np.testing.assert_allclose(eig3, prior_eig * np.exp(a[:3]), rtol=1e-13)
     np.testing.assert_array_equal(axes3, prior_axes)
 

@@ -113,9 +113,8 @@ def test_a_run_on_the_arm_with_another_episodes_prior_compares_like_with_like(tm
         "mode": "residual",
         "robot": "arm",
         "stiffness_source": "shuffled",
-        "residual_rotation": True,
-        "beta": 1.0,
-        "max_rotation": 0.6,
+        "residual_parameterization": "log_euclidean",
+        "residual_frame": "prior",
     }
     results = json.loads((out / "results.json").read_text())
     seeds = evaluation_seeds(len(np.load(out / "eval_seeds.npy")))
@@ -162,9 +161,8 @@ def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
     assert config["args"] == asdict(args)
     assert config["env_kwargs"] == {
         "mode": "residual",
-        "residual_rotation": True,
-        "beta": 1.0,
-        "max_rotation": 0.6,
+        "residual_parameterization": "log_euclidean",
+        "residual_frame": "prior",
     }
     assert config["ppo"] == json.loads(json.dumps(ppo_settings()))
     assert {"learning_rate", "n_steps", "gamma", "log_std_init", "net_arch"} <= set(config["ppo"])

@@ -41,7 +41,7 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.study import LEARNERS, RunSpec, execute  # noqa: E402
+from train.study import LEARNERS, RunSpec, execute, tuned_settings  # noqa: E402
 
 MAIN = ("residual", "prior", "scratch", "diagonal")
 CONTROLS = ("scratch-best-constant", "residual-shuffled")
@@ -104,6 +104,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         choices=sorted(ROBOTS),
         help="the robot that holds the peg (the arm: the 7-DoF Panda model)",
     )
+    parser.add_argument(
+        "--tuned",
+        action="store_true",
+        help="run each learner at its tuned PPO setting (train.study.TUNED, from train/tune.py) "
+        "instead of the equal default noise and learning rate",
+    )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
     parser.add_argument("--out", default="results/benchmark", help="results folder")
     args = parser.parse_args(argv)
@@ -120,6 +126,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     if len(set(args.learners)) != len(args.learners):
         raise RunError(f"--learners must not repeat a learner, got {' '.join(args.learners)}")
+    if args.tuned:
+        for learner in args.learners:
+            tuned_settings(learner)  # refuses a learner that was not tuned
     if args.eval_interval > args.budget:
         raise RunError(
             f"--eval-interval ({args.eval_interval}) must not exceed --budget ({args.budget})"
@@ -150,6 +159,7 @@ def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict
 def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     out = output_folder(args.out)
+    tuned = {learner: tuned_settings(learner) for learner in args.learners} if args.tuned else {}
     specs = [
         RunSpec(
             learner,
@@ -159,6 +169,8 @@ def run(argv: list[str] | None) -> int:
             args.eval_episodes,
             args.final_episodes,
             robot=args.robot,
+            ppo=tuned.get(learner, ()),
+            tag="tuned" if args.tuned else "",
         )
         for learner in args.learners
         for seed in range(args.seeds_extra if learner in EXTRA else args.seeds)

@@ -59,10 +59,15 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
         value = getattr(args, name, default)
         if value != default:
             kwargs[name] = value
-    if args.mode == "residual":
+    if args.mode == "residual" and args.residual_parameterization == "eigen":
         kwargs.update(
-            residual_rotation=args.residual_rotation, beta=args.beta, max_rotation=args.max_rotation
+            residual_parameterization="eigen",
+            residual_rotation=args.residual_rotation,
+            beta=args.beta,
+            max_rotation=args.max_rotation,
         )
+    elif args.mode == "residual":
+        kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
     return kwargs
 
 

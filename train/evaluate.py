@@ -43,7 +43,7 @@ def load_run(path_text: str):
     loaded = load_checkpoint(str(model_path))
     meta = loaded["meta"]
     try:
-        dummy = DummyVecEnv([lambda: gym.make("PegInHole-v2", **meta["env_kwargs"])])
+        dummy = DummyVecEnv([lambda: gym.make("PegInHole-v3", **meta["env_kwargs"])])
     except (TypeError, ValueError) as error:
         raise RunError(
             f"checkpoint {loaded['path']}: the env refuses its env_kwargs: {error}"
@@ -100,7 +100,7 @@ def run(argv: list[str] | None) -> int:
         policies["learned"] = (factory, kwargs)
     records = {}
     for label, (factory, kwargs) in policies.items():
-        env = gym.make("PegInHole-v2", **kwargs)
+        env = gym.make("PegInHole-v3", **kwargs)
         records[label] = run_episode(env, factory(env), seed, keep_traces=True)
         dt, task = env.unwrapped.dt, env.unwrapped.task_config
         env.close()

@@ -96,12 +96,20 @@ class Args:
     force: bool = option(
         False, "allow writing into an output folder that already holds a finished run"
     )
-    residual_rotation: bool = option(
-        True, "residual mode may also turn the prior's principal axes (bounded rotation)"
+    residual_parameterization: str = option(
+        "log_euclidean",
+        "residual mode: log_euclidean (a bounded correction of log K_hat) or eigen (v2's "
+        "eigenvalue factors and axis rotation)",
     )
-    beta: float = option(1.0, "residual mode: eigenvalue factors span [exp(-beta), exp(beta)]")
+    residual_frame: str = option(
+        "prior", "log_euclidean residual: the correction's frame, the prior's axes or task"
+    )
+    residual_rotation: bool = option(
+        True, "eigen residual: may also turn the prior's principal axes (bounded rotation)"
+    )
+    beta: float = option(1.0, "eigen residual: eigenvalue factors span [exp(-beta), exp(beta)]")
     max_rotation: float = option(
-        0.6, "residual mode: bound (rad) of each component of the axis rotation vector"
+        0.6, "eigen residual: bound (rad) of each component of the axis rotation vector"
     )
     progress_bar: bool = option(True, "show a progress bar")
 
@@ -182,7 +190,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
 
 
 def validate(args: Args) -> None:
-    from envs.modes import MODES
+    from envs.modes import MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
     from envs.robots import ROBOTS
     from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
 
@@ -190,6 +198,8 @@ def validate(args: Args) -> None:
         ("mode", MODES),
         ("robot", ROBOTS),
         ("stiffness_source", STIFFNESS_SOURCES),
+        ("residual_parameterization", RESIDUAL_PARAMETERIZATIONS),
+        ("residual_frame", RESIDUAL_FRAMES),
     ):
         if getattr(args, name) not in choices:
             raise RunError(

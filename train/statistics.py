@@ -21,10 +21,18 @@ from train.plotting import (
 )
 
 TARGET_SUCCESS = 0.8
-TARGETS = (0.5, 0.8)  # success rates whose first crossing the report gives
+TARGETS = (0.5, 0.8)  # fractions of the expert's success whose first crossing the report gives
+EARLY_STEPS = 100_000  # the curve point at which the early pairs and the early gap are read
+EARLY_PAIRS = (("residual", "scratch"), ("residual", "residual-eigen"))
 
 PAIRS = (
     ("residual", "scratch", "does the human prior help against learning from nothing?"),
+    ("residual", "residual-eigen", "the log-Euclidean residual, or v2's eigen residual?"),
+    (
+        "residual-prior-axes",
+        "residual-task-frame",
+        "the correction in the prior's axes or the task frame?",
+    ),
     ("residual", "residual-shuffled", "information: this episode's prior, or another's?"),
     ("residual", "residual-mean", "information: this episode's prior, or the population's mean?"),
     ("residual", "scratch-best-constant", "the prior, or an engineer's best constant as start?"),
@@ -95,7 +103,10 @@ def analyse(
         "references": references,
         "n_runs": {name: len(scores[name]) for name in learners},
         "targets": list(TARGETS),
+        "auc": {},
+        "gap_recovered": {},
     }
+    expert = references.get("expert replay", 1.0)  # the targets are fractions of its success
     for name in learners:
         report["final_iqm"][name] = {
             "iqm": float(point[name][0]),
@@ -105,10 +116,18 @@ def analyse(
     pairs = {
         f"{a} > {b}": (scores[a], scores[b]) for a, b, _ in PAIRS if a in scores and b in scores
     }
+    questions = {f"{a} > {b}": question for a, b, question in PAIRS}
+    for a, b in EARLY_PAIRS:
+        if a not in scores or b not in scores:
+            continue
+        early = {name: curve_scores_at(records, name, EARLY_STEPS) for name in (a, b)}
+        if all(v is not None for v in early.values()):
+            name = f"{a} > {b} at {EARLY_STEPS // 1000}k (curve)"
+            pairs[name] = (early[a], early[b])
+            questions[name] = f"{questions[f'{a} > {b}']} (after {EARLY_STEPS:,} steps)"
     if "residual" in scores and "pure model" in references:
         pure = np.full_like(scores["residual"], references["pure model"])
         pairs["residual > pure model"] = (scores["residual"], pure)
-    questions = {f"{a} > {b}": question for a, b, question in PAIRS}
     questions["residual > pure model"] = "does fine-tuning improve on the model as it is?"
     if pairs:
         poi, poi_ci = rly.get_interval_estimates(
@@ -135,17 +154,59 @@ def analyse(
             "ci_low": ci[name][0].tolist(),
             "ci_high": ci[name][1].tolist(),
         }
+        report["auc"][name] = area_under(steps, p[name])
         report["steps_to_target"][name] = {}
-        for target in TARGETS:
+        for fraction in TARGETS:
+            target = fraction * expert
             per_run = [steps_to_target(steps, run[0], target) for run in curve]
             reached = [s for s in per_run if s is not None]
-            report["steps_to_target"][name][str(target)] = {
+            report["steps_to_target"][name][str(fraction)] = {
+                "success": target,
                 "iqm_curve": steps_to_target(steps, p[name], target),
                 "runs_reaching": len(reached),
                 "median_over_runs_reaching": float(np.median(reached)) if reached else None,
                 "per_run": per_run,
             }
+    if "pure model" in references and "expert replay" in references:
+        for name in learners:
+            report["gap_recovered"][name] = gap_recovered(report, name, references)
     return report
+
+
+def curve_scores_at(records: dict[str, dict], learner: str, step: int) -> np.ndarray | None:
+    """(n_runs, 1) curve success rates of one learner at ``step`` (None if no curve point)."""
+    steps, curve = curves(records, learner)
+    index = np.nonzero(steps == step)[0]
+    return curve[:, :, index[0]] if index.size else None
+
+
+def area_under(steps: np.ndarray, curve: np.ndarray) -> float:
+    """The IQM curve's mean success over its steps (trapezoid area / span): 1 for a learner at
+    100% from the start."""
+    if len(steps) < 2:
+        return float(curve[0])
+    return float(np.trapezoid(curve, steps) / (steps[-1] - steps[0]))
+
+
+def gap_recovered(report: dict[str, Any], name: str, references: dict[str, float]) -> dict:
+    """``(learner - pure model) / (expert - pure model)``: the share of the pure model's gap to
+    the expert that the learner closes, of its final IQM (and CI) and of its IQM curve at
+    ``EARLY_STEPS``. The references are on the final evaluation's episodes, fixed numbers."""
+    pure, expert = references["pure model"], references["expert replay"]
+
+    def share(value: float) -> float | None:  # no gap to recover: undefined
+        return (value - pure) / (expert - pure) if expert > pure else None
+
+    final = report["final_iqm"][name]
+    curve = report["curves"][name]
+    early = [
+        share(v) for s, v in zip(curve["steps"], curve["iqm"], strict=True) if s == EARLY_STEPS
+    ]
+    return {
+        "final": share(final["iqm"]),
+        "final_ci": [share(v) for v in final["ci"]],
+        "early": early[0] if early else None,
+    }
 
 
 def late_gain(curve: dict[str, list], window: int) -> float:
@@ -167,11 +228,18 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
         + ", ".join(f"{m} {n}" for m, n in report["n_runs"].items())
         + f"; bootstrap repetitions {settings['reps']:,}.",
         "",
-        "| learner | IQM final success (95% CI) | mean | steps to 50% (IQM curve) | "
-        "steps to 80% (IQM curve) | runs reaching 80% | "
+        "Steps to 50% / 80% are of the expert replay's success, on the IQM curve; AUC is the IQM "
+        "curve's mean success; gap recovered is (learner - pure model) / (expert - pure model) of "
+        f"the final IQM (95% CI) and of the curve at {EARLY_STEPS:,} steps.",
+        "",
+        "| learner | IQM final success (95% CI) | mean | steps to 50% | steps to 80% | "
+        f"runs reaching 80% | AUC | gap recovered | at {EARLY_STEPS // 1000}k | "
         f"IQM curve's rise over the last {window:,} steps |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def share(value) -> str:
+        return "-" if value is None else f"{value:.2f}"
 
     def steps(value) -> str:
         return "not reached" if value is None else f"{value:,}"
@@ -183,10 +251,13 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
             f"{100 * value['ci'][1]:.1f}) | {100 * value['mean']:.1f}% | "
             f"{steps(half['iqm_curve'])} | {steps(high['iqm_curve'])} | "
             f"{high['runs_reaching']}/{report['n_runs'][name]} | "
+            f"{100 * report['auc'][name]:.1f}% | {gap_text(report, name, share)} | "
             f"{100 * late_gain(report['curves'][name], window):+.1f} points |"
         )
     for name, value in report["references"].items():
-        lines.append(f"| {name} (not learned) | {100 * value:.1f}% | - | - | - | - | - |")
+        lines.append(
+            f"| {name} (not learned) | {100 * value:.1f}% | - | - | - | - | - | - | - | - |"
+        )
     lines += [
         "",
         "| probability of improvement | P (95% CI) | question |",
@@ -203,6 +274,15 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def gap_text(report: dict[str, Any], name: str, share) -> str:
+    """The gap-recovered cells of a learner's row: final (CI) | early."""
+    gap = report["gap_recovered"].get(name)
+    if gap is None:
+        return "- | -"
+    low, high = gap["final_ci"]
+    return f"{share(gap['final'])} ({share(low)}-{share(high)}) | {share(gap['early'])}"
 
 
 def write_figures(report: dict[str, Any], out) -> None:

@@ -85,6 +85,7 @@ class Learner:
     env: tuple = ()  # (key, value) pairs for the env
     ppo: tuple = ()  # (key, value) pairs for agents.ppo.ppo_settings
     role: str = ""
+    tuned_as: str = ""  # the learner whose tuned setting this one runs at (a control's partner)
 
     def env_kwargs(self) -> dict[str, Any]:
         kwargs = {"mode": self.mode} | dict(self.env)
@@ -129,12 +130,14 @@ LEARNERS = {
             "residual",
             env=(("stiffness_source", "shuffled"),),
             role="control: residual on another episode's prior (same quality, no information)",
+            tuned_as="residual",
         ),
         Learner(
             "residual-mean",
             "residual",
             env=(("stiffness_source", "mean"),),
             role="control: residual on the population-mean prior",
+            tuned_as="residual",
         ),
         Learner(
             "scratch-action-noise",
@@ -146,8 +149,8 @@ LEARNERS = {
         Learner(
             "residual-beta2",
             "residual",
-            env=(("beta", 2.0),),
-            role="plateau (bounds): the residual with eigenvalue factors up to e^2",
+            env=(("residual_parameterization", "eigen"), ("beta", 2.0)),
+            role="plateau (bounds): v2's residual with eigenvalue factors up to e^2",
         ),
         Learner(
             "residual-noise2",
@@ -165,12 +168,28 @@ LEARNERS = {
         Learner(
             "residual-no-rotation",
             "residual",
-            env=(("residual_rotation", False),),
-            role="plateau (time-varying axes): eigenvalue factors only, on the prior's axes",
+            env=(("residual_parameterization", "eigen"), ("residual_rotation", False)),
+            role="plateau (time-varying axes): v2's eigenvalue factors only, on the prior's axes",
         ),
     )
 }
 LEARNED_MODES = ("residual", "prior", "scratch", "diagonal")
+
+# Each tuned learner's choice of `python train/tune.py --workers 2` (README "Tuning"): PPO
+# settings over agents.ppo.ppo_settings, chosen on tuning seeds and calibration episodes.
+TUNED: dict[str, dict[str, float]] = {}
+
+
+def tuned_settings(learner: str) -> tuple:
+    """The PPO settings ``learner`` runs at in a tuned study: its own tuning's choice, or that of
+    the learner it is a control of (``Learner.tuned_as``)."""
+    name = LEARNERS[learner].tuned_as or learner
+    if name not in TUNED:
+        raise RunError(
+            f"learner {learner!r} has no tuned setting (tuned: {sorted(TUNED)}); tune it with "
+            "train/tune.py or run the study at equal settings (without --tuned)"
+        )
+    return tuple(TUNED[name].items())
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,84 @@
+"""The tuning protocol: its rule, its seeds and episodes, and what it writes."""
+
+import json
+
+import pytest
+
+from agents.evaluation import CALIBRATION_SEED_OFFSET, SET_SIZE
+from train import benchmark, tune
+from train.cli import RunError
+from train.study import LEARNERS, RunSpec, is_complete, tuned_settings
+
+
+def test_the_rule_scores_the_last_two_curve_points_and_keeps_the_first_of_equal_settings():
+    record = {"success_rate": [0.0, 0.1, 0.4, 0.6]}
+    assert tune.run_score(record) == pytest.approx(0.5)
+    assert tune.setting_score([0.2, 0.5, 0.8]) == pytest.approx(0.5)  # 3 seeds: IQM is the mean
+    rows = [{"tag": "a", "score": 0.4}, {"tag": "b", "score": 0.6}, {"tag": "c", "score": 0.6}]
+    assert tune.choose(rows)["tag"] == "b"
+
+
+def test_a_setting_scales_the_rotation_noise_like_the_default():
+    tag, ppo = tune.setting(0.6, 1e-3)
+    assert tag == "n0.6-lr0.001"
+    assert dict(ppo) == {"noise_log_stiffness": 0.6, "noise_rotation": 0.36, "learning_rate": 1e-3}
+
+
+def test_a_run_with_settings_needs_a_tag_and_its_key_names_it(tmp_path):
+    tiny = dict(budget=1024, eval_interval=512, eval_episodes=2, final_episodes=0, n_envs=2)
+    with pytest.raises(RunError, match="tag"):
+        RunSpec("scratch", 0, ppo=(("learning_rate", 1e-3),), **tiny)
+    with pytest.raises(RunError, match="eval_set"):
+        RunSpec("scratch", 0, eval_set="training", **tiny)
+    spec = RunSpec("scratch", 3, ppo=(("learning_rate", 1e-3),), tag="lr", **tiny)
+    assert spec.key == "scratch-lr-s3"
+    assert spec.ppo_overrides() == {"learning_rate": 1e-3}
+    assert not is_complete(tmp_path, spec)
+
+
+def test_a_tiny_tuning_trains_on_tuning_seeds_and_reads_calibration_episodes_only(tmp_path):
+    out = tmp_path / "tuning"
+    argv = [
+        *("--learners", "residual-prior-axes", "--seeds", "1", "--budget", "2048"),
+        *("--eval-interval", "1024", "--eval-episodes", "2", "--noise", "0.15", "1.2"),
+        *("--learning-rates", "1e-3", "--workers", "1", "--out", str(out)),
+    ]
+    assert tune.main(argv) == 0
+    result = json.loads((out / "tuning.json").read_text())
+    rows = result["rows"]["residual-prior-axes"]
+    assert [(r["noise_log_stiffness"], r["learning_rate"]) for r in rows][:2] == [
+        (0.15, 3e-4),
+        (1.2, 3e-4),
+    ]
+    assert rows[2]["learning_rate"] == 1e-3
+    assert rows[2]["noise_log_stiffness"] == tune.choose(rows[:2])["noise_log_stiffness"]
+    assert result["choice"]["residual-prior-axes"] == tune.choose(rows)
+    curves = sorted((out / "runs").glob("*/curve.json"))
+    assert len(curves) == 3
+    for path in curves:
+        curve = json.loads(path.read_text())
+        assert curve["spec"]["seed"] == tune.TUNING_SEED0
+        assert curve["final"] is None  # no evaluation episode seen
+        low, high = curve["eval_seeds"]
+        assert CALIBRATION_SEED_OFFSET <= low <= high < CALIBRATION_SEED_OFFSET + SET_SIZE
+    stamps = [path.stat().st_mtime_ns for path in curves]
+    assert tune.main(argv) == 0  # the same command again skips the finished runs
+    assert [path.stat().st_mtime_ns for path in curves] == stamps
+    assert "| residual-prior-axes | 1.2 |" in (out / "tuning.md").read_text()
+
+
+def test_tuning_refuses_learners_with_action_unit_noise_and_too_short_budgets():
+    with pytest.raises(RunError, match="action units"):
+        tune.parse_args(["--learners", "scratch-action-noise"])
+    with pytest.raises(RunError, match="--budget"):
+        tune.parse_args(["--budget", "1000", "--eval-interval", "1000"])
+
+
+def test_controls_run_at_their_partners_tuned_setting():
+    assert LEARNERS["residual-shuffled"].tuned_as == "residual"
+    assert tuned_settings("residual-shuffled") == tuned_settings("residual")
+    with pytest.raises(RunError, match="no tuned setting"):
+        tuned_settings("scratch-action-noise")
+    with pytest.raises(RunError, match="scratch-action-noise"):
+        benchmark.parse_args(["--learners", "residual", "scratch-action-noise", "--tuned"])
+    assert benchmark.parse_args(["--learners", "residual", "scratch", "--tuned"]).tuned
