@@ -28,11 +28,12 @@ from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
+EIGEN = {"mode": "residual", "residual_parameterization": "eigen"}
 ACTION_SPACES = {
     "scratch (full authority: K_star exactly)": {"mode": "scratch"},
-    "residual, eigen, beta 1, rotation 0.6 (default)": {"mode": "residual"},
-    "residual, eigen, beta 2, rotation 1.2": {"mode": "residual", "beta": 2.0, "max_rotation": 1.2},
-    "residual, eigen, beta 1, no rotation": {"mode": "residual", "residual_rotation": False},
+    "residual, eigen, beta 1, rotation 0.6 (v2's default)": EIGEN,
+    "residual, eigen, beta 2, rotation 1.2": EIGEN | {"beta": 2.0, "max_rotation": 1.2},
+    "residual, eigen, beta 1, no rotation": EIGEN | {"residual_rotation": False},
     "residual, log-Euclidean, prior's axes, bounds 1.7 / 1.2": LOG_EUCLIDEAN,
     "residual, log-Euclidean, task frame, bounds 1.7 / 1.2": LOG_EUCLIDEAN
     | {"residual_frame": "task"},

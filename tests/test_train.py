@@ -24,6 +24,7 @@ from tests.conftest import TINY_RUN, start_script
 from train import evaluate as evaluate_script
 from train import ppo
 from train.common import PACKAGES, next_multiple
+from train.study import TUNED
 
 EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
 
@@ -96,7 +97,11 @@ def test_help_explains_every_flag(capsys):
 
 def test_flags_come_from_the_args_fields():
     args, settings = ppo.parse_args([])
-    assert args == ppo.Args() and settings == ppo_settings()
+    assert args == ppo.Args() and settings == ppo_settings(**TUNED["residual"])
+    assert ppo.parse_args(["--no-tuned"])[1] == ppo_settings()  # the equal defaults
+    assert ppo.parse_args(["--mode", "diagonal"])[1] == ppo_settings(**TUNED.get("diagonal", {}))
+    eigen = ppo.parse_args(["--residual-parameterization", "eigen"])[1]
+    assert eigen == ppo_settings(**TUNED["residual-eigen"])
     args, _ = ppo.parse_args(["--no-residual-rotation", "--beta", "0.5", "--n-envs", "3"])
     assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
 
@@ -164,7 +169,7 @@ def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
         "residual_parameterization": "log_euclidean",
         "residual_frame": "prior",
     }
-    assert config["ppo"] == json.loads(json.dumps(ppo_settings()))
+    assert config["ppo"] == json.loads(json.dumps(ppo_settings(**TUNED["residual"])))
     assert {"learning_rate", "n_steps", "gamma", "log_std_init", "net_arch"} <= set(config["ppo"])
     assert set(config["versions"]) == {"python", *PACKAGES}
     assert config["versions"]["torch"] == importlib.metadata.version("torch")

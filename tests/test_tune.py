@@ -11,8 +11,10 @@ from train.study import LEARNERS, RunSpec, is_complete, tuned_settings
 
 
 def test_the_rule_scores_the_last_two_curve_points_and_keeps_the_first_of_equal_settings():
-    record = {"success_rate": [0.0, 0.1, 0.4, 0.6]}
-    assert tune.run_score(record) == pytest.approx(0.5)
+    # the end and one interval before it (a run ends past its budget, with a point there)
+    record = {"timesteps": [0, 100, 200, 210], "success_rate": [0.0, 0.2, 0.4, 0.6]}
+    assert tune.run_score(record, 100) == pytest.approx(0.4)  # 210 and 100
+    assert tune.run_score(record, 10) == pytest.approx(0.5)  # 210 and 200
     assert tune.setting_score([0.2, 0.5, 0.8]) == pytest.approx(0.5)  # 3 seeds: IQM is the mean
     rows = [{"tag": "a", "score": 0.4}, {"tag": "b", "score": 0.6}, {"tag": "c", "score": 0.6}]
     assert tune.choose(rows)["tag"] == "b"

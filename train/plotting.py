@@ -26,6 +26,9 @@ MODE_COLOURS = {
     "residual-noise2": "tab:cyan",
     "residual-no-rotation": "darkblue",
     "scratch-noise2": "black",
+    "residual-prior-axes": "darkorange",
+    "residual-task-frame": "gold",
+    "residual-eigen": "saddlebrown",
 }
 
 

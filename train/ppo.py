@@ -111,6 +111,12 @@ class Args:
     max_rotation: float = option(
         0.6, "eigen residual: bound (rad) of each component of the axis rotation vector"
     )
+    tuned: bool = option(
+        True,
+        "start from the study's tuned PPO setting for this action mode (initial noise and "
+        "learning rate, train.study.TUNED, chosen by train/tune.py) where it has one; "
+        "--no-tuned for the equal defaults of agents.ppo",
+    )
     progress_bar: bool = option(True, "show a progress bar")
 
 
@@ -186,7 +192,26 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     given = vars(build_parser().parse_args(argv))
     config = given.pop("config", None)
     values, ppo = ({}, {}) if config is None else read_config(Path(config))
-    return Args(**(values | given)), ppo_settings(**ppo)
+    args = Args(**(values | given))
+    return args, ppo_settings(**(tuned_overrides(args) | ppo))  # a config's settings win
+
+
+def tuned_learner(args: Args) -> str:
+    """The study's learner that a run of these arguments is (its tuned setting is this run's)."""
+    if args.mode != "residual":
+        return args.mode
+    if args.residual_parameterization == "eigen":
+        return "residual-eigen"
+    return {"prior": "residual-prior-axes", "task": "residual-task-frame"}.get(
+        args.residual_frame, "residual"
+    )
+
+
+def tuned_overrides(args: Args) -> dict[str, Any]:
+    """The tuned PPO setting of the run's learner (none with ``--no-tuned`` or if untuned)."""
+    from train.study import TUNED
+
+    return dict(TUNED.get(tuned_learner(args), {})) if args.tuned else {}
 
 
 def validate(args: Args) -> None:

@@ -8,16 +8,16 @@ then runs every learner at its choice on fresh seeds (``train/benchmark.py --tun
 
 The protocol (written before the runs; the README's "Tuning" section):
 
-- Seeds: ``TUNING_SEEDS`` (1000 ...); a run of seed s trains on episode streams 16 s .. 16 s + 15,
-  disjoint from those of the study's seeds (0 .. 99).
+- Seeds: ``TUNING_SEED0 + i`` (1000, 1001, ...); a run of seed s trains on episode streams
+  16 s .. 16 s + 15, disjoint from those of the study's seeds (0 .. 999).
 - Episodes: the learning curve on the first ``--eval-episodes`` calibration episodes
   (2,000,000 + i). A tuning run never sees an evaluation episode (it has no final evaluation).
 - Stage 1: the initial noise, ``--noise`` log-stiffness units (the rotation, or the couplings of
   the log-Euclidean residual, ``ROTATION_SHARE`` times that: the default's 0.18 / 0.3), at the
   default learning rate. Stage 2: ``--learning-rates`` at stage 1's chosen noise.
-- Score of a setting: the IQM over its seeds of each run's mean success over the curve's last
-  ``SCORED_POINTS`` evaluations (at the end and one interval before: two points halve the
-  binomial noise of one). (With 3 seeds rliable's IQM trims nothing: it is their mean.)
+- Score of a setting: the IQM over its seeds of each run's mean success over ``SCORED_POINTS``
+  curve evaluations (at the end and one interval before: two points halve the binomial noise of
+  one). (With 3 seeds rliable's IQM trims nothing: it is their mean.)
 - Choice: the highest score over both stages; a tie goes to the setting tried first (stage 1 in
   the order of ``--noise``, then stage 2 in the order of ``--learning-rates``).
 
@@ -45,6 +45,7 @@ from envs.robots import ROBOTS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
+    flag,
     output_folder,
     positive,
     positive_integers,
@@ -80,9 +81,17 @@ def setting(noise: float, learning_rate: float) -> tuple[str, tuple]:
     return f"n{noise:g}-lr{learning_rate:g}", ppo
 
 
-def run_score(record: dict[str, Any]) -> float:
-    """A run's mean success over its curve's last ``SCORED_POINTS`` evaluations."""
-    return float(np.mean(record["success_rate"][-SCORED_POINTS:]))
+def run_score(record: dict[str, Any], interval: int) -> float:
+    """A run's mean success over ``SCORED_POINTS`` curve evaluations one ``interval`` apart, the
+    last at the end. (The run ends at the first rollout past its budget, 151,552 steps for
+    150,000, and adds a point there: the one before it is 1,552 steps earlier, not an
+    interval.)"""
+    steps, success = np.array(record["timesteps"]), np.array(record["success_rate"])
+    chosen = [len(steps) - 1]
+    for _ in range(SCORED_POINTS - 1):
+        earlier = np.nonzero(steps <= steps[chosen[-1]] - interval)[0]
+        chosen.append(int(earlier[-1]))
+    return float(success[chosen].mean())
 
 
 def setting_score(scores: list[float]) -> float:
@@ -120,8 +129,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     positive_integers(args, "seeds", "budget", "eval_interval", "eval_episodes", "workers")
     for name in ("noise", "learning_rates"):
-        for value in getattr(args, name):
+        values = getattr(args, name)
+        for value in values:
             positive(name, value)
+        if len(set(values)) != len(values):
+            raise RunError(f"{flag(name)} must not repeat a value, got {values}")
     for learner in args.learners:
         if dict(LEARNERS[learner].ppo).get("noise_units") == "action":
             raise RunError(f"learner {learner!r} sets its noise in action units; it is not tuned")
@@ -161,14 +173,15 @@ def stage(args, out, settings: dict[str, list[tuple[float, float]]]) -> dict[str
     specs = [spec for rows in plan.values() for *_, group in rows for spec in group]
 
     def report_progress(spec, record):
-        print(f"  {spec.key}: {run_score(record):.2f} ({record['wall_time_s']:.0f} s)", flush=True)
+        score = run_score(record, args.eval_interval)
+        print(f"  {spec.key}: {score:.2f} ({record['wall_time_s']:.0f} s)", flush=True)
 
     records = execute(specs, out, args.workers, on_done=report_progress)
     rows = {}
     for learner, entries in plan.items():
         rows[learner] = []
         for noise, lr, group in entries:
-            scores = [run_score(records[spec.key]) for spec in group]
+            scores = [run_score(records[spec.key], args.eval_interval) for spec in group]
             rows[learner].append(
                 {
                     "tag": group[0].tag,
