@@ -80,6 +80,19 @@ PPO_CASES = {
     "no envs": lambda run, tmp: (["--n-envs", "0"], "--n-envs must be a positive integer"),
     "evaluation seed": lambda run, tmp: (["--seed", "1000000"], "--seed must lie in"),
     "negative beta": lambda run, tmp: (["--beta", "-1"], "--beta must be positive, got -1.0"),
+    "eigen option on the log-Euclidean residual": lambda run, tmp: (
+        ["--beta", "2"],
+        "--beta is the eigen residual's option: it needs --residual-parameterization eigen",
+    ),
+    "log-Euclidean option on the eigen residual": lambda run, tmp: (
+        ["--residual-parameterization", "eigen", "--residual-frame", "task"],
+        "--residual-frame is the log_euclidean residual's option",
+    ),
+    "checkpoint of another residual": lambda run, tmp: (
+        ["--residual-frame", "task", "--n-envs", "2", "--resume", str(run / "model.zip")]
+        + ["--out", str(run)],
+        "was trained with residual_frame 'prior'; resume it with --residual-frame prior",
+    ),
     "nan rotation": lambda run, tmp: (["--max-rotation", "nan"], "--max-rotation must be positive"),
     "not a number": lambda run, tmp: (["--total-timesteps", "many"], "invalid int value: 'many'"),
     "unknown flag": lambda run, tmp: (["--bogus"], "unrecognized arguments: --bogus"),

@@ -24,7 +24,7 @@ from tests.conftest import TINY_RUN, start_script
 from train import evaluate as evaluate_script
 from train import ppo
 from train.common import PACKAGES, next_multiple
-from train.study import TUNED
+from train.study import TUNED, tuned_settings
 
 EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
 
@@ -97,11 +97,11 @@ def test_help_explains_every_flag(capsys):
 
 def test_flags_come_from_the_args_fields():
     args, settings = ppo.parse_args([])
-    assert args == ppo.Args() and settings == ppo_settings(**TUNED["residual"])
+    assert args == ppo.Args() and settings == ppo_settings(**dict(tuned_settings("residual")))
     assert ppo.parse_args(["--no-tuned"])[1] == ppo_settings()  # the equal defaults
     assert ppo.parse_args(["--mode", "diagonal"])[1] == ppo_settings(**TUNED.get("diagonal", {}))
     eigen = ppo.parse_args(["--residual-parameterization", "eigen"])[1]
-    assert eigen == ppo_settings(**TUNED["residual-eigen"])
+    assert eigen == ppo_settings(**dict(tuned_settings("residual-eigen")))
     args, _ = ppo.parse_args(["--no-residual-rotation", "--beta", "0.5", "--n-envs", "3"])
     assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
 
@@ -169,7 +169,7 @@ def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
         "residual_parameterization": "log_euclidean",
         "residual_frame": "prior",
     }
-    assert config["ppo"] == json.loads(json.dumps(ppo_settings(**TUNED["residual"])))
+    assert config["ppo"] == json.loads(json.dumps(ppo_settings(**dict(tuned_settings("residual")))))
     assert {"learning_rate", "n_steps", "gamma", "log_std_init", "net_arch"} <= set(config["ppo"])
     assert set(config["versions"]) == {"python", *PACKAGES}
     assert config["versions"]["torch"] == importlib.metadata.version("torch")
@@ -319,7 +319,8 @@ def test_config_values_are_read_back_and_flags_override_them(tmp_path):
     )
     args, settings = ppo.parse_args(["--config", str(config), "--seed", "3"])
     assert (args.mode, args.seed, args.beta) == ("scratch", 3, 2)
-    assert settings == ppo_settings(n_steps=256)
+    # a config's PPO settings over the mode's tuned ones (a run's config records them all)
+    assert settings == ppo_settings(**(TUNED.get("scratch", {}) | {"n_steps": 256}))
 
 
 @pytest.mark.slow
@@ -347,3 +348,19 @@ def test_short_training_learns_something_measurable(tmp_path):
     summaries = json.loads((out / "results.json").read_text())["summaries"]
     learned, pure = summaries[0]["success_rate"], summaries[1]["success_rate"]
     assert learned >= pure + 0.05, (learned, pure)
+
+
+def test_runs_before_v3_read_as_the_eigen_residual(tmp_path):
+    """v2 recorded a residual run's kwargs without ``residual_parameterization``: they are the
+    eigen residual's (v3's default is the log-Euclidean one), for a checkpoint and a config."""
+    from train.common import before_v3
+
+    v2 = {"mode": "residual", "residual_rotation": True, "beta": 1.0, "max_rotation": 0.6}
+    assert before_v3(v2)["residual_parameterization"] == "eigen"
+    assert before_v3({"mode": "scratch"}) == {"mode": "scratch"}
+    v3 = {"mode": "residual", "residual_parameterization": "log_euclidean"}
+    assert before_v3(v3) == v3
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps({"args": {"mode": "residual", "seed": 3}}))
+    args, _ = ppo.read_config(path)
+    assert args["residual_parameterization"] == "eigen"

@@ -126,6 +126,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     if len(set(args.learners)) != len(args.learners):
         raise RunError(f"--learners must not repeat a learner, got {' '.join(args.learners)}")
+    from train.tune import TUNING_SEED0
+
+    if max(args.seeds, args.seeds_extra) > TUNING_SEED0:
+        raise RunError(
+            f"--seeds and --seeds-extra must be at most {TUNING_SEED0}: the tuning seeds start "
+            f"there, got {max(args.seeds, args.seeds_extra)}"
+        )
     if args.tuned:
         for learner in args.learners:
             tuned_settings(learner)  # refuses a learner that was not tuned

@@ -50,6 +50,14 @@ def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def before_v3(recorded: dict[str, Any]) -> dict[str, Any]:
+    """A run's recorded residual kwargs as v3 reads them: runs before v3 name no
+    ``residual_parameterization`` and trained the eigen residual (v3's default is another)."""
+    if recorded.get("mode") == "residual" and "residual_parameterization" not in recorded:
+        return recorded | {"residual_parameterization": "eigen"}
+    return recorded
+
+
 def env_kwargs_of(args: Any) -> dict[str, Any]:
     """The env's kwargs of a run: its mode, its robot and stiffness source where they are not the
     defaults (a default run's kwargs stay those of earlier runs), and in residual mode its
@@ -160,6 +168,7 @@ def load_checkpoint(path_text: str, mode: str | None = None) -> dict[str, Any]:
         if not needed.is_file():
             raise RunError(f"checkpoint file not found: {needed}")
     meta = read_meta(path)
+    meta["env_kwargs"] = before_v3(meta["env_kwargs"])
     if mode is not None and meta["mode"] != mode:
         raise RunError(
             f"checkpoint {path} was trained in mode {meta['mode']!r}, not {mode!r} "
@@ -319,11 +328,10 @@ def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out:
             f"{trained_with} x {resume['model'].n_steps} steps); resume it with --n-envs "
             f"{trained_with}, got {args.n_envs}"
         )
-    for name, default in ENV_DEFAULTS:
-        trained, given = (
-            resume["meta"]["env_kwargs"].get(name, default),
-            env_kwargs.get(name, default),
-        )
+    recorded = resume["meta"]["env_kwargs"]
+    for name in dict.fromkeys([*dict(ENV_DEFAULTS), *recorded, *env_kwargs]):
+        default = dict(ENV_DEFAULTS).get(name)
+        trained, given = recorded.get(name, default), env_kwargs.get(name, default)
         if trained != given:
             raise RunError(
                 f"checkpoint {resume['path']} was trained with {name} {trained!r}; resume it "

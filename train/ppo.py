@@ -180,6 +180,8 @@ def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
             raise RunError(f"config {path}: unknown key {key} (known: {', '.join(CONFIG_KEYS)})")
     defaults = {item.name: item.default for item in fields(Args)}
     args = check_section(path, "args", config.get("args", {}), defaults)
+    if args.get("mode", "residual") == "residual" and "residual_parameterization" not in args:
+        args["residual_parameterization"] = "eigen"  # a run before v3: the eigen residual
     ppo = check_section(path, "ppo", config.get("ppo") or {}, ppo_settings())
     return {key: value for key, value in args.items() if key != "force"}, ppo
 
@@ -209,9 +211,14 @@ def tuned_learner(args: Args) -> str:
 
 def tuned_overrides(args: Args) -> dict[str, Any]:
     """The tuned PPO setting of the run's learner (none with ``--no-tuned`` or if untuned)."""
-    from train.study import TUNED
+    from train.study import tuned_settings
 
-    return dict(TUNED.get(tuned_learner(args), {})) if args.tuned else {}
+    if not args.tuned:
+        return {}
+    try:
+        return dict(tuned_settings(tuned_learner(args)))
+    except RunError:  # a learner not tuned: the equal defaults
+        return {}
 
 
 def validate(args: Args) -> None:
@@ -237,6 +244,17 @@ def validate(args: Args) -> None:
     )
     for name in ("beta", "max_rotation"):
         positive(name, getattr(args, name))
+    defaults = Args()
+    if args.mode == "residual" and args.residual_parameterization == "eigen":
+        if args.residual_frame != defaults.residual_frame:
+            raise RunError("--residual-frame is the log_euclidean residual's option, not eigen's")
+    elif args.mode == "residual":
+        for name in ("residual_rotation", "beta", "max_rotation"):
+            if getattr(args, name) != getattr(defaults, name):
+                raise RunError(
+                    f"{flag(name)} is the eigen residual's option: it needs "
+                    "--residual-parameterization eigen"
+                )
     if not 0 <= args.seed < EVAL_SEED_OFFSET // args.n_envs:
         raise RunError(
             f"--seed must lie in [0, {EVAL_SEED_OFFSET // args.n_envs}) so that training episodes "

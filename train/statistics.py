@@ -185,7 +185,9 @@ def area_under(steps: np.ndarray, curve: np.ndarray) -> float:
     100% from the start."""
     if len(steps) < 2:
         return float(curve[0])
-    return float(np.trapezoid(curve, steps) / (steps[-1] - steps[0]))
+    steps, curve = np.asarray(steps, dtype=float), np.asarray(curve, dtype=float)
+    area = np.sum(0.5 * (curve[1:] + curve[:-1]) * np.diff(steps))  # the trapezoid rule
+    return float(area / (steps[-1] - steps[0]))
 
 
 def gap_recovered(report: dict[str, Any], name: str, references: dict[str, float]) -> dict:
@@ -228,7 +230,9 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
         + ", ".join(f"{m} {n}" for m, n in report["n_runs"].items())
         + f"; bootstrap repetitions {settings['reps']:,}.",
         "",
-        "Steps to 50% / 80% are of the expert replay's success, on the IQM curve; AUC is the IQM "
+        "Steps to 50% / 80% are of the expert replay's success "
+        + ("" if "expert replay" in report["references"] else "(absent here: of 100%) ")
+        + "on the IQM curve; AUC is the IQM "
         "curve's mean success; gap recovered is (learner - pure model) / (expert - pure model) of "
         f"the final IQM (95% CI) and of the curve at {EARLY_STEPS:,} steps.",
         "",

@@ -97,7 +97,13 @@ class Learner:
 LEARNERS = {
     learner.name: learner
     for learner in (
-        Learner("residual", "residual", role="fine-tunes the human prior K_hat(t)"),
+        Learner(
+            "residual",
+            "residual",
+            role="fine-tunes the human prior K_hat(t): the log-Euclidean correction in the "
+            "prior's axes (the frame the tuning chose)",
+            tuned_as="residual-prior-axes",
+        ),
         Learner(
             "residual-prior-axes",
             "residual",
@@ -151,6 +157,7 @@ LEARNERS = {
             "residual",
             env=(("residual_parameterization", "eigen"), ("beta", 2.0)),
             role="plateau (bounds): v2's residual with eigenvalue factors up to e^2",
+            tuned_as="residual-eigen",
         ),
         Learner(
             "residual-noise2",
@@ -170,20 +177,34 @@ LEARNERS = {
             "residual",
             env=(("residual_parameterization", "eigen"), ("residual_rotation", False)),
             role="plateau (time-varying axes): v2's eigenvalue factors only, on the prior's axes",
+            tuned_as="residual-eigen",
         ),
     )
 }
 LEARNED_MODES = ("residual", "prior", "scratch", "diagonal")
 
-# Each tuned learner's choice of `python train/tune.py --workers 2` (README "Tuning"): PPO
-# settings over agents.ppo.ppo_settings, chosen on tuning seeds and calibration episodes.
-TUNED: dict[str, dict[str, float]] = {}
+# Each tuned learner's choice of `python train/tune.py --workers 2 --learners residual-prior-axes
+# residual-task-frame residual-eigen scratch` (README "Tuning"; results/tuning/tuning.json): PPO
+# settings over agents.ppo.ppo_settings, chosen on tuning seeds and calibration episodes. Score
+# (IQM over 3 seeds of the success at 125k-150k steps, 50 calibration episodes) in the comments.
+TUNED: dict[str, dict[str, float]] = {
+    # 88.7% (noise 0.6: 77.3%; lr 1e-3: 79.7%)
+    "residual-prior-axes": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
+    # 88.3% (noise 0.6: 75.7%; lr 1e-3: 82.0%)
+    "residual-task-frame": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
+    # 75.3% (noise 0.6: 64.7%; lr 1e-3: 69.3%)
+    "residual-eigen": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
+    # 65.7% (lr 3e-4: 62.0%; noise 0.6: 39.7%)
+    "scratch": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=1e-3),
+}
 
 
 def tuned_settings(learner: str) -> tuple:
     """The PPO settings ``learner`` runs at in a tuned study: its own tuning's choice, or that of
     the learner it is a control of (``Learner.tuned_as``)."""
-    name = LEARNERS[learner].tuned_as or learner
+    name = learner
+    while name not in TUNED and LEARNERS[name].tuned_as:
+        name = LEARNERS[name].tuned_as
     if name not in TUNED:
         raise RunError(
             f"learner {learner!r} has no tuned setting (tuned: {sorted(TUNED)}); tune it with "
