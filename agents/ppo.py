@@ -6,7 +6,10 @@ starts at the same size in physical units in every mode (``noise_units="physical
 log-stiffness units, eigenvalue factors of ``e^{+-0.3}``, and 0.18 rad of axis rotation at one
 standard deviation), so that the comparison between modes changes what ``a = 0`` means and what
 the action can reach, not how far the learner explores; ``noise_units="action"`` uses
-``log_std_init`` in every action dimension instead (SB3's usual set-up).
+``log_std_init`` in every action dimension instead (SB3's usual set-up). These are the *equal*
+defaults; the study's tuned settings (``train.study.TUNED``, ``train/tune.py``) override the
+noise and learning rate per learner. (For the log-Euclidean residual the "rotation" components
+are its couplings, in log-units.)
 
 The learner's own cost is half of a run on 2 cores, so the set-up cuts it: a rollout of 2048 frames
 is 16 envs x 128 steps (one policy call per 16 frames, not per 4; the rollout's size is the same,
