@@ -120,12 +120,17 @@ def make_training_env(
     venv = make_vec_env(
         "envs:PegInHole-v3",
         n_envs=n_envs,
-        seed=seed * n_envs,
+        seed=first_env_seed(seed, n_envs),
         env_kwargs=env_kwargs,
         vec_env_cls=SubprocVecEnv if subprocess else FreshInfoDummyVecEnv,
         wrapper_class=leave_stop_signals_to_the_parent if subprocess else None,
     )
     return normalise(venv)
+
+
+def first_env_seed(seed: int, n_envs: int) -> int:
+    """Env ``i`` of a run of ``seed`` draws its episodes from ``first_env_seed + i``."""
+    return seed * n_envs
 
 
 def normalise(venv: VecEnv) -> VecNormalize:
@@ -170,6 +175,9 @@ def make_ppo(
         policy_kwargs=policy_kwargs,
         **settings,
     )
+    # SB3's PPO(seed=) seeds the envs again with seed + i (VecEnv.seed), which would give runs
+    # of neighbouring seeds all but one of their episode streams: restore the run's own.
+    venv.seed(first_env_seed(seed, venv.num_envs))
     zero_initial_action(model)
     if noise["noise_units"] == "physical":
         set_physical_noise(model, venv, noise["noise_log_stiffness"], noise["noise_rotation"])

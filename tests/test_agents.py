@@ -145,10 +145,12 @@ def test_the_training_vec_env_steps_like_sb3s_without_copying_the_infos():
 def test_runs_with_different_seeds_train_on_disjoint_episode_streams():
     """Env ``i`` of run seed ``s`` is seeded ``s * n_envs + i``: its first episode is that of
     ``reset(seed=s * n_envs + i)``, and seeds 0 and 1 share no stream (SB3's ``s + i`` shares
-    all but one)."""
+    all but one), also once PPO is built on the envs (``PPO(seed=)`` seeds them again: a review
+    found the study's runs trained on SB3's streams)."""
     firsts = {}
     for seed in (0, 1):
         venv = make_training_env({"mode": "residual"}, n_envs=3, seed=seed)
+        make_ppo(venv, seed)
         venv.reset()
         for i, env in enumerate(venv.venv.envs):
             firsts[seed, i] = env.unwrapped.episode.tether_force.copy()

@@ -199,8 +199,8 @@ def stage(args, out, settings: dict[str, list[tuple[float, float]]]) -> dict[str
 def markdown(rows: dict[str, list[dict]], choice: dict[str, dict], args) -> str:
     lines = [
         f"Tuning ({args.robot}): {args.seeds} seeds from {TUNING_SEED0}, {args.budget} steps, "
-        f"score = IQM over seeds of the mean success of the last {SCORED_POINTS} curve points "
-        f"({args.eval_episodes} calibration episodes).",
+        f"score = IQM over seeds of the mean success of {SCORED_POINTS} curve points one "
+        f"interval apart, the last at the end ({args.eval_episodes} calibration episodes).",
         "",
         "| learner | noise | learning rate | runs | score | chosen |",
         "|---|---|---|---|---|---|",
