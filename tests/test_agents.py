@@ -102,7 +102,9 @@ def test_residual_ppo_starts_exactly_at_the_prior():
     action, _ = model.predict(obs, deterministic=True)
     np.testing.assert_array_equal(action, np.zeros((1, 6)))
     std = model.policy.log_std.exp().detach().numpy()
-    np.testing.assert_allclose(std, 0.3, rtol=1e-6)
+    # the equal default noise, 0.3 log-units and 0.18 on the couplings, in the log-Euclidean
+    # residual's action units (1.7 on the diagonal, 1.2 on the couplings)
+    np.testing.assert_allclose(std, [0.3 / 1.7] * 3 + [0.18 / 1.2] * 3, rtol=1e-6)
     with pytest.raises(ValueError, match="unknown PPO option"):
         make_ppo(venv, seed=0, learning_rat=1e-3)
 

@@ -202,6 +202,8 @@ TUNED: dict[str, dict[str, float]] = {
 def tuned_settings(learner: str) -> tuple:
     """The PPO settings ``learner`` runs at in a tuned study: its own tuning's choice, or that of
     the learner it is a control of (``Learner.tuned_as``)."""
+    if learner not in LEARNERS:
+        raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {learner!r}")
     name = learner
     while name not in TUNED and LEARNERS[name].tuned_as:
         name = LEARNERS[name].tuned_as
