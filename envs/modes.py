@@ -22,6 +22,8 @@ from human_prior.model import compose_spd
 MODES = ("residual", "prior", "scratch", "diagonal")
 RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
 RESIDUAL_FRAMES = ("prior", "task")
+EIGEN_OPTIONS = {"residual_rotation": True, "beta": 1.0, "max_rotation": 0.6}
+"""The eigen residual's options and their defaults (refused with another value elsewhere)."""
 FULL_ROTATION = 0.5 * math.pi  # rad per action unit of the full-authority modes
 _DIAGONAL = (np.arange(3), np.arange(3))
 _UPPER = (np.array([0, 0, 1]), np.array([1, 2, 2]))
@@ -252,9 +254,9 @@ class DiagonalMode(ActionMode):
 def make_mode(
     name: str,
     *,
-    residual_rotation: bool = True,
-    beta: float = 1.0,
-    max_rotation: float = 0.6,
+    residual_rotation: bool = EIGEN_OPTIONS["residual_rotation"],
+    beta: float = EIGEN_OPTIONS["beta"],
+    max_rotation: float = EIGEN_OPTIONS["max_rotation"],
     stiffness_range: tuple[float, float] = (30.0, 8000.0),
     origin_stiffness: np.ndarray | None = None,
     residual_parameterization: str = "log_euclidean",
@@ -274,10 +276,9 @@ def make_mode(
     if residual_frame not in RESIDUAL_FRAMES:
         raise ValueError(f"residual_frame must be one of {RESIDUAL_FRAMES}, got {residual_frame!r}")
     if residual_parameterization == "log_euclidean":
-        eigen_options = {"residual_rotation": (residual_rotation, True), "beta": (beta, 1.0)}
-        eigen_options["max_rotation"] = (max_rotation, 0.6)
-        for option, (value, default) in eigen_options.items():
-            if value != default:
+        given = {"residual_rotation": residual_rotation, "beta": beta, "max_rotation": max_rotation}
+        for option, value in given.items():
+            if value != EIGEN_OPTIONS[option]:
                 raise ValueError(
                     f"{option}={value!r} is the eigen residual's option; it needs "
                     "residual_parameterization='eigen' (the default is 'log_euclidean')"

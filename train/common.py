@@ -328,10 +328,10 @@ def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out:
             f"{trained_with} x {resume['model'].n_steps} steps); resume it with --n-envs "
             f"{trained_with}, got {args.n_envs}"
         )
-    recorded = resume["meta"]["env_kwargs"]
-    for name in dict.fromkeys([*dict(ENV_DEFAULTS), *recorded, *env_kwargs]):
-        default = dict(ENV_DEFAULTS).get(name)
-        trained, given = recorded.get(name, default), env_kwargs.get(name, default)
+    recorded, defaults = resume["meta"]["env_kwargs"], dict(ENV_DEFAULTS)
+    for name in dict.fromkeys([*defaults, *recorded, *env_kwargs]):
+        trained = recorded.get(name, defaults.get(name))
+        given = env_kwargs.get(name, defaults.get(name))
         if trained != given:
             raise RunError(
                 f"checkpoint {resume['path']} was trained with {name} {trained!r}; resume it "

@@ -222,7 +222,7 @@ def tuned_overrides(args: Args) -> dict[str, Any]:
 
 
 def validate(args: Args) -> None:
-    from envs.modes import MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
+    from envs.modes import EIGEN_OPTIONS, MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
     from envs.robots import ROBOTS
     from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
 
@@ -249,8 +249,8 @@ def validate(args: Args) -> None:
         if args.residual_frame != defaults.residual_frame:
             raise RunError("--residual-frame is the log_euclidean residual's option, not eigen's")
     elif args.mode == "residual":
-        for name in ("residual_rotation", "beta", "max_rotation"):
-            if getattr(args, name) != getattr(defaults, name):
+        for name, default in EIGEN_OPTIONS.items():
+            if getattr(args, name) != default:
                 raise RunError(
                     f"{flag(name)} is the eigen residual's option: it needs "
                     "--residual-parameterization eigen"

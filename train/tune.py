@@ -55,11 +55,11 @@ from train.cli import (  # noqa: E402
 from train.study import LEARNERS, RunSpec, execute  # noqa: E402
 
 TUNING_SEED0 = 1000
-"""Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 99) shares their episode streams."""
+"""Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 999) shares their episode streams."""
 ROTATION_SHARE = EXPLORATION["noise_rotation"] / EXPLORATION["noise_log_stiffness"]
 """The rotation's (or the couplings') initial noise per unit of the log-stiffness noise."""
 SCORED_POINTS = 2
-"""The curve's last evaluations that score a run."""
+"""How many curve evaluations, one interval apart and the last at the end, score a run."""
 TUNED_LEARNERS = (
     "residual-prior-axes",
     "residual-task-frame",
