@@ -1,0 +1,75 @@
+"""A fixed-seed rollout fingerprint of every action mode on both robots: what a refactoring must
+leave unchanged (observations, rewards, terminations and the numeric infos of a few episodes).
+
+    python -m tests.fingerprint          # rewrite tests/data/rollout_fingerprint.npz
+
+Rewrite it only when a change is meant to move results, and say so in the commit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+FINGERPRINT = Path(__file__).parent / "data" / "rollout_fingerprint.npz"
+EPISODES = 2
+STEPS = 25  # control steps per episode at most (1.25 s: contact and the switch included)
+CASES = {
+    "floating_peg/residual": {"mode": "residual"},
+    "floating_peg/residual-task": {"mode": "residual", "residual_frame": "task"},
+    "floating_peg/residual-eigen": {"mode": "residual", "residual_parameterization": "eigen"},
+    "floating_peg/prior": {"mode": "prior"},
+    "floating_peg/scratch": {"mode": "scratch"},
+    "floating_peg/diagonal": {"mode": "diagonal"},
+    "floating_peg/residual-shuffled": {"mode": "residual", "stiffness_source": "shuffled"},
+    "arm/residual": {"mode": "residual", "robot": "arm"},
+    "arm/scratch": {"mode": "scratch", "robot": "arm"},
+}
+
+
+def rollout(seed: int = 7, **env_kwargs) -> dict[str, np.ndarray]:
+    """``EPISODES`` episodes from ``reset(seed=seed)`` (then unseeded resets, so the episodes
+    drawn ahead are used), actions from a fixed generator, as arrays of one row per step."""
+    from envs.peg_in_hole import PegInHoleEnv
+
+    env = PegInHoleEnv(**env_kwargs)
+    actions = np.random.default_rng(seed)
+    rows: dict[str, list] = {"obs": [], "reward": [], "terminated": [], "truncated": []}
+    infos: dict[str, list] = {}
+    try:
+        for episode in range(EPISODES):
+            obs, _ = env.reset(seed=seed if episode == 0 else None)
+            rows["obs"].append(obs)
+            for _ in range(STEPS):
+                action = actions.uniform(-1.0, 1.0, env.action_space.shape)
+                obs, reward, terminated, truncated, info = env.step(action)
+                rows["obs"].append(obs)
+                rows["reward"].append(reward)
+                rows["terminated"].append(terminated)
+                rows["truncated"].append(truncated)
+                for key, value in info.items():
+                    if isinstance(value, (bool, int, float, np.number, np.ndarray)):
+                        infos.setdefault(key, []).append(np.asarray(value, dtype=float))
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
+    out = {key: np.asarray(value, dtype=float) for key, value in rows.items()}
+    out.update({f"info.{key}": np.asarray(value) for key, value in infos.items()})
+    return out
+
+
+def fingerprints() -> dict[str, np.ndarray]:
+    """Every case's rollout, keys ``case:array``."""
+    return {
+        f"{case}:{key}": value
+        for case, kwargs in CASES.items()
+        for key, value in rollout(**kwargs).items()
+    }
+
+
+if __name__ == "__main__":
+    FINGERPRINT.parent.mkdir(exist_ok=True)
+    np.savez_compressed(FINGERPRINT, **fingerprints())
+    print(f"wrote {FINGERPRINT}")
