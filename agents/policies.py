@@ -16,6 +16,8 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from envs.observation import AXIAL_FORCE, PHASE
+
 
 class StiffnessPolicy:
     """Base of the non-learned policies: ``predict`` asks each env for the action that commands
@@ -126,7 +128,7 @@ SWITCH_COMPLIANT = np.diag([400.0, 400.0, 3000.0])  # N/m: the part guides it, t
 
 class ForceTriggeredSwitchPolicy(StiffnessPolicy):
     """A control engineer's two-phase schedule without a demonstration: ``stiff`` until the wrist
-    sensor feels the part (axial force above ``threshold`` N, observation index 11), then
+    sensor feels the part (the observation's ``AXIAL_FORCE`` above ``threshold`` N), then
     ``compliant`` for the rest of the episode (latched). From the observation alone."""
 
     kind = "constant"
@@ -147,9 +149,9 @@ class ForceTriggeredSwitchPolicy(StiffnessPolicy):
         observation = np.atleast_2d(observation)
         if self._touched is None or len(self._touched) != len(observation):
             self._touched = np.zeros(len(observation), dtype=bool)
-        # A new episode starts at step 0 (phase, observation index 18, is zero).
-        self._touched &= observation[:, 18] > 0.0
-        self._touched |= np.abs(observation[:, 11]) > self.threshold
+        # A new episode starts at step 0 (its phase is zero).
+        self._touched &= observation[:, PHASE] > 0.0
+        self._touched |= np.abs(observation[:, AXIAL_FORCE]) > self.threshold
         targets = [self.compliant if touched else self.stiff for touched in self._touched]
         if isinstance(self.env, VecEnv):
             actions = [

@@ -21,7 +21,7 @@ from agents.policies import (
     ForceTriggeredSwitchPolicy,
     PureModelPolicy,
 )
-from envs.stiffness import rotation_from_vector
+from envs import kernels
 
 TRAIN_SEED_OFFSET = 500_000  # the constant search's episodes: neither training nor evaluation
 LOG_RANGE = (math.log(30.0), math.log(8000.0))
@@ -107,7 +107,7 @@ def evaluate_entries(
 
 def stiffness_from_parameters(x: np.ndarray) -> np.ndarray:
     """The search's parameterisation: 3 log-eigenvalues (N/m) and a rotation vector (rad)."""
-    axes = rotation_from_vector(np.asarray(x[3:6], dtype=float))
+    axes = kernels.rotation_matrix(*(float(v) for v in x[3:6]))
     return (axes * np.exp(np.clip(x[:3], *LOG_RANGE))) @ axes.T
 
 

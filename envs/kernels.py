@@ -17,6 +17,18 @@ import math
 
 import numpy as np
 
+from envs.observation import (
+    LOG_STIFFNESS,
+    PHASE,
+    PRIOR,
+    REFERENCE_ERROR,
+    TIP_POSITION,
+    TIP_VELOCITY,
+    TOOL_ROTATION,
+    WRENCH,
+)
+from human_prior import kinematics
+
 try:
     import numba
 except ImportError:  # optional: the same functions then run as plain Python
@@ -35,20 +47,7 @@ def _clip_unit(value):
     return min(max(value, -1.0), 1.0)
 
 
-@compiled
-def rotation_matrix(x, y, z):
-    """Rodrigues' formula for the rotation vector ``(x, y, z)`` (rad)."""
-    angle = math.sqrt(x * x + y * y + z * z)
-    R = np.eye(3)
-    if angle < 1e-12:
-        return R
-    x, y, z = x / angle, y / angle, z / angle
-    s, c = math.sin(angle), math.cos(angle)
-    t = 1.0 - c
-    R[0, 0], R[0, 1], R[0, 2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
-    R[1, 0], R[1, 1], R[1, 2] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
-    R[2, 0], R[2, 1], R[2, 2] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
-    return R
+rotation_matrix = compiled(kinematics.rotation_matrix)  # Rodrigues' formula, (x, y, z) rad
 
 
 @compiled
@@ -231,16 +230,16 @@ def observation(
     demonstrated, its velocity, the tool's rotation, the tared wrench, the reference minus the
     tip, the phase, ``log K``'s upper triangle and, when ``out`` has room, ``prior`` (12)."""
     for i in range(3):
-        out[i] = tip[i] - nominal_hole[i]
-        out[3 + i] = tip_velocity[i]
-        out[6 + i] = tool_rotation[i]
-        out[15 + i] = reference[i] - tip[i]
+        out[TIP_POSITION + i] = tip[i] - nominal_hole[i]
+        out[TIP_VELOCITY + i] = tip_velocity[i]
+        out[TOOL_ROTATION + i] = tool_rotation[i]
+        out[REFERENCE_ERROR + i] = reference[i] - tip[i]
     for i in range(6):
-        out[9 + i] = wrench[i] - wrench_bias[i]
-    out[18] = phase
-    log_upper_triangle(eigenvalues, axes, out[19:25])
-    for i in range(out.shape[0] - 25):
-        out[25 + i] = prior[i]
+        out[WRENCH + i] = wrench[i] - wrench_bias[i]
+    out[PHASE] = phase
+    log_upper_triangle(eigenvalues, axes, out[LOG_STIFFNESS : LOG_STIFFNESS + 6])
+    for i in range(out.shape[0] - PRIOR):
+        out[PRIOR + i] = prior[i]
 
 
 @compiled

@@ -17,7 +17,7 @@ import numpy as np
 from envs import kernels
 from envs.stiffness import LogEigenRange, eigen_assignments, smallest_rotation
 from human_prior.metrics import spd_log
-from human_prior.model import compose_spd
+from human_prior.model import compose_spd, sorted_eigh
 
 MODES = ("residual", "prior", "scratch", "diagonal")
 RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
@@ -145,10 +145,8 @@ class LogEuclideanResidualMode(ActionMode):
         correction[_DIAGONAL] = self.diagonal_bound * action[:3]
         correction[_UPPER] = correction[_LOWER] = self.off_diagonal_bound * action[3:]
         log_matrix = compose_spd(np.log(prior_eigenvalues), frame.T @ prior_axes) + correction
-        log_eigenvalues, vectors = np.linalg.eigh(log_matrix)
-        axes = frame @ vectors[:, ::-1]
-        axes[:, 2] *= np.sign(np.linalg.det(axes))
-        return np.exp(log_eigenvalues[::-1]), axes
+        log_eigenvalues, vectors = sorted_eigh(log_matrix)
+        return np.exp(log_eigenvalues), frame @ vectors
 
     def correction(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         """``S``, unbounded: ``F^T (log K - log K_hat) F`` as its 6 components (diagonal, then

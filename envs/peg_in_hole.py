@@ -5,7 +5,6 @@ composition of a robot (``envs.robots``), the impedance controller (``envs.imped
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -13,9 +12,10 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
-from envs import kernels
+from envs import kernels, mjcf
 from envs.impedance import CartesianImpedance
 from envs.modes import make_mode
+from envs.observation import observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
 from envs.stiffness import LogEigenRange
@@ -30,10 +30,7 @@ from envs.tasks.peg_in_hole import (
 )
 from human_prior.model import compose_spd
 
-ASSETS = Path(__file__).parent / "assets"
-XML_TIMESTEP = (
-    0.003125  # s, scene.xml's <option timestep> (16 physics steps per 50 ms control step)
-)
+XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -222,7 +219,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             prior=prior_weight,
         )
         LogEigenRange(*stiffness_range)  # validated in every mode
-        obs_size = 37 if self.action_mode.observes_prior else 25
+        self.observation_structure = observation_structure(self.action_mode.observes_prior)
+        obs_size = observation_size(self.action_mode.observes_prior)
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
         # MujocoEnv checks render_fps against the MJCF's own timestep; the physics timestep is set
         # after loading.
@@ -230,7 +228,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.metadata = {**self.metadata, "render_fps": fps}
         MujocoEnv.__init__(
             self,
-            str(ASSETS / f"peg_in_hole_{robot}.xml"),
+            str(mjcf.ASSETS / f"peg_in_hole_{robot}.xml"),
             frame_skip,
             observation_space=observation_space,
             render_mode=render_mode,
@@ -456,7 +454,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         return info
 
     def _get_obs(self) -> np.ndarray:
-        """Filled in place (the layout is the docstring's table), returned as a copy."""
+        """Filled in place (the layout is ``envs.observation``'s, the docstring's table), returned
+        as a copy."""
         k, robot, controller = self._k(), self.robot, self.controller
         kernels.observation(
             robot.tip,

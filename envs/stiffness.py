@@ -15,12 +15,6 @@ import numpy as np
 from envs import kernels
 
 
-def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for one rotation vector (rad)."""
-    x, y, z = (float(v) for v in rotation_vector)
-    return kernels.rotation_matrix(x, y, z)
-
-
 class LogEigenRange:
     """Eigenvalues in ``[k_min, k_max]`` N/m, addressed in log scale: ``log lambda = centre +
     half_span * unit``, clipped to the range (``centre`` defaults to the middle; the map itself is

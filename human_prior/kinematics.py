@@ -3,6 +3,8 @@ swivel angle of the elbow about the shoulder-hand line."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from human_prior._validation import as_finite, as_vectors, cross, positive_values
@@ -53,3 +55,19 @@ def elbow_position(
     return along[..., None] * axis + radius[..., None] * (
         np.cos(swivel) * down + np.sin(swivel) * side
     )
+
+
+def rotation_matrix(x: float, y: float, z: float) -> np.ndarray:
+    """Rodrigues' formula for the rotation vector ``(x, y, z)`` (rad), written on scalars so that
+    ``envs.kernels`` compiles this very function for the control loop."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    R = np.eye(3)
+    if angle < 1e-12:
+        return R
+    x, y, z = x / angle, y / angle, z / angle
+    s, c = math.sin(angle), math.cos(angle)
+    t = 1.0 - c
+    R[0, 0], R[0, 1], R[0, 2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
+    R[1, 0], R[1, 1], R[1, 2] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
+    R[2, 0], R[2, 1], R[2, 2] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
+    return R

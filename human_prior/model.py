@@ -156,6 +156,16 @@ def compose_spd(eigenvalues: np.ndarray, axes: np.ndarray) -> np.ndarray:
     return (axes * eigenvalues[..., None, :]) @ np.swapaxes(axes, -1, -2)
 
 
+def sorted_eigh(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``compose_spd``'s inverse: eigenvalues descending (major first, as the model's) and
+    right-handed eigenvectors, for batches of symmetric matrices (read from their lower triangle,
+    as ``numpy.linalg.eigh`` does)."""
+    eigenvalues, axes = np.linalg.eigh(matrices)
+    eigenvalues, axes = eigenvalues[..., ::-1], axes[..., ::-1]
+    axes = axes * np.where(np.linalg.det(axes) < 0, -1.0, 1.0)[..., None, None]
+    return eigenvalues, axes
+
+
 def endpoint_stiffness_eig(
     l: np.ndarray,
     r: np.ndarray,

@@ -1,47 +1,13 @@
 """The human strategy model: how a skilled operator demonstrates *this episode's* insertion.
 
-The demonstration is a teleimpedance session on the episode's own part (Ajoudani et al., IJRR
-2012): the operator's hand moves in free air, the robot follows the hand path with the operator's
-endpoint stiffness, and the operator feels the part through the robot. The recording keeps the
-operator's arm landmarks and upper-arm EMG; the robot later replays it on the re-fixtured part.
-What the operator feels, and how they answer it, is written down here.
-
-What the operator meets (``TaskConditions``): the part's height (when contact comes), a cable
-pulling the peg sideways (``tether_force``: a load to hold against until the part takes it) and
-what resists the push once the peg is in (``insertion_resistance``).
-
-How they answer (``Operator``, one person and one style per demonstration):
-
-* **Plan.** A minimum-jerk approach from the start pose to the part's entry at the operator's own
-  speed, a short pause on contact, a minimum-jerk push to ``insertion_depth`` below the top face,
-  then hold. The hand path is the robot's reference (the equilibrium path of the impedance). The
-  push is not exactly along the hole: people push along their forearm, so the path leans
-  ``push_lean`` away from the operator (on their own execution the part guided the peg; on the
-  replay only compliance across the hole absorbs the lean).
-* **Co-contraction follows the load.** While the cable pulls, upper-arm co-contraction rises with
-  the load (people stabilise a loaded hand by co-contracting: Franklin & Milner, Exp Brain Res
-  2003; Perreault et al., J Neurophysiol 2002). A reaction time after the peg meets the part, the
-  part can take the load: the operator drops the co-contraction that held against the cable
-  (Franklin et al., J Neurosci 2008: co-contraction is dropped once it is not needed) and presses
-  the peg into the entry instead, a little more co-contraction for a stronger pull (the press
-  must keep the peg in the entry against it).
-* **Stiffness is shaped along the direction that needs it.** People increase stiffness selectively
-  along the destabilising direction and leave the other directions nearly unchanged (Burdet et al.,
-  Nature 2001; Franklin et al. 2008), and shape it to the task when in contact (Gomi & Osu,
-  J Neurosci 1998). Here: along the cable while it pulls (enough to keep the deflection near
-  ``load_deflection``) and along the insertion axis while pressing (``push_deflection`` for the
-  cable's load plus the robot's friction). This
-  selective part comes from muscles and synergies that the upper-arm co-contraction index does
-  not see, so the Wu et al. model cannot predict it: it is the structural part of the model's error.
-* **The rest of the arm is the model's, with the person's own deviation.** The posture and
-  co-contraction part of the true stiffness has the model's structure with individual log-scale
-  factors and a small axis rotation (the paper's ellipses are "rounder and smaller than
-  measured").
-
-``K_star(t)`` is the sum, the operator's true endpoint stiffness; ``K_hat(t)`` is what equations
-(1)-(11) predict from the same posture and EMG (``Demonstration.model_eig``). The ranges below were
-calibrated so that the gap, measured with this package's metrics in the shoulder frame, matches
-the paper's section 4 (``tests/test_strategy.py``; README).
+``TaskConditions`` holds what the operator meets (the part's height, the cable's pull, what resists
+the push), ``Operator`` one person and one style, and ``demonstrate`` / ``demonstrate_many`` the
+teleimpedance session that records the operator's arm landmarks, EMG, hand path and endpoint
+stiffness: ``K_star(t)`` the operator's true stiffness (the model's posture and co-contraction
+part with the person's deviation, plus the selective stiffening along the cable and the insertion
+axis that the upper-arm EMG does not see), ``K_hat(t)`` what equations (1)-(11) predict from the
+same posture and EMG. The ranges were calibrated so that the gap matches the paper's section 4
+(``tests/test_strategy.py``). The reasons and the literature: ``docs/human_strategy.md``.
 """
 
 from __future__ import annotations
@@ -53,9 +19,15 @@ import numpy as np
 
 from human_prior._validation import check_config_ranges
 from human_prior.demonstration import DEFAULT_GRIP_OFFSET, Demonstration
-from human_prior.kinematics import elbow_position
+from human_prior.kinematics import elbow_position, rotation_matrix
 from human_prior.metrics import StiffnessComparison, compare_stiffness
-from human_prior.model import SUBJECTS, ArmModelParams, compose_spd, endpoint_stiffness_eig
+from human_prior.model import (
+    SUBJECTS,
+    ArmModelParams,
+    compose_spd,
+    endpoint_stiffness_eig,
+    sorted_eigh,
+)
 
 VERTICAL = np.array([0.0, 0.0, 1.0])
 
@@ -213,7 +185,8 @@ class StrategyDemonstration:
 
     def expert_eig(self) -> tuple[np.ndarray, np.ndarray]:
         """``K_star(t)``'s eigenvalues (descending) and right-handed axes."""
-        return _sorted_eigh(self.expert_stiffness)
+        K = self.expert_stiffness
+        return sorted_eigh(0.5 * (K + np.swapaxes(K, -1, -2)))
 
 
 def _rotation_z(angle: float) -> np.ndarray:
@@ -228,25 +201,6 @@ def _min_jerk(phase: np.ndarray) -> np.ndarray:
 
 _PHASE = np.linspace(0.0, 1.0, 2001)
 _MIN_JERK = _min_jerk(_PHASE)  # increasing: its inverse is an interpolation
-
-
-def rotation_matrix(rotation_vector: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for one rotation vector."""
-    rotation_vector = np.asarray(rotation_vector, dtype=float)
-    angle = float(np.linalg.norm(rotation_vector))
-    if angle < 1e-12:
-        return np.eye(3)
-    x, y, z = rotation_vector / angle
-    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
-
-
-def _sorted_eigh(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues (descending, major first as in the model) and right-handed eigenvectors."""
-    eigenvalues, axes = np.linalg.eigh(0.5 * (matrices + np.swapaxes(matrices, -1, -2)))
-    eigenvalues, axes = eigenvalues[..., ::-1], axes[..., ::-1]
-    axes = axes * np.where(np.linalg.det(axes) < 0, -1.0, 1.0)[..., None, None]
-    return eigenvalues, axes
 
 
 def demonstrate(
@@ -339,7 +293,7 @@ def demonstrate_many(
         axes[rows] = np.swapaxes(rotation[rows], 1, 2)[:, None] @ axes_sh
 
     # True stiffness: the arm's (model structure, personal deviation) + the selective parts.
-    deviation = np.array([rotation_matrix(o.deviation_rotation) for o in operators])[:, None]
+    deviation = np.array([rotation_matrix(*o.deviation_rotation) for o in operators])[:, None]
     log_scale = np.array([o.deviation_log_scale for o in operators])[:, None, :]
     arm = compose_spd(eigenvalues * np.exp(log_scale), deviation @ axes)
     direction = np.divide(tether, load, out=np.zeros_like(tether), where=load > 0)

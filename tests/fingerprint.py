@@ -23,8 +23,10 @@ CASES = {
     "floating_peg/scratch": {"mode": "scratch"},
     "floating_peg/diagonal": {"mode": "diagonal"},
     "floating_peg/residual-shuffled": {"mode": "residual", "stiffness_source": "shuffled"},
+    "floating_peg/residual-mean": {"mode": "residual", "stiffness_source": "mean"},
     "arm/residual": {"mode": "residual", "robot": "arm"},
     "arm/scratch": {"mode": "scratch", "robot": "arm"},
+    "arm/diagonal": {"mode": "diagonal", "robot": "arm"},
 }
 
 

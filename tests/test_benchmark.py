@@ -11,6 +11,7 @@ import pytest
 
 from tests.conftest import start_script
 from train import benchmark
+from train.cli import RunError
 from train.statistics import analyse, late_gain, steps_to_target
 from train.study import RunSpec, curve_path, execute, is_complete
 
@@ -76,7 +77,7 @@ def test_learners_set_up_their_controls():
     origin = np.array(LEARNERS["scratch-best-constant"].env_kwargs()["origin_stiffness"])
     np.testing.assert_array_equal(origin, BEST_CONSTANT)
     assert dict(LEARNERS["scratch-action-noise"].ppo) == {"noise_units": "action"}
-    with pytest.raises(Exception, match="learner"):
+    with pytest.raises(RunError, match="learner must be one of .*got 'bogus'"):
         RunSpec("bogus", 0, **TINY)
 
 

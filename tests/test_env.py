@@ -13,8 +13,18 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 import envs
-from envs import PegInHoleEnv, physics_loop
+from envs import PegInHoleEnv, kernels, physics_loop
 from envs.modes import MODES
+from envs.observation import (
+    AXIAL_FORCE,
+    OBSERVATION_STRUCTURE,
+    PHASE,
+    PRIOR,
+    START,
+    WRENCH,
+    observation_size,
+    observation_structure,
+)
 from envs.peg_in_hole import EPISODES_PER_DRAW
 from envs.tasks.peg_in_hole import (
     replace_config,
@@ -65,17 +75,43 @@ def test_conventions_of_gymnasium_mujoco_envs():
     assert halved.frame_skip == 50 and halved.dt == pytest.approx(0.05)
 
 
-def _documented_obs_size(prior_modes: bool) -> int:
+def test_docstring_table_and_kernel_follow_the_observation_structure():
+    """One layout: the docstring's rows, the kernel's writes and the structure's order agree."""
     rows = re.findall(r"^\s*\| (\d+)(?:-(\d+))? \|", PegInHoleEnv.__doc__, flags=re.M)
-    ends = [int(b or a) for a, b in rows]
-    return (max(ends) if prior_modes else 24) + 1
+    fields = [(START[name], START[name] + size - 1) for name, size in OBSERVATION_STRUCTURE.items()]
+    assert [(int(a), int(b or a)) for a, b in rows] == fields
+    tip = np.array([1.0, 2.0, 3.0])
+    out = np.zeros(observation_size(True))
+    log_eigenvalues = np.array([0.5, 0.25, 0.125])
+    kernels.observation(
+        tip, np.zeros(3), np.array([4.0, 5.0, 6.0]), np.array([7.0, 8.0, 9.0]),
+        np.arange(10.0, 16.0), np.zeros(6), tip + np.array([16.0, 17.0, 18.0]), 0.5,
+        np.exp(log_eigenvalues), np.eye(3), np.arange(100.0, 112.0), out,
+    )  # fmt: skip
+
+    def field(name):
+        return out[START[name] : START[name] + OBSERVATION_STRUCTURE[name]]
+
+    np.testing.assert_array_equal(field("tip_position"), tip)
+    np.testing.assert_array_equal(field("tip_velocity"), [4.0, 5.0, 6.0])
+    np.testing.assert_array_equal(field("tool_rotation"), [7.0, 8.0, 9.0])
+    np.testing.assert_array_equal(field("wrench"), np.arange(10.0, 16.0))
+    assert out[AXIAL_FORCE] == 12.0  # the wrench's z force
+    np.testing.assert_array_equal(field("reference_error"), [16.0, 17.0, 18.0])
+    assert out[PHASE] == 0.5
+    np.testing.assert_allclose(field("log_stiffness"), [0.5, 0, 0, 0.25, 0, 0.125], atol=1e-15)
+    np.testing.assert_array_equal(
+        np.r_[field("prior_log_eigenvalues"), field("prior_axes")], np.arange(100.0, 112.0)
+    )
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_docstring_matches_spaces(mode):
     env = PegInHoleEnv(mode=mode)
     sees_prior = mode in ("residual", "prior")
-    assert env.observation_space.shape == (_documented_obs_size(sees_prior),)
+    assert env.observation_space.shape == (observation_size(sees_prior),)
+    assert env.observation_structure == observation_structure(sees_prior)
+    assert sum(env.observation_structure.values()) == env.observation_space.shape[0]
     expected_action = {"residual": 6, "prior": 6, "scratch": 6, "diagonal": 3}[mode]
     assert env.action_space.shape == (expected_action,)
     assert PegInHoleEnv(
@@ -335,14 +371,16 @@ def test_scratch_observation_carries_no_prior_and_the_same_state():
     residual, scratch = PegInHoleEnv(mode="residual"), PegInHoleEnv(mode="scratch")
     obs_r, _ = residual.reset(seed=2)
     obs_s, _ = scratch.reset(seed=2)
-    np.testing.assert_array_equal(obs_s[:19], obs_r[:19])  # the same physics state
+    np.testing.assert_array_equal(obs_s[: PHASE + 1], obs_r[: PHASE + 1])  # the same physics state
     shuffled = PegInHoleEnv(mode="residual", stiffness_source="shuffled")
     obs_shuffled, _ = shuffled.reset(seed=2)
-    assert not np.allclose(obs_shuffled[25:], obs_r[25:])  # the prior part is the prior's
-    np.testing.assert_array_equal(obs_shuffled[:19], obs_r[:19])
+    assert not np.allclose(obs_shuffled[PRIOR:], obs_r[PRIOR:])  # the prior part is the prior's
+    np.testing.assert_array_equal(obs_shuffled[: PHASE + 1], obs_r[: PHASE + 1])
     for env in (residual, scratch):  # the wrist force sees the cable's pull after the tare
         obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
-        np.testing.assert_allclose(obs[9:11], -env.episode.tether_force[:2], atol=0.5)
+        np.testing.assert_allclose(
+            obs[WRENCH : WRENCH + 2], -env.episode.tether_force[:2], atol=0.5
+        )
 
 
 def test_nan_action_raises_and_out_of_range_is_clipped():
@@ -502,7 +540,7 @@ def test_vectorised_sync_async_and_subproc():
     for mode in ("sync", "async"):
         vec = gym.make_vec("PegInHole-v3", num_envs=2, vectorization_mode=mode)
         obs, _ = vec.reset(seed=0)
-        assert obs.shape == (2, 37)
+        assert obs.shape == (2, observation_size(True))
         for _ in range(3):
             obs, reward, *_ = vec.step(vec.action_space.sample())
         assert np.all(np.isfinite(obs))
@@ -511,7 +549,7 @@ def test_vectorised_sync_async_and_subproc():
     sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v3")] * 2)
     sub.reset()
     obs, *_ = sub.step(np.zeros((2, 6), dtype=np.float32))
-    assert obs.shape == (2, 25)
+    assert obs.shape == (2, observation_size(False))
     sub.close()
 
 
@@ -576,3 +614,26 @@ def test_calibrate_undo_peg_restores_the_square_edged_box(robot, tmp_path):
     others = [g for g in range(patched.ngeom) if patched.geom_bodyid[g] == body and g != box[1]]
     assert others and not patched.geom_contype[others].any()
     assert not patched.geom_conaffinity[others].any()
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_the_geometry_python_uses_is_the_compiled_models(robot):
+    """``PEG_HALF_WIDTH``, the hole's wall faces and depth and the timestep are read from the MJCF:
+    they equal what MuJoCo compiled, for both robots."""
+    from envs.peg_in_hole import XML_TIMESTEP
+    from envs.tasks.peg_in_hole import HOLE_DEPTH, NOMINAL_HALF_GAP, PEG_HALF_WIDTH
+
+    env = PegInHoleEnv(robot=robot, physics_timestep=XML_TIMESTEP)
+    model, data = env.model, env.data
+    mujoco.mj_resetData(model, data)
+    body_pos = model.body_pos[env.task.hole_id].copy()
+    model.body_pos[env.task.hole_id] = 0.0
+    mujoco.mj_forward(model, data)
+    wall = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "wall_px")
+    inner_face = data.geom_xpos[wall] - model.geom_size[wall] * np.array([1.0, 0.0, 1.0])
+    assert inner_face[0] == pytest.approx(NOMINAL_HALF_GAP, abs=1e-12)
+    assert -inner_face[2] == pytest.approx(HOLE_DEPTH, abs=1e-12)
+    peg = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "peg")
+    assert model.geom_size[peg, 0] == PEG_HALF_WIDTH == 0.01
+    assert model.opt.timestep == XML_TIMESTEP
+    model.body_pos[env.task.hole_id] = body_pos

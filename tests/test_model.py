@@ -185,3 +185,34 @@ def test_parameters_that_give_non_positive_eigenvalue_are_rejected(field, value)
     values = {"c1": 1.0, "c2": 1.0, "alpha1": 1.0, "alpha2": 1.0} | {field: value}
     with pytest.raises(ValueError, match=field):
         ArmModelParams(**values)
+
+
+vectors3 = st.lists(st.floats(-4.0, 4.0), min_size=3, max_size=3)
+
+
+@given(vectors3)
+def test_rotation_matrix_is_rodrigues_compiled_or_not(rotation_vector):
+    """``human_prior.kinematics.rotation_matrix`` is the one Rodrigues' formula; the control loop
+    runs the same function compiled."""
+    from envs import kernels
+    from human_prior.kinematics import rotation_matrix
+
+    expected = Rotation.from_rotvec(rotation_vector).as_matrix()
+    np.testing.assert_allclose(rotation_matrix(*rotation_vector), expected, atol=1e-12)
+    np.testing.assert_allclose(kernels.rotation_matrix(*rotation_vector), expected, atol=1e-12)
+
+
+@given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), vectors3)
+def test_sorted_eigh_inverts_compose_spd(log_eigenvalues, rotation_vector):
+    from human_prior.model import compose_spd, sorted_eigh
+
+    eigenvalues = np.exp(np.sort(log_eigenvalues)[::-1])
+    assume(np.all(np.diff(np.log(eigenvalues)) < -1e-3))  # distinct: the axes are then unique
+    axes = Rotation.from_rotvec(rotation_vector).as_matrix()
+    K = compose_spd(eigenvalues, axes)
+    found, found_axes = sorted_eigh(np.stack([K, 2.0 * K]))
+    np.testing.assert_allclose(found[0], eigenvalues, rtol=1e-9)
+    np.testing.assert_allclose(found[1], 2.0 * eigenvalues, rtol=1e-9)
+    assert np.all(np.linalg.det(found_axes) > 0)  # right-handed
+    np.testing.assert_allclose(np.abs(np.sum(found_axes[0] * axes, axis=0)), 1.0, atol=1e-6)
+    np.testing.assert_allclose(compose_spd(found[0], found_axes[0]), K, rtol=1e-9, atol=1e-9)

@@ -19,8 +19,9 @@ def test_env_speed_prints_its_ratio_and_where_a_step_goes(robot, seeding, capsys
     assert env_speed.main(arguments) == 0
     out = capsys.readouterr().out
     assert ("seeded every episode" in out) == bool(seeding)
-    ratio = float(re.search(r"ratio env / raw: ([0-9.]+)", out).group(1))
-    assert 0.05 < ratio < 2.0
+    ratio, pairs = re.search(r"ratio env / raw: ([0-9.]+) \(pairs: ([0-9., ]+)\)", out).groups()
+    assert [float(ratio)] == [float(pair) for pair in pairs.split(", ")]  # one pass: its own ratio
+    assert float(ratio) > 0
     parts = re.search(
         r"physics (\d+) us, the rest of step (\d+) us, resets (\d+) us \((\d+) us per episode "
         r"of ([0-9.]+) steps\)",
@@ -45,8 +46,14 @@ def test_env_speed_reports_mj_steps_stages_at_the_timestep_asked(capsys):
 
 def test_ppo_speed_compares_the_env_with_a_null_env(capsys):
     assert ppo_speed.main(["--steps", "512", "--n-envs", "2"]) == 0
-    ratio = float(re.search(r"ratio env / null: ([0-9.]+)", capsys.readouterr().out).group(1))
-    assert 0.0 < ratio < 2.0
+    out = capsys.readouterr().out
+    env, null = (
+        float(re.search(rf"PPO on {name}.*:\s+([0-9,]+) frames/s", out).group(1).replace(",", ""))
+        for name in ("PegInHole-v3", "a null env")
+    )
+    ratio = float(re.search(r"ratio env / null: ([0-9.]+)", out).group(1))
+    assert env > 0 and null > 0
+    assert ratio == pytest.approx(env / null, abs=0.01)  # the ratio of the two printed rates
 
 
 @pytest.mark.slow

@@ -31,10 +31,10 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from envs import physics_loop
+from envs import mjcf, physics_loop
 from human_prior._validation import check_config_ranges
 from human_prior.metrics import spd_log
-from human_prior.model import compose_spd
+from human_prior.model import compose_spd, sorted_eigh
 from human_prior.strategy import (
     StrategyConfig,
     StrategyDemonstration,
@@ -43,9 +43,13 @@ from human_prior.strategy import (
     sample_operator,
 )
 
-PEG_HALF_WIDTH = 0.010  # m, the peg's square cross-section is 20 x 20 mm (robot MJCF)
-NOMINAL_HALF_GAP = 0.01025  # m, inner wall faces in the task MJCF (clearance 0.25 mm)
-HOLE_DEPTH = 0.035  # m
+# The peg's half-width (both robots carry the same 20 x 20 mm peg; PegInHoleTask checks the
+# compiled model's) and the hole's inner wall faces and depth, as the MJCF defines them.
+PEG_HALF_WIDTH = mjcf.length(mjcf.numbers("robots/floating_peg.xml", "geom", "peg", "size")[0])
+_WALL_POS = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "pos")
+_WALL_SIZE = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")
+NOMINAL_HALF_GAP = mjcf.length(_WALL_POS[0] - _WALL_SIZE[0])  # m, 10.25 (clearance 0.25 mm)
+HOLE_DEPTH = mjcf.length(-(_WALL_POS[2] - _WALL_SIZE[2]))  # m, 35 mm
 SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
 STIFFNESS_SOURCES = ("own", "shuffled", "mean")
 MEAN_POPULATION = 256  # episodes behind the population-mean schedules
@@ -243,8 +247,8 @@ def sample_episodes(
 
 def _log_mean(logs: list[np.ndarray]) -> Schedule:
     """Log-Euclidean mean per control step of ``log K_i(k)``: ``exp(mean_i log K_i(k))``."""
-    eigenvalues, axes = np.linalg.eigh(np.mean(logs, axis=0))
-    return Schedule(np.exp(eigenvalues[:, ::-1]), axes[:, :, ::-1])
+    eigenvalues, axes = sorted_eigh(np.mean(logs, axis=0))
+    return Schedule(np.exp(eigenvalues), axes)
 
 
 @lru_cache(maxsize=8)
@@ -311,8 +315,14 @@ class PegInHoleTask:
         self._side_ids = sum(self.side_geoms.values(), [])
         sensor = name(model, mujoco.mjtObj.mjOBJ_SENSOR, "peg_contact")
         tool = name(model, mujoco.mjtObj.mjOBJ_BODY, "peg")
-        if min(self.hole_id, sensor, tool, *self._side_ids) < 0:
+        peg = name(model, geom, "peg")
+        if min(self.hole_id, sensor, tool, peg, *self._side_ids) < 0:
             raise ValueError("the model lacks the peg-in-hole task's bodies, geoms or sensor")
+        if model.geom_size[peg, 0] != PEG_HALF_WIDTH:
+            raise ValueError(
+                f"the robot's peg is {2e3 * model.geom_size[peg, 0]:g} mm wide; the task's is "
+                f"{2e3 * PEG_HALF_WIDTH:g} mm"
+            )
         self._nominal_side_pos = model.geom_pos[self._side_ids].copy()
         self._outwards = np.array(
             [[*SIDES[side], 0.0] for side, ids in self.side_geoms.items() for _ in ids]

@@ -1,0 +1,39 @@
+"""Values the MJCF files hold, read from them (so that Python never restates a geometry or a
+timestep the model defines), without compiling a model."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ElementTree
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+ASSETS = Path(__file__).parent / "assets"
+PRECISION = 9  # decimals kept of derived lengths (nm): the MJCF's own digits, without round-off
+
+
+@cache
+def _tree(relative_path: str) -> ElementTree.Element:
+    return ElementTree.parse(ASSETS / relative_path).getroot()
+
+
+def element(relative_path: str, tag: str, name: str | None = None) -> ElementTree.Element:
+    """The first ``<tag>`` (named ``name``, when given) of ``ASSETS / relative_path``."""
+    for node in _tree(relative_path).iter(tag):
+        if name is None or node.get("name") == name:
+            return node
+    raise ValueError(f"{relative_path} has no <{tag}>" + (f" named {name!r}" if name else ""))
+
+
+def numbers(relative_path: str, tag: str, name: str | None, attribute: str) -> np.ndarray:
+    """An attribute's numbers: ``numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")``."""
+    node = element(relative_path, tag, name)
+    if node.get(attribute) is None:
+        raise ValueError(f"{relative_path}: <{tag} name={name!r}> has no {attribute!r}")
+    return np.array([float(value) for value in node.get(attribute).split()])
+
+
+def length(value: float) -> float:
+    """A length derived from MJCF values, rounded to ``PRECISION`` decimals."""
+    return round(float(value), PRECISION)
