@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
-from agents.stiffness_map import evaluate_entries  # noqa: E402
+from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402

@@ -15,7 +15,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
-from agents.stiffness_map import evaluate_entries  # noqa: E402
+from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import XML_TIMESTEP  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config, with_robot_gain  # noqa: E402

@@ -22,7 +22,7 @@ from agents.policies import (
     PureModelPolicy,
 )
 from agents.ppo import N_ENVS, PPO_DEFAULTS, FreshInfoDummyVecEnv, make_ppo, make_training_env
-from agents.stiffness_map import (
+from agents.stiffness_choices import (
     constant_entry,
     evaluate_entries,
     grid_entries,
@@ -286,7 +286,7 @@ def test_stiffness_map_calibration(robot):
 
 def test_constant_search_finds_the_better_of_two_constants(monkeypatch):
     """CMA-ES on a cheap stand-in objective: it must move towards the optimum it is given."""
-    from agents import stiffness_map as module
+    from agents import stiffness_choices as module
 
     target = np.array([np.log(2500.0), np.log(2500.0), np.log(3000.0), 0.0, 0.0, 0.0])
     monkeypatch.setattr(

@@ -84,7 +84,7 @@ def test_learners_set_up_their_controls():
 def test_every_learner_has_a_colour_of_its_own():
     """A study of all learners draws each curve in its own colour (matplotlib's cycle would
     repeat after ten)."""
-    from train.plotting import MODE_COLOURS
+    from train.benchmark_figures import MODE_COLOURS
     from train.study import LEARNERS
 
     assert set(LEARNERS) <= set(MODE_COLOURS)

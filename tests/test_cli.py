@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from train import benchmark, ppo, stiffness_map
-from train import evaluate as evaluate_script
+from train import evaluate_runs as evaluate_script
 
 GARBAGE = b"\x00not what this file should hold"
 

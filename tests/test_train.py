@@ -21,7 +21,7 @@ from agents.evaluation import evaluate, evaluation_seeds
 from agents.policies import PureModelPolicy
 from agents.ppo import ppo_settings
 from tests.conftest import TINY_RUN, start_script
-from train import evaluate as evaluate_script
+from train import evaluate_runs as evaluate_script
 from train import ppo
 from train.common import PACKAGES, next_multiple
 from train.study import TUNED, tuned_settings

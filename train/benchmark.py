@@ -146,7 +146,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict[str, float]:
     """The non-learned rows on the final evaluation's episodes."""
     from agents.evaluation import evaluation_seeds
-    from agents.stiffness_map import evaluate_entries
+    from agents.stiffness_choices import evaluate_entries
     from train.study import non_learned_entries
 
     names = {

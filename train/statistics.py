@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from train.plotting import (
+from train.benchmark_figures import (
     plot_final_scores,
     plot_probability_of_improvement,
     plot_sample_efficiency,

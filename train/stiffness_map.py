@@ -65,7 +65,7 @@ def run(argv: list[str] | None) -> int:
     out = output_folder(args.out)
 
     from agents.evaluation import evaluation_seeds, fresh_set_table, results_table, write_results
-    from agents.stiffness_map import (
+    from agents.stiffness_choices import (
         constant_entry,
         evaluate_entries,
         grid_entries,

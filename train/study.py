@@ -67,7 +67,7 @@ def non_learned_entries(robot: str = "floating_peg") -> list:
     for a robot without a stiffness map)."""
     import numpy as np
 
-    from agents.stiffness_map import constant_entry, reference_entries
+    from agents.stiffness_choices import constant_entry, reference_entries
 
     entries = [e for e in reference_entries() if e.name in NON_LEARNED_ROWS]
     if robot in BEST_CONSTANTS:

@@ -1,8 +1,8 @@
 """Evaluate saved models and the non-learned policies on the same evaluation episodes; write the
 results table and figures (stiffness ellipses, force and depth traces, learning curves).
 
-    python train/evaluate.py runs/ppo-residual-s0 --episodes 100 --out results/eval
-    python train/evaluate.py                       # the non-learned policies only
+    python train/evaluate_runs.py runs/ppo-residual-s0 --episodes 100 --out results/eval
+    python train/evaluate_runs.py                       # the non-learned policies only
 """
 
 from __future__ import annotations

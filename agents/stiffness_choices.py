@@ -1,4 +1,5 @@
-"""The stiffness map: what each stiffness choice achieves on the same evaluation episodes.
+"""The stiffness choices (the rows of the stiffness map): what each achieves on the same evaluation
+episodes.
 
 Rows: a dense grid of isotropic and axis-aligned constants through the band that matters, the best
 constant SPD stiffness found by CMA-ES (``search_constant``), the pure model ``K_hat``, the expert
