@@ -7,10 +7,12 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from train import benchmark, ppo, stiffness_map
 from train import evaluate_runs as evaluate_script
+from train.cli import RunError
 
 GARBAGE = b"\x00not what this file should hold"
 
@@ -257,3 +259,35 @@ def test_benchmark_refuses_a_corrupt_curve_instead_of_wiping_it(tmp_path, capsys
     argv = ["--learners", "residual", "--seeds", "1", "--budget", "512", "--eval-interval", "512"]
     fails_in_one_line(benchmark.main, [*argv, "--out", str(tmp_path)], "corrupt curve", capsys)
     assert curve.read_bytes() == GARBAGE
+
+
+def test_stiffness_map_stores_the_best_constant_the_study_reads(tmp_path):
+    """``best_constant.json`` is the map's best #1, rounded as published, and the study's reader
+    takes it from a folder of such files (``train/best_constants/``)."""
+    from train.study import read_best_constants
+
+    out = tmp_path / "map"
+    argv = ["--episodes", "2", "--workers", "1", "--search-candidates", "6"]
+    argv += ["--search-episodes", "2", "--fresh-episodes", "2", "--out", str(out)]
+    assert stiffness_map.main(argv) == 0
+    record = json.loads((out / "best_constant.json").read_text())
+    stored = json.loads((out / "stiffness_map.json").read_text())
+    best = np.array(stored["stiffness"]["best constant #1 (CMA-ES)"])
+    np.testing.assert_array_equal(record["stiffness"], np.round(best, 1))
+    assert record["robot"] == "floating_peg" and record["command"].endswith(" ".join(argv))
+    assert record["fresh_episodes"] == 2 and 0.0 <= record["fresh_success_rate"] <= 1.0
+    folder = tmp_path / "best_constants"
+    folder.mkdir()
+    (folder / "floating_peg.json").write_text(json.dumps(record))
+    assert read_best_constants(folder) == {"floating_peg": tuple(map(tuple, record["stiffness"]))}
+    (folder / "arm.json").write_text(json.dumps(record))  # a file that names another robot
+    with pytest.raises(RunError, match="robot 'floating_peg' is not the file's 'arm'"):
+        read_best_constants(folder)
+
+
+def test_the_stored_best_constants_are_spd():
+    from train.study import BEST_CONSTANTS
+
+    assert sorted(BEST_CONSTANTS) == ["arm", "floating_peg"]
+    for K in BEST_CONSTANTS.values():
+        assert np.allclose(K, np.transpose(K)) and np.all(np.linalg.eigvalsh(K) > 0)

@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from envs.robots import ROBOTS  # noqa: E402
 from train.cli import Parser, output_folder, positive_integers, run_cli  # noqa: E402
+from train.study import BEST_CONSTANT_FILE  # noqa: E402
 
 
 def run(argv: list[str] | None) -> int:
@@ -113,6 +114,16 @@ def run(argv: list[str] | None) -> int:
         },
     )
     (out / "constant_search.json").write_text(json.dumps(search_rows, indent=1))
+    first = len(reference_entries())  # best #1's row, in the map and in the fresh set
+    best_record = best_constant_record(
+        args,
+        sys.argv[1:] if argv is None else argv,
+        best[0].stiffness,
+        summaries[first],
+        fresh[first] if fresh else None,
+        search.evaluated,
+    )
+    (out / BEST_CONSTANT_FILE).write_text(json.dumps(best_record, indent=1) + "\n")
     print(results_table(summaries))
     if fresh:
         table = fresh_set_table(summaries[: len(checked)], fresh)
@@ -127,6 +138,25 @@ def run(argv: list[str] | None) -> int:
         f"{args.search_episodes} training episodes; {time.time() - started:.0f} s; written to {out}"
     )
     return 0
+
+
+def best_constant_record(args, argv, stiffness, summary, fresh, candidates: int) -> dict:
+    """``best_constant.json``: the map's best constant, as the study reads it (its copy in
+    ``train/best_constants/<robot>.json``), rounded to the 0.1 N/m the README prints."""
+    import numpy as np
+
+    return {
+        "robot": args.robot,
+        "stiffness": np.round(np.asarray(stiffness), 1).tolist(),
+        "row": "best constant #1 (CMA-ES)",
+        "success_rate": summary.success_rate,
+        "episodes": args.episodes,
+        "episode_set": args.episode_set,
+        "fresh_success_rate": None if fresh is None else fresh.success_rate,
+        "fresh_episodes": args.fresh_episodes,
+        "search": {"candidates": candidates, "episodes": args.search_episodes},
+        "command": " ".join(["python train/stiffness_map.py", *argv]),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

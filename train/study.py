@@ -32,24 +32,27 @@ from agents.evaluation import EPISODE_SETS
 from agents.ppo import N_ENVS
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 
-# The best constant of each robot's stiffness map (N/m): CMA-ES's best on its training episodes
-# ("best constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2 [--robot arm]`;
+# The best constant of each robot's stiffness map (N/m), as the map stored it: CMA-ES's best on its
+# search episodes ("best constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2
+# [--robot arm]`, whose `best_constant.json` is copied to `train/best_constants/<robot>.json`;
 # README). The start of "scratch from the best constant" (a well-tuned engineer's starting point)
 # and the study's best-constant row.
-BEST_CONSTANTS = {
-    # best #1 of 360 CMA-ES candidates: 72% on the 200 evaluation episodes, 71% on the fresh 300
-    "floating_peg": (
-        (1235.9, -8.8, 22.3),
-        (-8.8, 1187.5, -106.4),
-        (22.3, -106.4, 3603.9),
-    ),
-    # `--robot arm`: best #1 of 360 candidates, 74% on the evaluation episodes, 73% on the fresh set
-    "arm": (
-        (1766.2, 355.7, -121.6),
-        (355.7, 1925.0, 142.8),
-        (-121.6, 142.8, 1899.0),
-    ),
-}
+BEST_CONSTANT_FILE = "best_constant.json"
+BEST_CONSTANTS_DIR = Path(__file__).parent / "best_constants"
+
+
+def read_best_constants(folder: Path = BEST_CONSTANTS_DIR) -> dict[str, tuple]:
+    """Each stored robot's best constant (3x3, N/m) from ``folder/<robot>.json``."""
+    constants = {}
+    for path in sorted(folder.glob("*.json")):
+        record = read_json(path, "stored best constant")
+        if record.get("robot") != path.stem:
+            raise RunError(f"{path}: robot {record.get('robot')!r} is not the file's {path.stem!r}")
+        constants[path.stem] = tuple(tuple(float(v) for v in row) for row in record["stiffness"])
+    return constants
+
+
+BEST_CONSTANTS = read_best_constants()
 BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]
 
 NON_LEARNED_ROWS = (
