@@ -23,9 +23,10 @@ from agents.policies import (
     PureModelPolicy,
 )
 from envs import kernels
+from envs.modes import MODE_DEFAULTS
 
 TRAIN_SEED_OFFSET = 500_000  # the constant search's episodes: neither training nor evaluation
-LOG_RANGE = (math.log(30.0), math.log(8000.0))
+LOG_RANGE = tuple(math.log(k) for k in MODE_DEFAULTS["stiffness_range"])  # the modes' range
 
 
 @dataclass(frozen=True)

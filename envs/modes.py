@@ -24,6 +24,15 @@ RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
 RESIDUAL_FRAMES = ("prior", "task")
 EIGEN_OPTIONS = {"residual_rotation": True, "beta": 1.0, "max_rotation": 0.6}
 """The eigen residual's options and their defaults (refused with another value elsewhere)."""
+MODE_DEFAULTS = {
+    **EIGEN_OPTIONS,
+    "stiffness_range": (30.0, 8000.0),  # N/m: scratch's, prior's and diagonal's eigenvalues
+    "residual_parameterization": "log_euclidean",
+    "residual_frame": "prior",
+    "residual_bounds": (1.7, 1.2),  # log-units: the correction's 99th percentiles (README)
+}
+"""Every action-mode option's one default: the env's kwargs, ``make_mode`` and ``train/ppo.py``
+read them here."""
 FULL_ROTATION = 0.5 * math.pi  # rad per action unit of the full-authority modes
 _DIAGONAL = (np.arange(3), np.arange(3))
 _UPPER = (np.array([0, 0, 1]), np.array([1, 2, 2]))
@@ -64,9 +73,9 @@ class ResidualMode(ActionMode):
     """``lambda_i = lambda_hat_i exp(beta a_i)`` along the prior's axes, which turn by the rotation
     vector ``max_rotation * a[3:6]`` (task frame); ``a = 0`` is exactly the prior."""
 
-    beta: float = 1.0
-    max_rotation: float = 0.6
-    rotation: bool = True
+    beta: float = EIGEN_OPTIONS["beta"]
+    max_rotation: float = EIGEN_OPTIONS["max_rotation"]
+    rotation: bool = EIGEN_OPTIONS["residual_rotation"]
     name = "residual"
     observes_prior = True
 
@@ -117,9 +126,9 @@ class LogEuclideanResidualMode(ActionMode):
     bounds' corners the eigenvalues reach up to ``e^(+-4.1)`` times the prior's (Gershgorin).
     One ``eigh`` per control step (about 60 us)."""
 
-    diagonal_bound: float = 1.7
-    off_diagonal_bound: float = 1.2
-    frame: str = "prior"
+    diagonal_bound: float = MODE_DEFAULTS["residual_bounds"][0]
+    off_diagonal_bound: float = MODE_DEFAULTS["residual_bounds"][1]
+    frame: str = MODE_DEFAULTS["residual_frame"]
     name = "residual"
     observes_prior = True
     action_size = 6
@@ -174,7 +183,7 @@ class FullMode(ActionMode):
     ``lambda_0, V_0``: what ``a = 0`` commands; by default isotropic at the range's geometric mean.
     ``observes_prior`` and ``penalises_prior`` make it the ``prior`` mode."""
 
-    stiffness_range: tuple[float, float] = (30.0, 8000.0)
+    stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"]
     origin: np.ndarray | None = None
     observes_prior: bool = False
     penalises_prior: bool = False
@@ -226,7 +235,7 @@ class FullMode(ActionMode):
 class DiagonalMode(ActionMode):
     """Task-frame diagonal gains in log scale over the range (robosuite's ``variable_kp``)."""
 
-    stiffness_range: tuple[float, float] = (30.0, 8000.0)
+    stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"]
     name = "diagonal"
     action_size = 3
 
@@ -255,11 +264,11 @@ def make_mode(
     residual_rotation: bool = EIGEN_OPTIONS["residual_rotation"],
     beta: float = EIGEN_OPTIONS["beta"],
     max_rotation: float = EIGEN_OPTIONS["max_rotation"],
-    stiffness_range: tuple[float, float] = (30.0, 8000.0),
+    stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"],
     origin_stiffness: np.ndarray | None = None,
-    residual_parameterization: str = "log_euclidean",
-    residual_frame: str = "prior",
-    residual_bounds: tuple[float, float] = (1.7, 1.2),
+    residual_parameterization: str = MODE_DEFAULTS["residual_parameterization"],
+    residual_frame: str = MODE_DEFAULTS["residual_frame"],
+    residual_bounds: tuple[float, float] = MODE_DEFAULTS["residual_bounds"],
 ) -> ActionMode:
     """The mode called ``name`` with its options (``ValueError`` for an unknown name).
     ``residual_parameterization``: ``"eigen"`` (eigenvalue factors and a rotation: ``beta``,

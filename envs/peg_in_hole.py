@@ -14,7 +14,7 @@ from gymnasium.utils import EzPickle
 
 from envs import kernels, mjcf
 from envs.impedance import CartesianImpedance
-from envs.modes import make_mode
+from envs.modes import MODE_DEFAULTS, make_mode
 from envs.observation import observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
@@ -147,14 +147,14 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self,
         mode: str = "residual",
         robot: str = "floating_peg",
-        residual_rotation: bool = True,
-        beta: float = 1.0,
-        max_rotation: float = 0.6,
-        stiffness_range: tuple[float, float] = (30.0, 8000.0),
+        residual_rotation: bool = MODE_DEFAULTS["residual_rotation"],
+        beta: float = MODE_DEFAULTS["beta"],
+        max_rotation: float = MODE_DEFAULTS["max_rotation"],
+        stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"],
         origin_stiffness: np.ndarray | None = None,
-        residual_parameterization: str = "log_euclidean",
-        residual_frame: str = "prior",
-        residual_bounds: tuple[float, float] = (1.7, 1.2),
+        residual_parameterization: str = MODE_DEFAULTS["residual_parameterization"],
+        residual_frame: str = MODE_DEFAULTS["residual_frame"],
+        residual_bounds: tuple[float, float] = MODE_DEFAULTS["residual_bounds"],
         stiffness_source: str = "own",
         damping_ratio: float = 1.0,
         control_dt: float = 0.05,

@@ -28,6 +28,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.ppo import N_ENVS  # noqa: E402
+from envs.modes import MODE_DEFAULTS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -97,19 +98,24 @@ class Args:
         False, "allow writing into an output folder that already holds a finished run"
     )
     residual_parameterization: str = option(
-        "log_euclidean",
+        MODE_DEFAULTS["residual_parameterization"],
         "residual mode: log_euclidean (a bounded correction of log K_hat) or eigen (v2's "
         "eigenvalue factors and axis rotation)",
     )
     residual_frame: str = option(
-        "prior", "log_euclidean residual: the correction's frame, the prior's axes or task"
+        MODE_DEFAULTS["residual_frame"],
+        "log_euclidean residual: the correction's frame, the prior's axes or task",
     )
     residual_rotation: bool = option(
-        True, "eigen residual: may also turn the prior's principal axes (bounded rotation)"
+        MODE_DEFAULTS["residual_rotation"],
+        "eigen residual: may also turn the prior's principal axes (bounded rotation)",
     )
-    beta: float = option(1.0, "eigen residual: eigenvalue factors span [exp(-beta), exp(beta)]")
+    beta: float = option(
+        MODE_DEFAULTS["beta"], "eigen residual: eigenvalue factors span [exp(-beta), exp(beta)]"
+    )
     max_rotation: float = option(
-        0.6, "eigen residual: bound (rad) of each component of the axis rotation vector"
+        MODE_DEFAULTS["max_rotation"],
+        "eigen residual: bound (rad) of each component of the axis rotation vector",
     )
     tuned: bool = option(
         True,
