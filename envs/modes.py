@@ -1,7 +1,8 @@
 """Action modes: how an action in ``[-1, 1]^n`` becomes the stiffness ``K = V diag(lambda) V^T``.
 
 One small object per mode, so that the env never tests a mode's name: it asks the mode for its
-action size, for the stiffness an action commands, for the action that commands a stiffness,
+action size, for the stiffness an action commands, for the action that commands a stiffness (and
+the prior, `prior_action`),
 whether the prior is observed and whether the reward pulls towards it. ``exploration_scale`` says
 what one action unit is worth in log-stiffness (eigenvalue components) and radians (rotation
 components): PPO uses it to start every mode with the same exploration noise in physical units.
@@ -47,6 +48,7 @@ class ActionMode:
     observes_prior: bool = False
     penalises_prior: bool = False
     action_size: int = 6
+    residual: bool = False  # a correction of the prior: a = 0 commands it exactly
 
     def stiffness(self, action, prior_eigenvalues, prior_axes):
         raise NotImplementedError
@@ -64,6 +66,13 @@ class ActionMode:
     def action_for(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         raise NotImplementedError
 
+    def prior_action(self, prior_eigenvalues, prior_axes) -> np.ndarray:
+        """The action that commands the prior ``K_hat`` itself (the pure model's baseline)."""
+        if self.residual:  # a = 0 is exactly the prior
+            return np.zeros(self.action_size)
+        K = compose_spd(prior_eigenvalues, prior_axes)
+        return self.action_for(K, prior_eigenvalues, prior_axes)
+
     def exploration_scale(self) -> np.ndarray:
         raise NotImplementedError
 
@@ -78,6 +87,7 @@ class ResidualMode(ActionMode):
     rotation: bool = EIGEN_OPTIONS["residual_rotation"]
     name = "residual"
     observes_prior = True
+    residual = True
 
     def __post_init__(self) -> None:
         for field_name in ("beta", "max_rotation"):
@@ -131,6 +141,7 @@ class LogEuclideanResidualMode(ActionMode):
     frame: str = MODE_DEFAULTS["residual_frame"]
     name = "residual"
     observes_prior = True
+    residual = True
     action_size = 6
 
     def __post_init__(self) -> None:

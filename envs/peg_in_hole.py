@@ -289,9 +289,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         residual mode), ``"expert"`` (``K_star``) or ``"constant"`` (``stiffness``), from the
         schedules in use (``stiffness_source``). Used by the non-learned baselines in ``agents``."""
         if kind == "prior":
-            if self.mode == "residual":
-                return np.zeros(self.action_space.shape, dtype=np.float32)
-            return self.stiffness_to_action(self.prior_stiffness)
+            k = self._k()
+            prior = self.action_mode.prior_action(self._prior.eigenvalues[k], self._prior.axes[k])
+            return prior.astype(np.float32)
         if kind == "expert":
             return self.stiffness_to_action(self.expert_stiffness)
         if kind == "constant":

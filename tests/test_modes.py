@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from envs.modes import LogEuclideanResidualMode, ResidualMode, make_mode
 from human_prior.model import compose_spd
@@ -135,3 +136,26 @@ def test_the_env_takes_the_log_euclidean_residual(frame):
     prior = env.prior_stiffness
     *_, info = env.step(np.zeros(6, dtype=np.float32))
     np.testing.assert_allclose(info["stiffness"], prior, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "name, options",
+    [
+        ("residual", {}),
+        ("residual", {"residual_frame": "task"}),
+        ("residual", {"residual_parameterization": "eigen"}),
+        ("scratch", {}),
+        ("prior", {}),
+    ],
+)
+def test_the_prior_action_commands_the_prior(name, options):
+    """``prior_action`` (the pure model's baseline, asked of the mode, not of the env): zero for
+    the residuals, the inverse elsewhere; either way it commands ``K_hat``."""
+    mode = make_mode(name, **options)
+    eigenvalues = np.array([3000.0, 900.0, 250.0])
+    axes = Rotation.from_rotvec([0.3, -0.5, 0.9]).as_matrix()
+    action = mode.prior_action(eigenvalues, axes)
+    if mode.residual:
+        np.testing.assert_array_equal(action, np.zeros(mode.action_size))
+    commanded = compose_spd(*mode.stiffness(action, eigenvalues, axes))
+    np.testing.assert_allclose(commanded, compose_spd(eigenvalues, axes), rtol=1e-9, atol=1e-6)
