@@ -3,9 +3,9 @@
 One small object per mode, so that the env never tests a mode's name: it asks the mode for its
 action size, for the stiffness an action commands, for the action that commands a stiffness (and
 the prior: ``prior_action``), whether the prior is observed and whether the reward pulls towards
-it. ``exploration_scale`` says
-what one action unit is worth in log-stiffness (eigenvalue components) and radians (rotation
-components): PPO uses it to start every mode with the same exploration noise in physical units.
+it. ``exploration_scale`` says what one action unit is worth in log-stiffness (eigenvalue
+components) and radians (rotation components): PPO uses it to start every mode with the same
+exploration noise in physical units.
 """
 
 from __future__ import annotations
