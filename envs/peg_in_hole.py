@@ -133,6 +133,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
     | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
     | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
+    | ``observed_prior`` | ``None`` | the source whose ``K_hat`` the observation shows (``None``: ``stiffness_source``'s); ``"mean"`` with the own prior in use separates observing the prior from being corrected from it (a control) |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
     | ``physics_timestep`` | ``0.003125`` | s per physics step (16 per control step) |
@@ -156,6 +157,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         residual_frame: str = MODE_DEFAULTS["residual_frame"],
         residual_bounds: tuple[float, float] = MODE_DEFAULTS["residual_bounds"],
         stiffness_source: str = "own",
+        observed_prior: str | None = None,
         damping_ratio: float = 1.0,
         control_dt: float = 0.05,
         physics_timestep: float = XML_TIMESTEP,
@@ -186,6 +188,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             raise ValueError(
                 f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {stiffness_source!r}"
             )
+        if observed_prior not in (None, *STIFFNESS_SOURCES):
+            raise ValueError(
+                f"observed_prior must be None or one of {STIFFNESS_SOURCES}, got {observed_prior!r}"
+            )
+        if observed_prior is not None and not self.action_mode.observes_prior:
+            raise ValueError(f"observed_prior needs a mode that observes the prior, not {mode!r}")
         for name, value in (("control_dt", control_dt), ("physics_timestep", physics_timestep)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be positive, got {value}")
@@ -202,12 +210,13 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         EzPickle.__init__(
             self, mode, robot, residual_rotation, beta, max_rotation, stiffness_range,
             origin_stiffness, residual_parameterization, residual_frame, residual_bounds,
-            stiffness_source, damping_ratio, control_dt, physics_timestep, task,
+            stiffness_source, observed_prior, damping_ratio, control_dt, physics_timestep, task,
             progress_weight, success_bonus, force_weight, failure_penalty, prior_weight,
             render_mode, width, height,
         )  # fmt: skip
         self.mode = mode
         self.stiffness_source = stiffness_source
+        self.observed_prior = stiffness_source if observed_prior is None else observed_prior
         self.task_config = with_robot_gain(
             TaskConfig() if task is None else task, ROBOTS[robot].stiffness_gain
         )
@@ -322,9 +331,15 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._prior, self._expert = stiffness_schedules(
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
-        # The prior's part of the observation per control step (none without it).
+        # The prior's part of the observation per control step (none without it): the prior in
+        # use, or another source's (``observed_prior``, a control).
+        observed = self._prior
+        if self.observed_prior != self.stiffness_source:
+            observed, _ = stiffness_schedules(
+                episode, self.observed_prior, config, self.dt, self.n_steps
+            )
         self._prior_obs = (
-            kernels.prior_observation(self._prior.eigenvalues, self._prior.axes)
+            kernels.prior_observation(observed.eigenvalues, observed.axes)
             if self.action_mode.observes_prior
             else np.zeros((self.n_steps + 1, 0))
         )

@@ -637,3 +637,24 @@ def test_the_geometry_python_uses_is_the_compiled_models(robot):
     assert model.geom_size[peg, 0] == PEG_HALF_WIDTH == 0.01
     assert model.opt.timestep == XML_TIMESTEP
     model.body_pos[env.task.hole_id] = body_pos
+
+
+def test_observed_prior_shows_another_source_while_the_own_prior_is_corrected():
+    """``observed_prior="mean"``: the observation's prior part is the population mean's, the
+    stiffness commanded is still a correction of the episode's own prior."""
+    own = PegInHoleEnv(mode="residual")
+    mean = PegInHoleEnv(mode="residual", stiffness_source="mean")
+    observing = PegInHoleEnv(mode="residual", observed_prior="mean")
+    obs_own, _ = own.reset(seed=4)
+    obs_mean, _ = mean.reset(seed=4)
+    obs, _ = observing.reset(seed=4)
+    np.testing.assert_array_equal(obs[PRIOR:], obs_mean[PRIOR:])
+    np.testing.assert_array_equal(obs[:PRIOR], obs_own[:PRIOR])
+    assert not np.allclose(obs[PRIOR:], obs_own[PRIOR:])
+    _, _, _, _, info = observing.step(np.zeros(6))
+    _, _, _, _, info_own = own.step(np.zeros(6))
+    np.testing.assert_array_equal(info["stiffness"], info_own["stiffness"])  # a = 0: own K_hat
+    with pytest.raises(ValueError, match="observed_prior must be None or one of"):
+        PegInHoleEnv(observed_prior="bogus")
+    with pytest.raises(ValueError, match="observed_prior needs a mode that observes the prior"):
+        PegInHoleEnv(mode="scratch", observed_prior="mean")

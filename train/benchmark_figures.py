@@ -29,6 +29,7 @@ MODE_COLOURS = {
     "residual-prior-axes": "darkorange",
     "residual-task-frame": "gold",
     "residual-eigen": "saddlebrown",
+    "residual-observes-mean": "orchid",
 }
 
 

@@ -149,6 +149,13 @@ LEARNERS = {
             tuned_as="residual",
         ),
         Learner(
+            "residual-observes-mean",
+            "residual",
+            env=(("observed_prior", "mean"),),
+            role="control: residual on its own prior, observing the population mean's",
+            tuned_as="residual",
+        ),
+        Learner(
             "scratch-action-noise",
             "scratch",
             ppo=(("noise_units", "action"),),
