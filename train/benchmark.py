@@ -47,6 +47,7 @@ MAIN = ("residual", "prior", "scratch", "diagonal")
 CONTROLS = ("scratch-best-constant", "residual-shuffled")
 EXTRA = (
     "residual-mean",
+    "residual-observes-mean",
     "scratch-action-noise",
     "residual-beta2",
     "residual-noise2",
