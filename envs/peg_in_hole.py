@@ -310,6 +310,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         raise ValueError(f"kind must be 'prior', 'expert' or 'constant', got {kind!r}")
 
     @property
+    def prior_schedule(self):
+        """The episode's ``K_hat`` schedule in use (``stiffness_source``'s), every control step."""
+        return self._prior
+
+    @property
     def prior_stiffness(self) -> np.ndarray:
         """``K_hat`` at the current control step (N/m, task frame) from the schedule in use."""
         return self._prior.matrix(self._k())

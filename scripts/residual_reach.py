@@ -8,7 +8,13 @@ episodes. A ceiling on what a learner in that action space can reach.
 evaluation ones), in the prior's axes and in the task frame: the percentiles its default bounds
 (1.7 on the diagonal, 1.2 off it) were chosen from.
 
-    python scripts/residual_reach.py --episodes 200 --bounds
+``--sources`` measures, for each prior the residual can start from (the episode's own ``K_hat``,
+another episode's, the population mean's), how far it is from the episode's own ``K_star``
+(``||log K_star - log K_prior||_F`` per control step) and how much of that a correction that
+depends on the phase alone leaves (the correction's mean over episodes at each step, subtracted),
+in the task frame and in the prior's axes: what a residual that ignores the episode would keep.
+
+    python scripts/residual_reach.py --episodes 200 --bounds --sources
 """
 
 from __future__ import annotations
@@ -26,6 +32,9 @@ from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
 from agents.policies import ExpertReplayPolicy  # noqa: E402
 from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
+from envs.tasks.peg_in_hole import STIFFNESS_SOURCES  # noqa: E402
+from human_prior.metrics import spd_log  # noqa: E402
+from human_prior.model import compose_spd  # noqa: E402
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
 EIGEN = {"mode": "residual", "residual_parameterization": "eigen"}
@@ -72,17 +81,53 @@ def print_bounds(n_episodes: int) -> None:
     print()
 
 
+def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
+    """``log K_star - log K_prior`` at every control step of ``n_episodes`` calibration episodes,
+    ``(episodes, steps, 3, 3)``, in the task frame and in the prior's axes, for the prior of
+    ``source`` against each episode's own ``K_star``."""
+    env = PegInHoleEnv(mode="residual", stiffness_source=source)
+    task, prior_axes = [], []
+    for seed in evaluation_seeds(n_episodes, "calibration"):
+        env.reset(seed=seed)
+        prior = env.prior_schedule
+        gap = spd_log(env.episode.expert) - compose_spd(np.log(prior.eigenvalues), prior.axes)
+        task.append(gap)
+        prior_axes.append(np.swapaxes(prior.axes, -1, -2) @ gap @ prior.axes)
+    return {"task frame": np.array(task), "prior's axes": np.array(prior_axes)}
+
+
+def print_source_gaps(n_episodes: int) -> None:
+    print(
+        f"log K_star - log K_prior over every control step of {n_episodes} calibration episodes "
+        "(Frobenius norm, log-units: median (90th percentile))\n"
+    )
+    print("| prior | frame | gap to the own K_star | left after the best phase-only correction |")
+    print("|---|---|---|---|")
+    for source in STIFFNESS_SOURCES:
+        for frame, gap in source_gaps(n_episodes, source).items():
+            left = gap - gap.mean(axis=0, keepdims=True)  # the phase-only correction removed
+            cells = [np.linalg.norm(x, axis=(-2, -1)) for x in (gap, left)]
+            text = " | ".join(f"{np.median(c):.2f} ({np.percentile(c, 90):.2f})" for c in cells)
+            print(f"| {source} | {frame} | {text} |")
+    print()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--robot", default="floating_peg", choices=("floating_peg", "arm"))
     parser.add_argument("--bounds", action="store_true", help="measure the correction first")
+    parser.add_argument(
+        "--sources", action="store_true", help="each prior's gap to the own K_star first"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         print(f"error: --episodes must be positive, got {args.episodes}", file=sys.stderr)
         return 2
     if args.bounds:
         print_bounds(args.episodes)
+    if args.sources:
+        print_source_gaps(args.episodes)
     seeds = evaluation_seeds(args.episodes)
     print(f"K_star commanded in each action space, {args.episodes} evaluation episodes\n")
     print("| action space | expert's action: success (95% CI) | outcomes |")

@@ -159,3 +159,15 @@ def test_the_prior_action_commands_the_prior(name, options):
         np.testing.assert_array_equal(action, np.zeros(mode.action_size))
     commanded = compose_spd(*mode.stiffness(action, eigenvalues, axes))
     np.testing.assert_allclose(commanded, compose_spd(eigenvalues, axes), rtol=1e-9, atol=1e-6)
+
+
+def test_source_gaps_are_one_gap_in_two_frames():
+    """``scripts/residual_reach.py --sources``: the prior's axes only rotate the gap (its norm is
+    the task frame's), and the own prior's gap is ``log K_star - log K_hat`` itself."""
+    gaps = residual_reach.source_gaps(3, "own")
+    task, axes = gaps["task frame"], gaps["prior's axes"]
+    assert task.shape == axes.shape and task.shape[0] == 3 and task.shape[2:] == (3, 3)
+    norms = [np.linalg.norm(x, axis=(-2, -1)) for x in (task, axes)]
+    np.testing.assert_allclose(norms[0], norms[1], rtol=1e-9)
+    mean = residual_reach.source_gaps(3, "mean")["task frame"]
+    assert not np.allclose(mean, task)  # another prior, the same K_star
