@@ -172,6 +172,18 @@ def evaluate(
     return EvaluationSummary.from_records(name, records), records
 
 
+def evaluate_model(
+    model: Any, env_kwargs: dict[str, Any], seeds: list[int], name: str
+) -> EvaluationSummary:
+    """A trained SB3 model, deterministic, with the observation normalisation it trains with
+    (``model.get_vec_normalize_env()``): the curve's points and a run's final evaluation."""
+    from agents.policies import LearnedPolicy
+
+    normalizer = model.get_vec_normalize_env()
+    summary, _ = evaluate(lambda env: LearnedPolicy(model, normalizer), env_kwargs, seeds, name)
+    return summary
+
+
 def results_table(summaries: list[EvaluationSummary]) -> str:
     """Markdown table of evaluation summaries."""
     lines = [

@@ -25,10 +25,11 @@ from agents.evaluation import (
     EVAL_SEED_OFFSET,
     EvaluationSummary,
     evaluate,
+    evaluate_model,
     evaluation_seeds,
     write_results,
 )
-from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy
+from agents.policies import ExpertReplayPolicy, PureModelPolicy
 from agents.ppo import make_ppo, make_training_env, observation_signature
 from train.cli import RunError, StopRequest, flag, read_json, signal_name, write_json_atomic
 
@@ -285,10 +286,7 @@ class FixedEpisodeEvaluation(EveryNSteps):
         self.history = history if history is not None else []
 
     def evaluate_now(self) -> dict[str, Any]:
-        venv = self.model.get_vec_normalize_env()
-        summary, _ = evaluate(
-            lambda env: LearnedPolicy(self.model, venv), self.env_kwargs, self.seeds, "learned"
-        )
+        summary = evaluate_model(self.model, self.env_kwargs, self.seeds, "learned")
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.time()} | asdict(summary)
         self.history.append(entry)
         write_json_atomic(self.path, self.history)
@@ -449,9 +447,7 @@ def evaluate_run(
 ) -> list[EvaluationSummary]:
     venv.training = False
     seeds = evaluation_seeds(args.eval_episodes)
-    learned, _ = evaluate(
-        lambda env: LearnedPolicy(model, venv), env_kwargs_of(args), seeds, f"PPO {args.mode}"
-    )
+    learned = evaluate_model(model, env_kwargs_of(args), seeds, f"PPO {args.mode}")
     summaries = [learned, *reference_summaries(seeds, env_kwargs_of(args))]
     write_results(
         summaries,

@@ -390,18 +390,9 @@ def train_and_evaluate(
 
 def final_evaluation(model: Any, env_kwargs: dict[str, Any], episodes: int) -> dict[str, Any]:
     """The trained policy on ``episodes`` fixed evaluation episodes (the same for every run)."""
-    from agents.evaluation import evaluate, evaluation_seeds
-    from agents.policies import LearnedPolicy
+    from agents.evaluation import evaluate_model, evaluation_seeds
 
-    normalizer = model.get_vec_normalize_env()
-    normalizer.training = False
-    summary, _ = evaluate(
-        lambda env: LearnedPolicy(model, normalizer),
-        env_kwargs,
-        evaluation_seeds(episodes),
-        "final",
-    )
-    return asdict(summary)
+    return asdict(evaluate_model(model, env_kwargs, evaluation_seeds(episodes), "final"))
 
 
 def write_curve(out: Path, spec: RunSpec, record: dict[str, Any]) -> None:
