@@ -67,7 +67,9 @@ class ActionMode:
         raise NotImplementedError
 
     def prior_action(self, prior_eigenvalues, prior_axes) -> np.ndarray:
-        """The action that commands the prior ``K_hat`` itself (the pure model's baseline)."""
+        """The action for the prior ``K_hat`` (the pure model's baseline): zero for the residuals
+        (exactly ``K_hat``), elsewhere the mode's inverse (exact within its bounds; ``diagonal``
+        commands ``K_hat``'s diagonal)."""
         if self.residual:  # a = 0 is exactly the prior
             return np.zeros(self.action_size)
         K = compose_spd(prior_eigenvalues, prior_axes)

@@ -59,7 +59,9 @@ def elbow_position(
 
 def rotation_matrix(x: float, y: float, z: float) -> np.ndarray:
     """Rodrigues' formula for the rotation vector ``(x, y, z)`` (rad), written on scalars so that
-    ``envs.kernels`` compiles this very function for the control loop."""
+    ``envs.kernels`` compiles this very function for the control loop. numba's on-disk cache of
+    the kernels that call it does not see an edit here: delete ``envs/__pycache__`` after one
+    (``tests/test_kernels.py`` compares the compiled callers with this function)."""
     angle = math.sqrt(x * x + y * y + z * z)
     R = np.eye(3)
     if angle < 1e-12:

@@ -588,7 +588,7 @@ def test_calibrate_undo_peg_restores_the_square_edged_box(robot, tmp_path):
     reads) of a model compiled with one 20 x 20 x 60 mm box, and no rounded edge collides."""
     import shutil
 
-    from envs.peg_in_hole import ASSETS
+    from envs.mjcf import ASSETS
     from scripts.calibrate import square_peg
 
     assets = tmp_path / "assets"

@@ -25,7 +25,14 @@ def test_rollout_equals_the_stored_fingerprint(case):
         )
 
 
-def test_the_fingerprint_tells_modes_apart():
-    """A fingerprint that every mode shares could not catch a mode's change."""
-    obs = [STORED[f"{case}:obs"][5] for case in CASES if case.startswith("floating_peg/")]
-    assert len({tuple(np.round(o, 9)) for o in obs}) == len(obs)
+def test_the_fingerprint_tells_every_case_apart():
+    """A fingerprint two cases share could not catch a change in one of them: every pair differs
+    in its observations or its rewards (prior and scratch only in the prior's penalty)."""
+    cases = sorted(CASES)
+    for i, first in enumerate(cases):
+        for second in cases[i + 1 :]:
+            same = [
+                np.array_equal(STORED[f"{first}:{key}"], STORED[f"{second}:{key}"])
+                for key in ("obs", "reward", "info.reward_prior")
+            ]
+            assert not all(same), (first, second)

@@ -154,3 +154,15 @@ def test_a_mode_refuses_an_action_of_the_wrong_size():
 def test_largest_ratio_propagates_nan():
     assert np.isnan(kernels.largest_ratio(np.array([np.nan, 1.0]), np.array([1.0, 2.0])))
     assert np.isnan(kernels.largest_ratio(np.array([3.0, np.nan]), np.array([1.0, 2.0])))
+
+
+@given(st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6), st.floats(0.1, 2.0))
+def test_the_compiled_callers_use_todays_rodrigues(action, scale):
+    """The compiled axis turn equals ``human_prior.kinematics.rotation_matrix`` run as Python: a
+    stale numba cache of the callers (it does not see an edit in another file) fails here."""
+    from human_prior.kinematics import rotation_matrix
+
+    action = np.array(action)
+    axes = Rotation.from_rotvec([0.2, -0.4, 1.1]).as_matrix()
+    expected = rotation_matrix(*(scale * action[3:6])) @ axes
+    np.testing.assert_allclose(kernels._turned_axes(action, scale, axes), expected, atol=1e-14)

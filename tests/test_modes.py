@@ -171,3 +171,18 @@ def test_source_gaps_are_one_gap_in_two_frames():
     np.testing.assert_allclose(norms[0], norms[1], rtol=1e-9)
     mean = residual_reach.source_gaps(3, "mean")["task frame"]
     assert not np.allclose(mean, task)  # another prior, the same K_star
+
+
+def test_the_eigen_residual_inverts_on_the_population_mean_prior():
+    """The mean prior's axes are right-handed (``sorted_eigh``; before, left-handed, and the eigen
+    residual's inverse, which reads them as a rotation, missed ``K`` by 29% at the median): an
+    action's stiffness maps back to the action."""
+    from envs.peg_in_hole import PegInHoleEnv
+
+    env = PegInHoleEnv(mode="residual", residual_parameterization="eigen", stiffness_source="mean")
+    env.reset(seed=5)
+    schedule = env.prior_schedule
+    assert np.all(np.linalg.det(schedule.axes) > 0)
+    action = np.array([0.3, -0.2, 0.1, 0.2, -0.1, 0.15])
+    K = compose_spd(*env.action_to_stiffness(action, 0))
+    np.testing.assert_allclose(env.stiffness_to_action(K), action, atol=1e-5)

@@ -1,6 +1,6 @@
 """train/ppo.py end to end: a short run that writes everything, resuming on schedule, Ctrl-C and
-a real SIGTERM, repeating a run from its config.json; evaluate.py's figures. The one-line errors
-of every script are in test_cli.py."""
+a real SIGTERM, repeating a run from its config.json; evaluate_runs.py's figures. The one-line
+errors of every script are in test_cli.py."""
 
 from __future__ import annotations
 

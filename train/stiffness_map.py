@@ -24,7 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from envs.robots import ROBOTS  # noqa: E402
 from train.cli import Parser, output_folder, positive_integers, run_cli  # noqa: E402
-from train.study import BEST_CONSTANT_FILE  # noqa: E402
+
+# The map's best constant, as the study reads it (its copy: train/best_constants/<robot>.json).
+BEST_CONSTANT_FILE = "best_constant.json"
 
 
 def run(argv: list[str] | None) -> int:

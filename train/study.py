@@ -37,7 +37,6 @@ from train.cli import RunError, StoppedError, StopRequest, read_json, signal_nam
 # [--robot arm]`, whose `best_constant.json` is copied to `train/best_constants/<robot>.json`;
 # README). The start of "scratch from the best constant" (a well-tuned engineer's starting point)
 # and the study's best-constant row.
-BEST_CONSTANT_FILE = "best_constant.json"
 BEST_CONSTANTS_DIR = Path(__file__).parent / "best_constants"
 
 
