@@ -15,7 +15,7 @@ from gymnasium.utils import EzPickle
 from envs import kernels, mjcf
 from envs.impedance import CartesianImpedance
 from envs.modes import MODE_DEFAULTS, make_mode
-from envs.observation import observation_size, observation_structure
+from envs.observation import PRIOR, observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
 from envs.stiffness import LogEigenRange
@@ -133,7 +133,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
     | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
     | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
-    | ``observed_prior`` | ``None`` | the source whose ``K_hat`` the observation shows (``None``: ``stiffness_source``'s); ``"mean"`` with the own prior in use separates observing the prior from being corrected from it (a control) |
+    | ``observed_prior`` | ``None`` | the source whose ``K_hat`` the observation shows (``None``: ``stiffness_source``'s); ``"mean"`` with the own prior in use separates observing the prior from being corrected from it, ``"none"`` holds the prior's fields at zero (controls) |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
     | ``physics_timestep`` | ``0.003125`` | s per physics step (16 per control step) |
@@ -188,9 +188,10 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             raise ValueError(
                 f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {stiffness_source!r}"
             )
-        if observed_prior not in (None, *STIFFNESS_SOURCES):
+        if observed_prior not in (None, "none", *STIFFNESS_SOURCES):
             raise ValueError(
-                f"observed_prior must be None or one of {STIFFNESS_SOURCES}, got {observed_prior!r}"
+                f"observed_prior must be None, 'none' or one of {STIFFNESS_SOURCES}, got "
+                f"{observed_prior!r}"
             )
         if observed_prior is not None and not self.action_mode.observes_prior:
             raise ValueError(f"observed_prior needs a mode that observes the prior, not {mode!r}")
@@ -339,15 +340,16 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         # The prior's part of the observation per control step (none without it): the prior in
         # use, or another source's (``observed_prior``, a control).
         observed = self._prior
-        if self.observed_prior != self.stiffness_source:
+        if self.observed_prior not in (self.stiffness_source, "none"):
             observed, _ = stiffness_schedules(
                 episode, self.observed_prior, config, self.dt, self.n_steps
             )
-        self._prior_obs = (
-            kernels.prior_observation(observed.eigenvalues, observed.axes)
-            if self.action_mode.observes_prior
-            else np.zeros((self.n_steps + 1, 0))
-        )
+        if not self.action_mode.observes_prior:
+            self._prior_obs = np.zeros((self.n_steps + 1, 0))
+        elif self.observed_prior == "none":  # the fields kept, constant: no prior, no time basis
+            self._prior_obs = np.zeros((self.n_steps + 1, observation_size(True) - PRIOR))
+        else:
+            self._prior_obs = kernels.prior_observation(observed.eigenvalues, observed.axes)
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity

@@ -654,7 +654,11 @@ def test_observed_prior_shows_another_source_while_the_own_prior_is_corrected():
     _, _, _, _, info = observing.step(np.zeros(6))
     _, _, _, _, info_own = own.step(np.zeros(6))
     np.testing.assert_array_equal(info["stiffness"], info_own["stiffness"])  # a = 0: own K_hat
-    with pytest.raises(ValueError, match="observed_prior must be None or one of"):
+    blind = PegInHoleEnv(mode="residual", observed_prior="none")
+    obs_blind, _ = blind.reset(seed=4)
+    np.testing.assert_array_equal(obs_blind[PRIOR:], 0.0)
+    np.testing.assert_array_equal(obs_blind[:PRIOR], obs_own[:PRIOR])
+    with pytest.raises(ValueError, match="observed_prior must be None, 'none' or one of"):
         PegInHoleEnv(observed_prior="bogus")
     with pytest.raises(ValueError, match="observed_prior needs a mode that observes the prior"):
         PegInHoleEnv(mode="scratch", observed_prior="mean")

@@ -48,6 +48,7 @@ CONTROLS = ("scratch-best-constant", "residual-shuffled")
 EXTRA = (
     "residual-mean",
     "residual-observes-mean",
+    "residual-observes-none",
     "scratch-action-noise",
     "residual-beta2",
     "residual-noise2",

@@ -30,6 +30,7 @@ MODE_COLOURS = {
     "residual-task-frame": "gold",
     "residual-eigen": "saddlebrown",
     "residual-observes-mean": "orchid",
+    "residual-observes-none": "teal",
 }
 
 

@@ -155,6 +155,13 @@ LEARNERS = {
             tuned_as="residual",
         ),
         Learner(
+            "residual-observes-none",
+            "residual",
+            env=(("observed_prior", "none"),),
+            role="control: residual on its own prior, its prior fields held at zero",
+            tuned_as="residual",
+        ),
+        Learner(
             "scratch-action-noise",
             "scratch",
             ppo=(("noise_units", "action"),),
