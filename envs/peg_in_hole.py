@@ -337,19 +337,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._prior, self._expert = stiffness_schedules(
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
-        # The prior's part of the observation per control step (none without it): the prior in
-        # use, or another source's (``observed_prior``, a control).
-        observed = self._prior
-        if self.observed_prior not in (self.stiffness_source, "none"):
-            observed, _ = stiffness_schedules(
-                episode, self.observed_prior, config, self.dt, self.n_steps
-            )
-        if not self.action_mode.observes_prior:
-            self._prior_obs = np.zeros((self.n_steps + 1, 0))
-        elif self.observed_prior == "none":  # the fields kept, constant: no prior, no time basis
-            self._prior_obs = np.zeros((self.n_steps + 1, observation_size(True) - PRIOR))
-        else:
-            self._prior_obs = kernels.prior_observation(observed.eigenvalues, observed.axes)
+        self._prior_obs = self._prior_observation(episode)
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
@@ -474,6 +462,21 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         info["subject"] = self.episode.subject
         info["step"] = self._step
         return info
+
+    def _prior_observation(self, episode: Episode) -> np.ndarray:
+        """The prior's part of the observation per control step: none without it, the prior in
+        use, another source's (``observed_prior``, a control) or zeros (``"none"``: the fields
+        kept, constant, so neither a prior nor a time basis)."""
+        if not self.action_mode.observes_prior:
+            return np.zeros((self.n_steps + 1, 0))
+        if self.observed_prior == "none":
+            return np.zeros((self.n_steps + 1, observation_size(True) - PRIOR))
+        observed = self._prior
+        if self.observed_prior != self.stiffness_source:
+            observed, _ = stiffness_schedules(
+                episode, self.observed_prior, self.task_config, self.dt, self.n_steps
+            )
+        return kernels.prior_observation(observed.eigenvalues, observed.axes)
 
     def _get_obs(self) -> np.ndarray:
         """Filled in place (the layout is ``envs.observation``'s, the docstring's table), returned
