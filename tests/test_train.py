@@ -23,7 +23,8 @@ from agents.ppo import ppo_settings
 from tests.conftest import TINY_RUN, start_script
 from train import evaluate_runs as evaluate_script
 from train import ppo
-from train.common import PACKAGES, next_multiple
+from train.callbacks import next_multiple
+from train.provenance import PACKAGES
 from train.study import TUNED, tuned_settings
 
 EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
@@ -353,7 +354,7 @@ def test_short_training_learns_something_measurable(tmp_path):
 def test_runs_before_v3_read_as_the_eigen_residual(tmp_path):
     """v2 recorded a residual run's kwargs without ``residual_parameterization``: they are the
     eigen residual's (v3's default is the log-Euclidean one), for a checkpoint and a config."""
-    from train.common import before_v3
+    from train.checkpoints import before_v3
 
     v2 = {"mode": "residual", "residual_rotation": True, "beta": 1.0, "max_rotation": 0.6}
     assert before_v3(v2)["residual_parameterization"] == "eigen"

@@ -25,14 +25,11 @@ from agents.evaluation import (  # noqa: E402
 )
 from agents.plots import plot_ellipses, plot_learning_curves, plot_traces  # noqa: E402
 from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy  # noqa: E402
+from train.callbacks import read_curve  # noqa: E402
+from train.checkpoints import attach_normalizer, load_checkpoint  # noqa: E402
 from train.cli import Parser, RunError, output_folder, run_cli  # noqa: E402
-from train.common import (  # noqa: E402
-    attach_normalizer,
-    env_choice,
-    load_checkpoint,
-    read_curve,
-    reference_summaries,
-)
+from train.report import reference_summaries  # noqa: E402
+from train.run import env_choice  # noqa: E402
 
 
 def load_run(path_text: str):

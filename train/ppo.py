@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.ppo import N_ENVS  # noqa: E402
 from envs.modes import MODE_DEFAULTS  # noqa: E402
+from train.checkpoints import load_checkpoint  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -42,7 +43,8 @@ from train.cli import (  # noqa: E402
     signal_exit_code,
     signal_name,
 )
-from train.common import evaluate_run, load_checkpoint, train_with_checkpoints  # noqa: E402
+from train.report import evaluate_run  # noqa: E402
+from train.run import train_with_checkpoints  # noqa: E402
 
 
 def option(default: Any, help_text: str) -> Any:

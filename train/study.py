@@ -28,9 +28,15 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from agents.evaluation import EPISODE_SETS
+import numpy as np
+import torch
+
+from agents.evaluation import EPISODE_SETS, evaluate_model, evaluation_seeds
 from agents.ppo import N_ENVS
+from agents.stiffness_choices import constant_entry, reference_entries
+from train.callbacks import FixedEpisodeEvaluation
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
+from train.run import learn, start_training
 
 # The best constant of each robot's stiffness map (N/m), as the map stored it: CMA-ES's best on its
 # search episodes ("best constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2
@@ -67,10 +73,6 @@ def non_learned_entries(robot: str = "floating_peg") -> list:
     """The study's non-learned rows as stiffness-map entries: the pure model, the expert replay,
     its two controls, the scripted switch and the robot's best constant ("best constant"; none
     for a robot without a stiffness map)."""
-    import numpy as np
-
-    from agents.stiffness_choices import constant_entry, reference_entries
-
     entries = [e for e in reference_entries() if e.name in NON_LEARNED_ROWS]
     if robot in BEST_CONSTANTS:
         entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[robot])))
@@ -342,14 +344,7 @@ def train_and_evaluate(
     """One run (executed in a worker process or a Ray task). Returns its record, or ``None``
     when ``stop_requested()`` ended the training early: then no curve is written (the folder's
     progress file marks the run as half finished, to be redone)."""
-    import torch
-
     torch.set_num_threads(1)  # one run per core
-    from stable_baselines3.common.callbacks import CallbackList
-
-    from agents.ppo import make_ppo, make_training_env
-    from train.common import FixedEpisodeEvaluation, StopOnRequest
-
     out = Path(out_text)
     folder = curve_path(out, spec).parent
     if folder.exists():  # a run that died half way: start it again from nothing
@@ -357,8 +352,7 @@ def train_and_evaluate(
     folder.mkdir(parents=True)
     started = time.time()
     env_kwargs = spec.env_kwargs()
-    venv = make_training_env(env_kwargs, spec.n_envs, spec.seed)
-    model = make_ppo(venv, spec.seed, **spec.ppo_overrides())
+    model, venv = start_training(env_kwargs, spec.n_envs, spec.seed, spec.ppo_overrides())
     evaluation = FixedEpisodeEvaluation(
         spec.eval_interval,
         env_kwargs,
@@ -368,8 +362,7 @@ def train_and_evaluate(
     )
     evaluation.init_callback(model)
     evaluation.evaluate_now()  # the starting point (the pure model in residual mode)
-    callbacks = [evaluation] + ([StopOnRequest(stop_requested)] if stop_requested else [])
-    model.learn(spec.budget, callback=CallbackList(callbacks))
+    learn(model, [evaluation], spec.budget, stop_requested or (lambda: False))
     finished = model.num_timesteps >= spec.budget  # not stopped on request
     if finished and evaluation.history[-1]["timesteps"] < model.num_timesteps:
         evaluation.evaluate_now()
@@ -396,8 +389,6 @@ def train_and_evaluate(
 
 def final_evaluation(model: Any, env_kwargs: dict[str, Any], episodes: int) -> dict[str, Any]:
     """The trained policy on ``episodes`` fixed evaluation episodes (the same for every run)."""
-    from agents.evaluation import evaluate_model, evaluation_seeds
-
     return asdict(evaluate_model(model, env_kwargs, evaluation_seeds(episodes), "final"))
 
 

@@ -1,0 +1,52 @@
+"""What a run folder records so that the run can be repeated: the arguments, the env's and PPO's
+settings, the package versions and the code's commit (``config.json``)."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import platform
+import subprocess
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
+"""The packages whose versions a run folder records (with Python's)."""
+
+
+def package_versions() -> dict[str, str]:
+    """Python's and the numerical packages' versions: a repeat on other versions may differ."""
+    versions = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def git_state() -> dict[str, Any]:
+    """The code's commit and whether the checkout had changes (``None`` outside a git checkout)."""
+    root = Path(__file__).resolve().parents[1]
+
+    def git(*command: str) -> str:
+        done = subprocess.run(
+            ["git", *command], cwd=root, capture_output=True, text=True, timeout=30, check=True
+        )
+        return done.stdout.strip()
+
+    try:
+        return {"git_commit": git("rev-parse", "HEAD"), "git_dirty": bool(git("status", "-s"))}
+    except (OSError, subprocess.SubprocessError):
+        return {"git_commit": None, "git_dirty": None}
+
+
+def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None) -> dict[str, Any]:
+    """``config.json``: everything needed to repeat the run (``train/ppo.py --config``)."""
+    return {
+        "args": asdict(args),
+        "env_kwargs": env_kwargs,
+        "ppo": ppo,
+        "versions": package_versions(),
+        **git_state(),
+    }

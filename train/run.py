@@ -1,0 +1,190 @@
+"""The one training run, used by ``train/ppo.py`` and the study (``train.study``): a run's env
+kwargs from its arguments, a fresh or resumed model with its training envs, and ``learn`` ended
+at the next env step by Ctrl-C, SIGTERM or the study's stop; ``train_with_checkpoints`` adds what
+a single run keeps (``config.json``, checkpoints on a schedule, the checkpoint at a stop)."""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.evaluation import EVAL_SEED_OFFSET
+from agents.ppo import make_ppo, make_training_env
+from train.callbacks import CheckpointEveryN, FixedEpisodeEvaluation, StopOnRequest, read_curve
+from train.checkpoints import attach_normalizer, save_checkpoint
+from train.cli import RunError, StopRequest, flag, signal_name, write_json_atomic
+from train.provenance import run_config
+
+ENV_DEFAULTS = (("robot", "floating_peg"), ("stiffness_source", "own"))
+"""The run arguments that choose the env's robot and schedules, with their defaults."""
+
+
+def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The robot and stiffness source that ``env_kwargs`` choose, where not the defaults: what
+    the reference rows of a run's table must share with it."""
+    return {
+        k: env_kwargs[k] for k, default in ENV_DEFAULTS if env_kwargs.get(k, default) != default
+    }
+
+
+def env_kwargs_of(args: Any) -> dict[str, Any]:
+    """The env's kwargs of a run: its mode, its robot and stiffness source where they are not the
+    defaults (a default run's kwargs stay those of earlier runs), and in residual mode its
+    bounds."""
+    kwargs: dict[str, Any] = {"mode": args.mode}
+    for name, default in ENV_DEFAULTS:
+        value = getattr(args, name, default)
+        if value != default:
+            kwargs[name] = value
+    if args.mode == "residual" and args.residual_parameterization == "eigen":
+        kwargs.update(
+            residual_parameterization="eigen",
+            residual_rotation=args.residual_rotation,
+            beta=args.beta,
+            max_rotation=args.max_rotation,
+        )
+    elif args.mode == "residual":
+        kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
+    return kwargs
+
+
+def start_training(
+    env_kwargs: dict[str, Any],
+    n_envs: int,
+    seed: int,
+    ppo: dict[str, Any],
+    subprocess: bool = False,
+    tensorboard_log: Path | None = None,
+) -> tuple[PPO, VecNormalize]:
+    """A fresh run's model and its normalised training envs (``ppo``: settings for
+    :func:`agents.ppo.make_ppo`)."""
+    venv = make_training_env(env_kwargs, n_envs, seed, subprocess)
+    return make_ppo(venv, seed, tensorboard_log=tensorboard_log, **ppo), venv
+
+
+def learn(
+    model: PPO,
+    callbacks: list[BaseCallback],
+    steps: int,
+    requested: Callable[[], bool],
+    progress_bar: bool = False,
+    fresh: bool = True,
+) -> None:
+    """``model.learn(steps)`` with ``callbacks``, ended at the next env step once ``requested()``
+    is true; ``fresh=False`` continues a resumed run's step count."""
+    if steps:
+        model.learn(
+            steps,
+            callback=CallbackList([*callbacks, StopOnRequest(requested)]),
+            progress_bar=progress_bar,
+            reset_num_timesteps=fresh,
+            tb_log_name="ppo",
+        )
+
+
+def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out: Path):
+    # Fresh episodes after resuming: the training seed moves on by the steps already done
+    # (and its envs' seeds, seed x n_envs + i, stay below the evaluation seeds).
+    trained_with = resume["model"].n_envs
+    if trained_with != args.n_envs:
+        raise RunError(
+            f"checkpoint {resume['path']} was trained with {trained_with} envs (a rollout of "
+            f"{trained_with} x {resume['model'].n_steps} steps); resume it with --n-envs "
+            f"{trained_with}, got {args.n_envs}"
+        )
+    recorded, defaults = resume["meta"]["env_kwargs"], dict(ENV_DEFAULTS)
+    for name in dict.fromkeys([*defaults, *recorded, *env_kwargs]):
+        trained = recorded.get(name, defaults.get(name))
+        given = env_kwargs.get(name, defaults.get(name))
+        if trained != given:
+            raise RunError(
+                f"checkpoint {resume['path']} was trained with {name} {trained!r}; resume it "
+                f"with {flag(name)} {trained}, got {given!r}"
+            )
+    resumed_seed = (args.seed + int(resume["meta"]["num_timesteps"])) % (
+        EVAL_SEED_OFFSET // args.n_envs
+    )
+    raw = make_training_env(env_kwargs, args.n_envs, resumed_seed, args.subprocess)
+    try:
+        venv = attach_normalizer(resume, raw.venv)
+    except RunError:
+        raw.close()
+        raise
+    model = resume["model"]
+    model.set_env(venv)
+    model.tensorboard_log = str(out / "tb")
+    return model, venv
+
+
+def resumed_history(out: Path, done: int) -> list[dict[str, Any]]:
+    """The learning curve up to the checkpoint a run resumes from: later points came from the
+    training being redone and would otherwise be counted twice."""
+    return [entry for entry in read_curve(out / "evaluations.json") if entry["timesteps"] <= done]
+
+
+def learn_until_stopped(
+    model: PPO, callbacks: list[BaseCallback], steps: int, progress_bar: bool, fresh: bool
+) -> int | None:
+    """``model.learn(steps)``, ended early by Ctrl-C or, at the next env step, by SIGTERM (what a
+    scheduler sends before pre-empting a job); returns that signal, or ``None``."""
+    with StopRequest() as request:
+        try:
+            learn(model, callbacks, steps, lambda: request.requested, progress_bar, fresh)
+        except KeyboardInterrupt:
+            return signal.SIGINT
+    return request.signum
+
+
+def train_with_checkpoints(
+    args: Any, out: Path, resume: dict[str, Any] | None, ppo: dict[str, Any]
+) -> tuple[PPO, VecNormalize, int | None]:
+    """Train (or continue) PPO; returns ``(model, venv, stopped_by)``: the signal (SIGINT for
+    Ctrl-C, SIGTERM) that stopped training early, after a checkpoint was saved, or ``None``."""
+    torch.set_num_threads(1)  # PPO's 64-unit networks: more threads only contend with the envs
+    env_kwargs = env_kwargs_of(args)
+    out.mkdir(parents=True, exist_ok=True)
+    if resume is None:
+        model, venv = start_training(
+            env_kwargs, args.n_envs, args.seed, ppo, args.subprocess, out / "tb"
+        )
+        done, history = 0, []
+    else:
+        done = int(resume["meta"]["num_timesteps"])
+        history = resumed_history(out, done)  # a corrupt curve is refused before any work
+        model, venv = _resumed(args, env_kwargs, resume, out)
+        ppo = resume["meta"].get("ppo")  # the checkpoint's model, not the command line, has them
+    try:  # --subprocess: the workers ignore the stop signals; they end when the envs close
+        config = run_config(args, env_kwargs, ppo)
+        if resume is not None:
+            config["resumed_from"] = str(resume["path"])
+        write_json_atomic(out / "config.json", config)
+        meta = {"mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed, "ppo": ppo}
+        evaluation = FixedEpisodeEvaluation(
+            args.eval_freq,
+            env_kwargs,
+            min(args.eval_episodes, 50),
+            out / "evaluations.json",
+            history,
+        )
+        callbacks = [CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta), evaluation]
+        steps = max(args.total_timesteps - done, 0)
+        stopped_by = learn_until_stopped(model, callbacks, steps, args.progress_bar, resume is None)
+        if stopped_by is not None:
+            print(
+                f"\n{signal_name(stopped_by)} at {model.num_timesteps} steps: saving a checkpoint",
+                flush=True,
+            )
+            save_checkpoint(model, venv, out / "checkpoints" / "interrupted.zip", meta)
+        save_checkpoint(model, venv, out / "checkpoints" / "latest.zip", meta)
+        save_checkpoint(model, venv, out / "model.zip", meta)
+    except BaseException:
+        venv.close()
+        raise
+    return model, venv, stopped_by
