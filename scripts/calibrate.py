@@ -12,7 +12,7 @@ judged before the stiffness map is published.
 ``lean``: the push's lean of ``v1``; ``mount``: the arm's 12 kN/m tool mount across; ``gain``: the
 arm at the floating peg's gain).
 
-Rows: the study's non-learned rows but the scripted switch (``train.study.non_learned_entries``):
+Rows: the study's non-learned rows but the scripted switch (``train.learners.non_learned_entries``):
 the pure model, the expert replay, another episode's and the population-mean ``K_star``, and the
 robot's published best constant (after a change that can move the constants, run
 ``train/stiffness_map.py --episode-set calibration`` for a new CMA-ES search).
@@ -35,7 +35,7 @@ from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
-from train.study import non_learned_entries  # noqa: E402
+from train.learners import non_learned_entries  # noqa: E402
 
 V1_LEAN = (0.06, 0.14)  # rad
 V1_MOUNT = 12000.0  # N/m, the arm's tool mount across

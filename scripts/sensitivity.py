@@ -19,7 +19,7 @@ from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import XML_TIMESTEP  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, replace_config, with_robot_gain  # noqa: E402
-from train.study import non_learned_entries  # noqa: E402
+from train.learners import non_learned_entries  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

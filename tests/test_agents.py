@@ -28,7 +28,7 @@ from agents.stiffness_choices import (
     grid_entries,
     reference_entries,
 )
-from train.study import BEST_CONSTANTS
+from train.learners import BEST_CONSTANTS
 
 
 def test_pure_model_is_zero_residual_and_replays_prior_in_other_modes():

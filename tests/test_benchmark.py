@@ -70,7 +70,7 @@ def test_statistics_on_known_scores():
 
 
 def test_learners_set_up_their_controls():
-    from train.study import BEST_CONSTANT, LEARNERS
+    from train.learners import BEST_CONSTANT, LEARNERS
 
     assert LEARNERS["residual-shuffled"].env_kwargs()["stiffness_source"] == "shuffled"
     assert LEARNERS["residual-mean"].env_kwargs()["stiffness_source"] == "mean"
@@ -85,7 +85,7 @@ def test_every_learner_has_a_colour_of_its_own():
     """A study of all learners draws each curve in its own colour (matplotlib's cycle would
     repeat after ten)."""
     from train.benchmark_figures import MODE_COLOURS
-    from train.study import LEARNERS
+    from train.learners import LEARNERS
 
     assert set(LEARNERS) <= set(MODE_COLOURS)
     colours = [MODE_COLOURS[name] for name in LEARNERS]

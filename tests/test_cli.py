@@ -264,7 +264,7 @@ def test_benchmark_refuses_a_corrupt_curve_instead_of_wiping_it(tmp_path, capsys
 def test_stiffness_map_stores_the_best_constant_the_study_reads(tmp_path):
     """``best_constant.json`` is the map's best #1, rounded as published, and the study's reader
     takes it from a folder of such files (``train/best_constants/``)."""
-    from train.study import read_best_constants
+    from train.learners import read_best_constants
 
     out = tmp_path / "map"
     argv = ["--episodes", "2", "--workers", "1", "--search-candidates", "6"]
@@ -286,7 +286,7 @@ def test_stiffness_map_stores_the_best_constant_the_study_reads(tmp_path):
 
 
 def test_the_stored_best_constants_are_spd():
-    from train.study import BEST_CONSTANTS
+    from train.learners import BEST_CONSTANTS
 
     assert sorted(BEST_CONSTANTS) == ["arm", "floating_peg"]
     for K in BEST_CONSTANTS.values():

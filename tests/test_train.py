@@ -24,8 +24,8 @@ from tests.conftest import TINY_RUN, start_script
 from train import evaluate_runs as evaluate_script
 from train import ppo
 from train.callbacks import next_multiple
+from train.learners import TUNED, tuned_settings
 from train.provenance import PACKAGES
-from train.study import TUNED, tuned_settings
 
 EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
 

@@ -7,7 +7,8 @@ import pytest
 from agents.evaluation import CALIBRATION_SEED_OFFSET, SET_SIZE
 from train import benchmark, tune
 from train.cli import RunError
-from train.study import LEARNERS, RunSpec, is_complete, tuned_settings
+from train.learners import LEARNERS, tuned_settings
+from train.study import RunSpec, is_complete
 
 
 def test_the_rule_scores_the_last_two_curve_points_and_keeps_the_first_of_equal_settings():

@@ -41,7 +41,8 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.study import LEARNERS, RunSpec, execute, tuned_settings  # noqa: E402
+from train.learners import LEARNERS, tuned_settings  # noqa: E402
+from train.study import RunSpec, execute  # noqa: E402
 
 MAIN = ("residual", "prior", "scratch", "diagonal")
 CONTROLS = ("scratch-best-constant", "residual-shuffled")
@@ -109,7 +110,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--tuned",
         action="store_true",
-        help="run each learner at its tuned PPO setting (train.study.TUNED, from train/tune.py) "
+        help="run each learner at its tuned PPO setting (train.learners.TUNED, from train/tune.py) "
         "instead of the equal default noise and learning rate",
     )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
@@ -149,7 +150,7 @@ def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict
     """The non-learned rows on the final evaluation's episodes."""
     from agents.evaluation import evaluation_seeds
     from agents.stiffness_choices import evaluate_entries
-    from train.study import non_learned_entries
+    from train.learners import non_learned_entries
 
     names = {
         "pure model K_hat": "pure model",

@@ -122,7 +122,7 @@ class Args:
     tuned: bool = option(
         True,
         "start from the study's tuned PPO setting for this action mode (initial noise and "
-        "learning rate, train.study.TUNED, chosen by train/tune.py) where it has one; "
+        "learning rate, train.learners.TUNED, chosen by train/tune.py) where it has one; "
         "--no-tuned for the equal defaults of agents.ppo",
     )
     progress_bar: bool = option(True, "show a progress bar")
@@ -219,7 +219,7 @@ def tuned_learner(args: Args) -> str:
 
 def tuned_overrides(args: Args) -> dict[str, Any]:
     """The tuned PPO setting of the run's learner (none with ``--no-tuned`` or if untuned)."""
-    from train.study import tuned_settings
+    from train.learners import tuned_settings
 
     if not args.tuned:
         return {}

@@ -52,7 +52,8 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.study import LEARNERS, RunSpec, execute  # noqa: E402
+from train.learners import LEARNERS  # noqa: E402
+from train.study import RunSpec, execute  # noqa: E402
 
 TUNING_SEED0 = 1000
 """Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 999) shares their episode streams."""

@@ -1,0 +1,208 @@
+"""The study's learners: each a PPO set-up (an action mode, env options, PPO options) and the
+question it answers; the settings each runs at in a tuned study (``train/tune.py``'s choices); the
+non-learned rows beside them, with each robot's best constant as its stiffness map stored it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.stiffness_choices import constant_entry, reference_entries
+from train.cli import RunError, read_json
+
+# The best constant of each robot's stiffness map (N/m), as the map stored it: CMA-ES's best on its
+# search episodes ("best constant #1" of `python train/stiffness_map.py --episodes 200 --workers 2
+# [--robot arm]`, whose `best_constant.json` is copied to `train/best_constants/<robot>.json`;
+# README). The start of "scratch from the best constant" (a well-tuned engineer's starting point)
+# and the study's best-constant row.
+BEST_CONSTANTS_DIR = Path(__file__).parent / "best_constants"
+
+
+def read_best_constants(folder: Path = BEST_CONSTANTS_DIR) -> dict[str, tuple]:
+    """Each stored robot's best constant (3x3, N/m) from ``folder/<robot>.json``."""
+    constants = {}
+    for path in sorted(folder.glob("*.json")):
+        record = read_json(path, "stored best constant")
+        if record.get("robot") != path.stem:
+            raise RunError(f"{path}: robot {record.get('robot')!r} is not the file's {path.stem!r}")
+        constants[path.stem] = tuple(tuple(float(v) for v in row) for row in record["stiffness"])
+    return constants
+
+
+BEST_CONSTANTS = read_best_constants()
+BEST_CONSTANT = BEST_CONSTANTS["floating_peg"]
+
+NON_LEARNED_ROWS = (
+    "pure model K_hat",
+    "expert replay K_star",
+    "expert replay, another episode's K_star",
+    "expert replay, population-mean K_star",
+    "scripted force-triggered switch",
+)
+
+
+def non_learned_entries(robot: str = "floating_peg") -> list:
+    """The study's non-learned rows as stiffness-map entries: the pure model, the expert replay,
+    its two controls, the scripted switch and the robot's best constant ("best constant"; none
+    for a robot without a stiffness map)."""
+    entries = [e for e in reference_entries() if e.name in NON_LEARNED_ROWS]
+    if robot in BEST_CONSTANTS:
+        entries.append(constant_entry("best constant", np.array(BEST_CONSTANTS[robot])))
+    return entries
+
+
+@dataclass(frozen=True)
+class Learner:
+    """A PPO set-up of the study: an action mode, env options and PPO options, and the question
+    it answers."""
+
+    name: str
+    mode: str
+    env: tuple = ()  # (key, value) pairs for the env
+    ppo: tuple = ()  # (key, value) pairs for agents.ppo.ppo_settings
+    role: str = ""
+    tuned_as: str = ""  # the learner whose tuned setting this one runs at (a control's partner)
+
+    def env_kwargs(self) -> dict[str, Any]:
+        kwargs = {"mode": self.mode} | dict(self.env)
+        if "origin_stiffness" in kwargs:
+            kwargs["origin_stiffness"] = [list(row) for row in kwargs["origin_stiffness"]]
+        return kwargs
+
+
+LEARNERS = {
+    learner.name: learner
+    for learner in (
+        Learner(
+            "residual",
+            "residual",
+            role="fine-tunes the human prior K_hat(t): the log-Euclidean correction in the "
+            "prior's axes (the frame the tuning chose)",
+            tuned_as="residual-prior-axes",
+        ),
+        Learner(
+            "residual-prior-axes",
+            "residual",
+            env=(("residual_parameterization", "log_euclidean"), ("residual_frame", "prior")),
+            role="log-Euclidean correction of K_hat written in the prior's own axes",
+        ),
+        Learner(
+            "residual-task-frame",
+            "residual",
+            env=(("residual_parameterization", "log_euclidean"), ("residual_frame", "task")),
+            role="log-Euclidean correction of K_hat written in the task frame (the wrist sensor's)",
+        ),
+        Learner(
+            "residual-eigen",
+            "residual",
+            env=(("residual_parameterization", "eigen"),),
+            role="v2's residual: eigenvalue factors e^(beta a) and a turn of the prior's axes",
+        ),
+        Learner("prior", "prior", role="full authority, observes and is pulled towards K_hat"),
+        Learner("scratch", "scratch", role="full authority, no prior"),
+        Learner("diagonal", "diagonal", role="task-frame diagonal gains (robosuite variable_kp)"),
+        Learner(
+            "scratch-best-constant",
+            "scratch",
+            env=(("origin_stiffness", BEST_CONSTANT),),
+            role="control: scratch started at the best constant (an engineer's start)",
+        ),
+        Learner(
+            "residual-shuffled",
+            "residual",
+            env=(("stiffness_source", "shuffled"),),
+            role="control: residual on another episode's prior (same quality, no information)",
+            tuned_as="residual",
+        ),
+        Learner(
+            "residual-mean",
+            "residual",
+            env=(("stiffness_source", "mean"),),
+            role="control: residual on the population-mean prior",
+            tuned_as="residual",
+        ),
+        Learner(
+            "residual-observes-mean",
+            "residual",
+            env=(("observed_prior", "mean"),),
+            role="control: residual on its own prior, observing the population mean's",
+            tuned_as="residual",
+        ),
+        Learner(
+            "residual-observes-none",
+            "residual",
+            env=(("observed_prior", "none"),),
+            role="control: residual on its own prior, its prior fields held at zero",
+            tuned_as="residual",
+        ),
+        Learner(
+            "scratch-action-noise",
+            "scratch",
+            ppo=(("noise_units", "action"),),
+            role="exploration: scratch with the same noise per action unit as the residual "
+            "(2.8x more in stiffness units)",
+        ),
+        Learner(
+            "residual-beta2",
+            "residual",
+            env=(("residual_parameterization", "eigen"), ("beta", 2.0)),
+            role="plateau (bounds): v2's residual with eigenvalue factors up to e^2",
+            tuned_as="residual-eigen",
+        ),
+        Learner(
+            "residual-noise2",
+            "residual",
+            ppo=(("noise_log_stiffness", 0.6), ("noise_rotation", 0.36)),
+            role="plateau (exploration): the residual with twice the initial noise",
+        ),
+        Learner(
+            "scratch-noise2",
+            "scratch",
+            ppo=(("noise_log_stiffness", 0.6), ("noise_rotation", 0.36)),
+            role="exploration: scratch with twice the initial noise (the fair partner of "
+            "residual-noise2)",
+        ),
+        Learner(
+            "residual-no-rotation",
+            "residual",
+            env=(("residual_parameterization", "eigen"), ("residual_rotation", False)),
+            role="plateau (time-varying axes): v2's eigenvalue factors only, on the prior's axes",
+            tuned_as="residual-eigen",
+        ),
+    )
+}
+LEARNED_MODES = ("residual", "prior", "scratch", "diagonal")
+
+# Each tuned learner's choice of `python train/tune.py --workers 2 --learners residual-prior-axes
+# residual-task-frame residual-eigen scratch` (README "Tuning"; results/tuning/tuning.json): PPO
+# settings over agents.ppo.ppo_settings, chosen on tuning seeds and calibration episodes. Score
+# (IQM over 3 seeds of the success at 125k-150k steps, 50 calibration episodes) in the comments.
+TUNED: dict[str, dict[str, float]] = {
+    # 88.7% (noise 0.6: 77.3%; lr 1e-3: 79.7%)
+    "residual-prior-axes": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
+    # 88.3% (noise 0.6: 75.7%; lr 1e-3: 82.0%)
+    "residual-task-frame": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
+    # 75.3% (noise 0.6: 64.7%; lr 1e-3: 69.3%)
+    "residual-eigen": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
+    # 65.7% (lr 3e-4: 62.0%; noise 0.6: 39.7%)
+    "scratch": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=1e-3),
+}
+
+
+def tuned_settings(learner: str) -> tuple:
+    """The PPO settings ``learner`` runs at in a tuned study: its own tuning's choice, or that of
+    the learner it is a control of (``Learner.tuned_as``)."""
+    if learner not in LEARNERS:
+        raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {learner!r}")
+    name = learner
+    while name not in TUNED and LEARNERS[name].tuned_as:
+        name = LEARNERS[name].tuned_as
+    if name not in TUNED:
+        raise RunError(
+            f"learner {learner!r} has no tuned setting (tuned: {sorted(TUNED)}); tune it with "
+            "train/tune.py or run the study at equal settings (without --tuned)"
+        )
+    return tuple(TUNED[name].items())
