@@ -26,7 +26,6 @@ from human_prior.model import (
     ArmModelParams,
     compose_spd,
     endpoint_stiffness_eig,
-    sorted_eigh,
 )
 
 VERTICAL = np.array([0.0, 0.0, 1.0])
@@ -182,11 +181,6 @@ class StrategyDemonstration:
         """``K_hat(t)``: the model's eigenvalues and task-frame axes (equations 1-11 from the
         demonstration's posture and EMG)."""
         return self.prior_eigenvalues, self.prior_axes
-
-    def expert_eig(self) -> tuple[np.ndarray, np.ndarray]:
-        """``K_star(t)``'s eigenvalues (descending) and right-handed axes."""
-        K = self.expert_stiffness
-        return sorted_eigh(0.5 * (K + np.swapaxes(K, -1, -2)))
 
 
 def _rotation_z(angle: float) -> np.ndarray:

@@ -107,6 +107,24 @@ def test_flags_come_from_the_args_fields():
     assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
 
 
+def test_a_run_takes_the_tuned_setting_of_the_learner_whose_env_it_trains_on():
+    from train.learners import ENV_DEFAULTS, LEARNERS, learner_of
+
+    for learner in LEARNERS.values():  # each learner's env maps to a learner with that env
+        found = LEARNERS[learner_of(learner.env_kwargs())]
+        assert ENV_DEFAULTS | found.env_kwargs() == ENV_DEFAULTS | learner.env_kwargs()
+        assert not found.ppo
+    assert learner_of({"mode": "residual", "residual_frame": "task"}) == "residual-task-frame"
+    assert learner_of({"mode": "residual", "robot": "arm"}) == "residual"  # the robot aside
+    assert learner_of({"mode": "scratch", "stiffness_source": "mean"}) is None
+    shuffled = ppo.parse_args(["--stiffness-source", "shuffled"])[1]
+    assert shuffled == ppo_settings(**dict(tuned_settings("residual")))  # its control's
+    beta2 = ppo.parse_args(["--residual-parameterization", "eigen", "--beta", "2"])[1]
+    assert beta2 == ppo_settings(**dict(tuned_settings("residual-eigen")))
+    untuned = ppo.parse_args(["--mode", "scratch", "--stiffness-source", "mean"])[1]
+    assert untuned == ppo_settings()  # no learner trains there: the equal defaults
+
+
 def test_a_run_on_the_arm_with_another_episodes_prior_compares_like_with_like(tmp_path):
     """``--robot`` and ``--stiffness-source`` reach the training envs, the config and the
     reference rows: the pure model and the expert of the table are those of the same robot and

@@ -4,6 +4,7 @@ non-learned rows beside them, with each robot's best constant as its stiffness m
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from agents.stiffness_choices import constant_entry, reference_entries
+from envs.peg_in_hole import PegInHoleEnv
 from train.cli import RunError, read_json
 
 # The best constant of each robot's stiffness map (N/m), as the map stored it: CMA-ES's best on its
@@ -206,3 +208,26 @@ def tuned_settings(learner: str) -> tuple:
             "train/tune.py or run the study at equal settings (without --tuned)"
         )
     return tuple(TUNED[name].items())
+
+
+ENV_DEFAULTS = {
+    name: parameter.default
+    for name, parameter in inspect.signature(PegInHoleEnv).parameters.items()
+    if parameter.default is not inspect.Parameter.empty
+}
+"""The env's kwargs and their defaults: two learners' envs are the same when their kwargs agree
+once these are filled in."""
+
+
+def learner_of(env_kwargs: dict[str, Any]) -> str | None:
+    """The study's learner that trains on the env of ``env_kwargs`` (the robot aside) with no PPO
+    options of its own (``train/ppo.py``'s run is that learner); ``None`` when none does."""
+
+    def full(kwargs: dict[str, Any]) -> dict[str, Any]:
+        return {key: value for key, value in (ENV_DEFAULTS | kwargs).items() if key != "robot"}
+
+    wanted = full(env_kwargs)
+    for learner in LEARNERS.values():
+        if not learner.ppo and full(learner.env_kwargs()) == wanted:
+            return learner.name
+    return None

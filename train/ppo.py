@@ -121,8 +121,9 @@ class Args:
     )
     tuned: bool = option(
         True,
-        "start from the study's tuned PPO setting for this action mode (initial noise and "
-        "learning rate, train.learners.TUNED, chosen by train/tune.py) where it has one; "
+        "start from the tuned PPO setting (initial noise and learning rate, train.learners.TUNED, "
+        "chosen by train/tune.py) of the study's learner that trains on this run's env, where "
+        "it has one; "
         "--no-tuned for the equal defaults of agents.ppo",
     )
     progress_bar: bool = option(True, "show a progress bar")
@@ -206,25 +207,15 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     return args, ppo_settings(**(tuned_overrides(args) | ppo))  # a config's settings win
 
 
-def tuned_learner(args: Args) -> str:
-    """The study's learner that a run of these arguments is (its tuned setting is this run's)."""
-    if args.mode != "residual":
-        return args.mode
-    if args.residual_parameterization == "eigen":
-        return "residual-eigen"
-    return {"prior": "residual-prior-axes", "task": "residual-task-frame"}.get(
-        args.residual_frame, "residual"
-    )
-
-
 def tuned_overrides(args: Args) -> dict[str, Any]:
-    """The tuned PPO setting of the run's learner (none with ``--no-tuned`` or if untuned)."""
-    from train.learners import tuned_settings
+    """The tuned PPO setting of the study's learner that the run is (``train.learners.learner_of``
+    its env kwargs); none with ``--no-tuned``, or for an env no tuned learner trains on."""
+    from train.learners import learner_of, tuned_settings
+    from train.run import env_kwargs_of
 
-    if not args.tuned:
-        return {}
+    learner = learner_of(env_kwargs_of(args)) if args.tuned else None
     try:
-        return dict(tuned_settings(tuned_learner(args)))
+        return {} if learner is None else dict(tuned_settings(learner))
     except RunError:  # a learner not tuned: the equal defaults
         return {}
 
