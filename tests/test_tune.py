@@ -7,7 +7,7 @@ import pytest
 from agents.evaluation import CALIBRATION_SEED_OFFSET, SET_SIZE
 from train import benchmark, tune
 from train.cli import RunError
-from train.learners import LEARNERS, tuned_settings
+from train.learners import LEARNERS, read_tuned, tuned_settings
 from train.study import RunSpec, is_complete
 
 
@@ -56,6 +56,10 @@ def test_a_tiny_tuning_trains_on_tuning_seeds_and_reads_calibration_episodes_onl
     assert rows[2]["learning_rate"] == 1e-3
     assert rows[2]["noise_log_stiffness"] == tune.choose(rows[:2])["noise_log_stiffness"]
     assert result["choice"]["residual-prior-axes"] == tune.choose(rows)
+    stored = tmp_path / "stored"  # tuned.json is what train/tuned/<robot>.json holds
+    stored.mkdir()
+    (stored / "floating_peg.json").write_text((out / "tuned.json").read_text())
+    assert read_tuned(stored) == {"floating_peg": {"residual-prior-axes": tune.choose(rows)["ppo"]}}
     curves = sorted((out / "runs").glob("*/curve.json"))
     assert len(curves) == 3
     for path in curves:
@@ -85,3 +89,16 @@ def test_controls_run_at_their_partners_tuned_setting():
     with pytest.raises(RunError, match="scratch-action-noise"):
         benchmark.parse_args(["--learners", "residual", "scratch-action-noise", "--tuned"])
     assert benchmark.parse_args(["--learners", "residual", "scratch", "--tuned"]).tuned
+
+
+def test_stored_tuning_choices_are_checked(tmp_path):
+    (tmp_path / "arm.json").write_text('{"robot": "floating_peg", "learners": {}}')
+    with pytest.raises(RunError, match="not the file's 'arm'"):
+        read_tuned(tmp_path)
+    (tmp_path / "arm.json").write_text('{"robot": "arm", "learners": {"nope": {"ppo": {}}}}')
+    with pytest.raises(RunError, match="learner 'nope'"):
+        read_tuned(tmp_path)
+    entry = '{"scratch": {"ppo": {"learning_rat": 0.001}}}'
+    (tmp_path / "arm.json").write_text('{"robot": "arm", "learners": ' + entry + "}")
+    with pytest.raises(RunError, match="learning_rat"):
+        read_tuned(tmp_path)

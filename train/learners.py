@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.ppo import ppo_settings
 from agents.stiffness_choices import constant_entry, reference_entries
 from envs.peg_in_hole import PegInHoleEnv
 from train.cli import RunError, read_json
@@ -178,20 +179,31 @@ LEARNERS = {
 }
 LEARNED_MODES = ("residual", "prior", "scratch", "diagonal")
 
-# Each tuned learner's choice of `python train/tune.py --workers 2 --learners residual-prior-axes
-# residual-task-frame residual-eigen scratch` (README "Tuning"; results/tuning/tuning.json): PPO
-# settings over agents.ppo.ppo_settings, chosen on tuning seeds and calibration episodes. Score
-# (IQM over 3 seeds of the success at 125k-150k steps, 50 calibration episodes) in the comments.
-TUNED: dict[str, dict[str, float]] = {
-    # 88.7% (noise 0.6: 77.3%; lr 1e-3: 79.7%)
-    "residual-prior-axes": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
-    # 88.3% (noise 0.6: 75.7%; lr 1e-3: 82.0%)
-    "residual-task-frame": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
-    # 75.3% (noise 0.6: 64.7%; lr 1e-3: 69.3%)
-    "residual-eigen": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=3e-4),
-    # 65.7% (lr 3e-4: 62.0%; noise 0.6: 39.7%)
-    "scratch": dict(noise_log_stiffness=1.2, noise_rotation=0.72, learning_rate=1e-3),
-}
+TUNED_DIR = Path(__file__).parent / "tuned"
+"""Each robot's tuning choices, ``<robot>.json`` (entries copied from ``train/tune.py``'s
+``tuned.json``)."""
+
+
+def read_tuned(folder: Path = TUNED_DIR) -> dict[str, dict[str, dict[str, float]]]:
+    """Each stored robot's tuned PPO settings per learner (over ``agents.ppo.ppo_settings``)."""
+    tuned = {}
+    for path in sorted(folder.glob("*.json")):
+        record = read_json(path, "stored tuning choices")
+        if record.get("robot") != path.stem:
+            raise RunError(f"{path}: robot {record.get('robot')!r} is not the file's {path.stem!r}")
+        tuned[path.stem] = {}
+        for learner, entry in record.get("learners", {}).items():
+            if learner not in LEARNERS:
+                raise RunError(f"{path}: learner {learner!r} is not one of {sorted(LEARNERS)}")
+            unknown = set(entry["ppo"]) - set(ppo_settings())
+            if unknown:
+                raise RunError(f"{path}: {learner}'s ppo has unknown setting(s) {sorted(unknown)}")
+            tuned[path.stem][learner] = dict(entry["ppo"])
+    return tuned
+
+
+TUNED: dict[str, dict[str, float]] = read_tuned().get("floating_peg", {})
+"""The tuned learners' PPO settings (the floating peg's tuning; the study's ``--tuned``)."""
 
 
 def tuned_settings(learner: str) -> tuple:

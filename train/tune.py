@@ -197,6 +197,19 @@ def stage(args, out, settings: dict[str, list[tuple[float, float]]]) -> dict[str
     return rows
 
 
+def tuned_record(args: argparse.Namespace, choice: dict[str, dict]) -> dict[str, Any]:
+    """``tuned.json``: each learner's choice as ``train/tuned/<robot>.json`` stores it (its
+    entries are copied there for the study's ``--tuned`` and ``train/ppo.py`` to read)."""
+    command = "python train/tune.py " + " ".join(sys.argv[1:])
+    return {
+        "robot": args.robot,
+        "learners": {
+            learner: {"ppo": row["ppo"], "score": row["score"], "command": command}
+            for learner, row in choice.items()
+        },
+    }
+
+
 def markdown(rows: dict[str, list[dict]], choice: dict[str, dict], args) -> str:
     lines = [
         f"Tuning ({args.robot}): {args.seeds} seeds from {TUNING_SEED0}, {args.budget} steps, "
@@ -239,6 +252,7 @@ def run(argv: list[str] | None) -> int:
         "wall_time_s": time.time() - started,
     }
     write_json_atomic(out / "tuning.json", {"settings": settings, "rows": rows, "choice": choice})
+    write_json_atomic(out / "tuned.json", tuned_record(args, choice))
     text = markdown(rows, choice, args)
     (out / "tuning.md").write_text(text)
     print(text)
