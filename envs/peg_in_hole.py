@@ -5,6 +5,8 @@ composition of a robot (``envs.robots``), the impedance controller (``envs.imped
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -13,8 +15,9 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
 from envs import kernels, mjcf
+from envs.config import DEFAULT, FLAT_PATHS, XML_TIMESTEP, EnvConfig, resolve
 from envs.impedance import CartesianImpedance
-from envs.modes import MODE_DEFAULTS, make_mode
+from envs.modes import make_mode
 from envs.observation import PRIOR, observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
@@ -30,7 +33,6 @@ from envs.tasks.peg_in_hole import (
 )
 from human_prior.model import compose_spd
 
-XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -139,6 +141,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``physics_timestep`` | ``0.003125`` | s per physics step (16 per control step) |
     | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges; its ``stiffness_gain`` ``None`` is the robot's teleimpedance gain (1.9 floating peg, 2.6 arm) |
     | ``progress_weight``, ``success_bonus``, ``force_weight``, ``failure_penalty``, ``prior_weight`` | 1, 5, 0.5, 5, 0.1 | reward weights |
+    | ``config`` | ``None`` | an ``envs.config.EnvConfig`` (the whole tree; ``None``: the defaults); the flat kwargs above are its paths' aliases (``beta`` is ``mode.beta``), applied over it where they differ from their defaults |
+    | ``overrides`` | ``None`` | dotted paths over both (``{"mode.beta": 2.0, "task.strategy.push_lean": 0.1}``); ``env.config`` is the result |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` draws the stiffness ellipsoid at the peg |
     """
 
@@ -146,41 +150,52 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     def __init__(
         self,
-        mode: str = "residual",
-        robot: str = "floating_peg",
-        residual_rotation: bool = MODE_DEFAULTS["residual_rotation"],
-        beta: float = MODE_DEFAULTS["beta"],
-        max_rotation: float = MODE_DEFAULTS["max_rotation"],
-        stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"],
-        origin_stiffness: np.ndarray | None = None,
-        residual_parameterization: str = MODE_DEFAULTS["residual_parameterization"],
-        residual_frame: str = MODE_DEFAULTS["residual_frame"],
-        residual_bounds: tuple[float, float] = MODE_DEFAULTS["residual_bounds"],
-        stiffness_source: str = "own",
-        observed_prior: str | None = None,
-        damping_ratio: float = 1.0,
-        control_dt: float = 0.05,
-        physics_timestep: float = XML_TIMESTEP,
-        task: TaskConfig | None = None,
-        progress_weight: float = 1.0,
-        success_bonus: float = 5.0,
-        force_weight: float = 0.5,
-        failure_penalty: float = 5.0,
-        prior_weight: float = 0.1,
+        mode: str = DEFAULT.mode.name,
+        robot: str = DEFAULT.robot,
+        residual_rotation: bool = DEFAULT.mode.residual_rotation,
+        beta: float = DEFAULT.mode.beta,
+        max_rotation: float = DEFAULT.mode.max_rotation,
+        stiffness_range: tuple[float, float] = DEFAULT.mode.stiffness_range,
+        origin_stiffness: np.ndarray | None = DEFAULT.mode.origin_stiffness,
+        residual_parameterization: str = DEFAULT.mode.residual_parameterization,
+        residual_frame: str = DEFAULT.mode.residual_frame,
+        residual_bounds: tuple[float, float] = DEFAULT.mode.residual_bounds,
+        stiffness_source: str = DEFAULT.prior.stiffness_source,
+        observed_prior: str | None = DEFAULT.prior.observed_prior,
+        damping_ratio: float = DEFAULT.controller.damping_ratio,
+        control_dt: float = DEFAULT.controller.control_dt,
+        physics_timestep: float = DEFAULT.controller.physics_timestep,
+        task: TaskConfig | None = None,  # None: the tree's, TaskConfig()
+        progress_weight: float = DEFAULT.reward.progress_weight,
+        success_bonus: float = DEFAULT.reward.success_bonus,
+        force_weight: float = DEFAULT.reward.force_weight,
+        failure_penalty: float = DEFAULT.reward.failure_penalty,
+        prior_weight: float = DEFAULT.reward.prior_weight,
+        config: EnvConfig | None = None,
+        overrides: Mapping[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
     ):
+        if task is not None and not isinstance(task, TaskConfig):
+            raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
+        flat = {name: value for name, value in locals().items() if name in FLAT_PATHS}
+        self.config = resolve(config, overrides, **flat)
+        cfg = self.config
+        mode, robot = cfg.mode.name, cfg.robot
+        stiffness_source, observed_prior = cfg.prior.stiffness_source, cfg.prior.observed_prior
+        control_dt, physics_timestep = cfg.controller.control_dt, cfg.controller.physics_timestep
+        origin = cfg.mode.origin_stiffness
         self.action_mode = make_mode(
             mode,
-            residual_rotation=residual_rotation,
-            beta=beta,
-            max_rotation=max_rotation,
-            stiffness_range=tuple(stiffness_range),
-            origin_stiffness=None if origin_stiffness is None else np.asarray(origin_stiffness),
-            residual_parameterization=residual_parameterization,
-            residual_frame=residual_frame,
-            residual_bounds=tuple(residual_bounds),
+            residual_rotation=cfg.mode.residual_rotation,
+            beta=cfg.mode.beta,
+            max_rotation=cfg.mode.max_rotation,
+            stiffness_range=tuple(cfg.mode.stiffness_range),
+            origin_stiffness=None if origin is None else np.asarray(origin),
+            residual_parameterization=cfg.mode.residual_parameterization,
+            residual_frame=cfg.mode.residual_frame,
+            residual_bounds=tuple(cfg.mode.residual_bounds),
         )
         if robot not in ROBOTS:
             raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
@@ -206,29 +221,21 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             )
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if task is not None and not isinstance(task, TaskConfig):
-            raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
         EzPickle.__init__(
-            self, mode, robot, residual_rotation, beta, max_rotation, stiffness_range,
-            origin_stiffness, residual_parameterization, residual_frame, residual_bounds,
-            stiffness_source, observed_prior, damping_ratio, control_dt, physics_timestep, task,
-            progress_weight, success_bonus, force_weight, failure_penalty, prior_weight,
-            render_mode, width, height,
-        )  # fmt: skip
+            self, config=cfg, render_mode=render_mode, width=width, height=height
+        )  # the whole tree: a copy is this env
         self.mode = mode
         self.stiffness_source = stiffness_source
         self.observed_prior = stiffness_source if observed_prior is None else observed_prior
-        self.task_config = with_robot_gain(
-            TaskConfig() if task is None else task, ROBOTS[robot].stiffness_gain
-        )
+        self.task_config = with_robot_gain(cfg.task, ROBOTS[robot].stiffness_gain)
         self.weights = dict(
-            progress=progress_weight,
-            success=success_bonus,
-            force=force_weight,
-            failure=failure_penalty,
-            prior=prior_weight,
+            progress=cfg.reward.progress_weight,
+            success=cfg.reward.success_bonus,
+            force=cfg.reward.force_weight,
+            failure=cfg.reward.failure_penalty,
+            prior=cfg.reward.prior_weight,
         )
-        LogEigenRange(*stiffness_range)  # validated in every mode
+        LogEigenRange(*cfg.mode.stiffness_range)  # validated in every mode
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
         obs_size = observation_size(self.action_mode.observes_prior)
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
@@ -253,7 +260,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             self.model,
             self.data,
             self.robot.inverse_inertia,
-            damping_ratio,
+            cfg.controller.damping_ratio,
             compensates_inertia=self.robot.compensates_inertia,
             interpolates_reference=self.robot.interpolates_reference,
         )

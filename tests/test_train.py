@@ -20,10 +20,12 @@ from stable_baselines3 import PPO
 from agents.evaluation import evaluate, evaluation_seeds
 from agents.policies import PureModelPolicy
 from agents.ppo import ppo_settings
+from envs.config import resolve, to_dict
 from tests.conftest import TINY_RUN, start_script
 from train import evaluate_runs as evaluate_script
 from train import ppo
 from train.callbacks import next_multiple
+from train.cli import RunError
 from train.learners import TUNED, tuned_settings
 from train.provenance import PACKAGES
 
@@ -107,6 +109,30 @@ def test_flags_come_from_the_args_fields():
     assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
 
 
+def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_path):
+    from train.run import env_kwargs_of
+
+    argv = ["--env-set", "mode.residual_bounds=[2.0,1.5]", "prior.stiffness_source=mean"]
+    args, _ = ppo.parse_args(argv)
+    assert args.env_set == ("mode.residual_bounds=[2.0,1.5]", "prior.stiffness_source=mean")
+    kwargs = env_kwargs_of(args)
+    assert kwargs["overrides"] == {
+        "mode.residual_bounds": [2.0, 1.5],
+        "prior.stiffness_source": "mean",
+    }
+    tree = resolve(**kwargs)
+    assert tree.mode.residual_bounds == (2.0, 1.5) and tree.prior.stiffness_source == "mean"
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps({"args": {"env_set": list(args.env_set)}}))
+    assert ppo.parse_args(["--config", str(path)])[0].env_set == args.env_set
+    path.write_text(json.dumps({"args": {"env_set": "mode.beta=2"}}))
+    with pytest.raises(RunError, match="args.env_set must be of type tuple"):
+        ppo.parse_args(["--config", str(path)])
+    for bad, message in (("mode.bta=2", "'bta' is not one of"), ("mode.beta", "PATH=VALUE")):
+        with pytest.raises(RunError, match=message):
+            ppo.validate(ppo.parse_args(["--env-set", bad])[0])
+
+
 def test_a_run_takes_the_tuned_setting_of_the_learner_whose_env_it_trains_on():
     from train.learners import ENV_DEFAULTS, LEARNERS, learner_of
 
@@ -182,7 +208,9 @@ def test_tiny_run_writes_everything(tiny_run):
 def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
     config = json.loads((tiny_run / "config.json").read_text())
     args, _ = ppo.parse_args([*TINY_RUN, "--out", str(tiny_run)])
-    assert config["args"] == asdict(args)
+    assert config["args"] == json.loads(json.dumps(asdict(args)))
+    assert config["env_config"] == to_dict(resolve(**config["env_kwargs"]))  # the whole tree
+    assert config["env_config"]["mode"]["residual_bounds"] == [1.7, 1.2]
     assert config["env_kwargs"] == {
         "mode": "residual",
         "residual_parameterization": "log_euclidean",

@@ -119,6 +119,12 @@ class Args:
         MODE_DEFAULTS["max_rotation"],
         "eigen residual: bound (rad) of each component of the axis rotation vector",
     )
+    env_set: tuple[str, ...] = option(
+        (),
+        "dotted overrides of the env's config tree (envs.config), PATH=VALUE each, the value "
+        "read as JSON where it parses (mode.beta=2 task.stiffness_gain=2.2 "
+        "mode.stiffness_range=[50,5000]); applied over the flags above",
+    )
     tuned: bool = option(
         True,
         "start from the tuned PPO setting (initial noise and learning rate, train.learners.TUNED, "
@@ -129,7 +135,16 @@ class Args:
     progress_bar: bool = option(True, "show a progress bar")
 
 
-CONFIG_KEYS = ("args", "env_kwargs", "ppo", "versions", "git_commit", "git_dirty", "resumed_from")
+CONFIG_KEYS = (
+    "args",
+    "env_kwargs",
+    "env_config",
+    "ppo",
+    "versions",
+    "git_commit",
+    "git_dirty",
+    "resumed_from",
+)
 """The keys of a run's ``config.json``: ``args`` and ``ppo`` are read back by ``--config``, the
 others record what the run was (they follow from ``args`` or describe the machine and code)."""
 
@@ -149,6 +164,8 @@ def build_parser() -> Parser:
         help_text = f"{item.metadata['help']} (default: {item.default!r})".replace("%", "%%")
         if isinstance(item.default, bool):
             kind: dict[str, Any] = {"action": argparse.BooleanOptionalAction}
+        elif isinstance(item.default, tuple):
+            kind = {"nargs": "+", "type": str}
         else:
             kind = {"type": type(item.default)}
         parser.add_argument(flag(item.name), default=argparse.SUPPRESS, help=help_text, **kind)
@@ -167,7 +184,10 @@ def check_section(path: Path, name: str, values: Any, defaults: dict[str, Any]) 
             )
         expected = type(defaults[key])
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        ok = number if expected is float else type(value) is expected
+        if expected is tuple:  # JSON's list
+            ok = isinstance(value, list) and all(isinstance(item, str) for item in value)
+        else:
+            ok = number if expected is float else type(value) is expected
         if not ok:
             raise RunError(
                 f"config {path}: {name}.{key} must be of type {expected.__name__}, got {value!r}"
@@ -203,7 +223,10 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     given = vars(build_parser().parse_args(argv))
     config = given.pop("config", None)
     values, ppo = ({}, {}) if config is None else read_config(Path(config))
-    args = Args(**(values | given))
+    merged = values | given
+    if "env_set" in merged:  # JSON's and argparse's lists as the field's tuple
+        merged["env_set"] = tuple(merged["env_set"])
+    args = Args(**merged)
     return args, ppo_settings(**(tuned_overrides(args) | ppo))  # a config's settings win
 
 
@@ -221,9 +244,11 @@ def tuned_overrides(args: Args) -> dict[str, Any]:
 
 
 def validate(args: Args) -> None:
+    from envs.config import resolve
     from envs.modes import EIGEN_OPTIONS, MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
     from envs.robots import ROBOTS
     from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
+    from train.run import env_kwargs_of
 
     for name, choices in (
         ("mode", MODES),
@@ -254,6 +279,10 @@ def validate(args: Args) -> None:
                     f"{flag(name)} is the eigen residual's option: it needs "
                     "--residual-parameterization eigen"
                 )
+    try:  # the env's own checks, before any work
+        resolve(**env_kwargs_of(args))
+    except ValueError as error:
+        raise RunError(f"--env-set: {error}") from error
     if not 0 <= args.seed < EVAL_SEED_OFFSET // args.n_envs:
         raise RunError(
             f"--seed must lie in [0, {EVAL_SEED_OFFSET // args.n_envs}) so that training episodes "

@@ -4,11 +4,14 @@ settings, the package versions and the code's commit (``config.json``)."""
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import platform
 import subprocess
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+
+from envs.config import resolve, to_dict
 
 PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
 """The packages whose versions a run folder records (with Python's)."""
@@ -42,10 +45,12 @@ def git_state() -> dict[str, Any]:
 
 
 def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None) -> dict[str, Any]:
-    """``config.json``: everything needed to repeat the run (``train/ppo.py --config``)."""
+    """``config.json``: everything needed to repeat the run (``train/ppo.py --config``), and the
+    env's config tree it ran (``envs.config``)."""
     return {
-        "args": asdict(args),
+        "args": json.loads(json.dumps(asdict(args))),  # as JSON reads it back (lists)
         "env_kwargs": env_kwargs,
+        "env_config": to_dict(resolve(**env_kwargs)),  # the env's whole tree
         "ppo": ppo,
         "versions": package_versions(),
         **git_state(),

@@ -5,8 +5,9 @@ a single run keeps (``config.json``, checkpoints on a schedule, the checkpoint a
 
 from __future__ import annotations
 
+import json
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,25 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
         )
     elif args.mode == "residual":
         kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
+    overrides = env_overrides(getattr(args, "env_set", ()))
+    if overrides:
+        kwargs["overrides"] = overrides
     return kwargs
+
+
+def env_overrides(assignments: Iterable[str]) -> dict[str, Any]:
+    """``--env-set``'s ``PATH=VALUE`` items as the env's ``overrides`` (a value that parses as JSON
+    is read as JSON: ``2`` a number, ``[50,5000]`` a list; otherwise it is the string)."""
+    overrides: dict[str, Any] = {}
+    for item in assignments:
+        path, sep, text = item.partition("=")
+        if not sep or not path:
+            raise RunError(f"--env-set items must be PATH=VALUE, got {item!r}")
+        try:
+            overrides[path] = json.loads(text)
+        except json.JSONDecodeError:
+            overrides[path] = text
+    return overrides
 
 
 def start_training(
@@ -104,9 +123,10 @@ def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out:
         trained = recorded.get(name, defaults.get(name))
         given = env_kwargs.get(name, defaults.get(name))
         if trained != given:
+            option = "--env-set" if name == "overrides" else flag(name)
             raise RunError(
                 f"checkpoint {resume['path']} was trained with {name} {trained!r}; resume it "
-                f"with {flag(name)} {trained}, got {given!r}"
+                f"with {option} {trained}, got {given!r}"
             )
     resumed_seed = (args.seed + int(resume["meta"]["num_timesteps"])) % (
         EVAL_SEED_OFFSET // args.n_envs
