@@ -5,7 +5,7 @@ default per value, and dotted overrides (``"mode.beta"``, ``"task.stiffness_gain
 run's ``config.json`` all take. The env's flat kwargs (``beta=2.0``) are aliases of the tree's
 paths (``FLAT_PATHS``).
 
-    config = override(EnvConfig(), {"mode.beta": 2.0, "task.strategy.push_lean": 0.1})
+    config = override(EnvConfig(), {"mode.beta": 2.0, "task.strategy.push_lean": (0.08, 0.12)})
     gymnasium.make("envs:PegInHole-v3", config=config)  # or overrides={...}, or beta=2.0
 """
 

@@ -142,7 +142,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges; its ``stiffness_gain`` ``None`` is the robot's teleimpedance gain (1.9 floating peg, 2.6 arm) |
     | ``progress_weight``, ``success_bonus``, ``force_weight``, ``failure_penalty``, ``prior_weight`` | 1, 5, 0.5, 5, 0.1 | reward weights |
     | ``config`` | ``None`` | an ``envs.config.EnvConfig`` (the whole tree; ``None``: the defaults); the flat kwargs above are its paths' aliases (``beta`` is ``mode.beta``), applied over it where they differ from their defaults |
-    | ``overrides`` | ``None`` | dotted paths over both (``{"mode.beta": 2.0, "task.strategy.push_lean": 0.1}``); ``env.config`` is the result |
+    | ``overrides`` | ``None`` | dotted paths over both (``{"mode.beta": 2.0, "task.strategy.push_lean": (0.08, 0.12)}``); ``env.config`` is the result |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` draws the stiffness ellipsoid at the peg |
     """
 

@@ -76,7 +76,7 @@ def check_config_ranges(config: object, skip: tuple[str, ...] = (), signed: tupl
     """The checks a frozen config dataclass of constants and ``(low, high)`` ranges needs: JSON
     lists become tuples (so that configs hash), every value is finite, ranges are ordered, and
     values are non-negative except the fields in ``signed``; ``skip`` fields are the caller's."""
-    from dataclasses import fields
+    from dataclasses import MISSING, fields
 
     cls = type(config).__name__
     for item in fields(config):
@@ -90,5 +90,13 @@ def check_config_ranges(config: object, skip: tuple[str, ...] = (), signed: tupl
         if not np.all(np.isfinite(values)) or (item.name not in signed and np.any(values < 0)):
             sign = "" if item.name in signed else " and >= 0"
             raise ValueError(f"{cls}.{item.name} must be finite{sign}, got {value}")
+        default = (
+            np.atleast_1d(np.asarray(item.default, dtype=float))
+            if item.default is not MISSING
+            else values
+        )
+        if values.size != default.size:  # a range given as one number, or the other way round
+            kind = "a (low, high) range" if default.size == 2 else "a number"
+            raise ValueError(f"{cls}.{item.name} must be {kind}, got {value}")
         if values.size == 2 and not values[0] <= values[1]:
             raise ValueError(f"{cls}.{item.name} must be a (low, high) range, got {value}")

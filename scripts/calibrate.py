@@ -4,7 +4,7 @@ for each setting given, so that a change of the operator model or of the teleimp
 judged before the stiffness map is published.
 
     python scripts/calibrate.py --robot arm --gain 2.3 --gain 2.6 --gain 3.0
-    python scripts/calibrate.py --set strategy_load_deflection=0.0015,0.0025
+    python scripts/calibrate.py --set strategy.load_deflection=0.0015,0.0025
     python scripts/calibrate.py --robot arm --undo peg --undo lean --undo mount --undo gain
 
 ``--undo`` measures each of ``v2``'s changes on its own: the task with that one change taken back
@@ -32,9 +32,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_choices import evaluate_entries  # noqa: E402
+from envs.config import override  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, replace_config  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig  # noqa: E402
 from train.learners import non_learned_entries  # noqa: E402
 
 V1_LEAN = (0.06, 0.14)  # rad
@@ -70,7 +71,7 @@ def stiff_mount(model: mujoco.MjModel) -> None:
 
 UNDO = {  # v2's change taken back: (TaskConfig changes, a change of the loaded model)
     "peg": ({}, square_peg),
-    "lean": ({"strategy_push_lean": V1_LEAN}, None),
+    "lean": ({"strategy.push_lean": V1_LEAN}, None),
     "mount": ({}, stiff_mount),
     "gain": ({"stiffness_gain": V1_GAIN}, None),
 }
@@ -93,7 +94,8 @@ ORIGINAL_INIT = PegInHoleEnv.__init__
 
 
 def parse_setting(text: str) -> tuple[str, float | tuple[float, float]]:
-    """``name=value`` or ``name=low,high`` (a ``TaskConfig`` field or ``strategy_<field>``)."""
+    """``name=value`` or ``name=low,high`` (a ``TaskConfig`` path: a field or
+    ``strategy.<field>``)."""
     name, _, value = text.partition("=")
     numbers = tuple(float(v) for v in value.split(",")) if value else ()
     if not name or len(numbers) not in (1, 2):
@@ -120,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         settings |= {text: (dict([parse_setting(text)]), None) for text in args.set}
         settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
         tasks = {
-            name: (replace_config(TaskConfig(), **changes), model_change)
+            name: (override(TaskConfig(), changes), model_change)
             for name, (changes, model_change) in settings.items()
         }
     except (TypeError, ValueError) as error:

@@ -18,7 +18,7 @@ from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.peg_in_hole import XML_TIMESTEP  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, replace_config, with_robot_gain  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, with_robot_gain  # noqa: E402
 from train.learners import non_learned_entries  # noqa: E402
 
 
@@ -35,9 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     default = with_robot_gain(TaskConfig(), ROBOTS["floating_peg"].stiffness_gain)
     settings = {
         f"gain {default.stiffness_gain} (default)": {},
-        "gain 1.5": {"task": replace_config(default, stiffness_gain=1.5)},
-        "gain 2.5": {"task": replace_config(default, stiffness_gain=2.5)},
-        "gain 4": {"task": replace_config(default, stiffness_gain=4.0)},
+        "gain 1.5": {"overrides": {"task.stiffness_gain": 1.5}},
+        "gain 2.5": {"overrides": {"task.stiffness_gain": 2.5}},
+        "gain 4": {"overrides": {"task.stiffness_gain": 4.0}},
         f"physics timestep {500 * XML_TIMESTEP:g} ms": {"physics_timestep": XML_TIMESTEP / 2},
     }
     table = {}

@@ -12,10 +12,10 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import envs
 from envs import PegInHoleEnv
+from envs.config import override
 from envs.robots.arm import POSTURE
-from envs.tasks.peg_in_hole import replace_config
 
-NO_CABLE = replace_config(envs.TaskConfig(), tether_force=(0, 0))
+NO_CABLE = override(envs.TaskConfig(), {"tether_force": (0, 0)})
 
 
 def _arm(**kwargs) -> PegInHoleEnv:

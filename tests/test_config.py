@@ -33,10 +33,11 @@ def test_every_flat_kwarg_is_a_path_of_the_tree_with_the_trees_default():
 
 def test_dotted_overrides_set_a_value_anywhere_in_the_tree():
     config = override(
-        EnvConfig(), {"mode.beta": 2, "task.strategy.push_lean": 0.1, "task.stiffness_gain": 3.0}
+        EnvConfig(),
+        {"mode.beta": 2, "task.strategy.push_lean": [0.08, 0.12], "task.stiffness_gain": 3.0},
     )
     assert config.mode.beta == 2.0 and isinstance(config.mode.beta, float)
-    assert config.task.strategy.push_lean == 0.1 and config.task.stiffness_gain == 3.0
+    assert config.task.strategy.push_lean == (0.08, 0.12) and config.task.stiffness_gain == 3.0
     assert EnvConfig().mode.beta == 1.0  # frozen: the default tree is unchanged
     assert override(EnvConfig(), {"mode.stiffness_range": [50, 5000]}).mode.stiffness_range == (
         50,
@@ -106,3 +107,19 @@ def test_a_pickled_env_is_built_from_its_tree():
     assert copy.config == env.config and copy.weights["force"] == 0.25
     env.close()
     copy.close()
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        (
+            {"task.strategy.push_lean": 0.1},
+            "StrategyConfig.push_lean must be a \\(low, high\\) range",
+        ),
+        ({"task.tether_force": 3.0}, "TaskConfig.tether_force must be a \\(low, high\\) range"),
+        ({"task.force_limit": [1.0, 2.0]}, "TaskConfig.force_limit must be a number"),
+    ],
+)
+def test_a_value_of_the_wrong_shape_is_refused_by_name(changes, message):
+    with pytest.raises(ValueError, match=message):
+        override(EnvConfig(), changes)

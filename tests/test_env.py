@@ -14,6 +14,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 
 import envs
 from envs import PegInHoleEnv, kernels, physics_loop
+from envs.config import override
 from envs.modes import MODES
 from envs.observation import (
     AXIAL_FORCE,
@@ -27,7 +28,6 @@ from envs.observation import (
 )
 from envs.peg_in_hole import EPISODES_PER_DRAW
 from envs.tasks.peg_in_hole import (
-    replace_config,
     sample_episode,
     sample_episodes,
     with_robot_gain,
@@ -191,7 +191,7 @@ def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
 def test_episodes_are_those_of_the_code_before_batched_draws():
     """Values pinned from the code that drew one episode per reset (commit 4ccea04), with that
     code's push lean (``v2`` maps the same uniform draw to a larger lean)."""
-    env = PegInHoleEnv(task=replace_config(envs.TaskConfig(), strategy_push_lean=(0.06, 0.14)))
+    env = PegInHoleEnv(task=override(envs.TaskConfig(), {"strategy.push_lean": (0.06, 0.14)}))
     env.reset(seed=123)
     pinned = {
         0: (0.005470555897444305, 0.0012983407583362866, 0.45663502208459583, 2618.3572491312893,
@@ -323,7 +323,7 @@ def test_the_stiffest_gain_is_critically_damped_and_stable():
     """At the top of the range (8000 N/m) a 5 mm step of the reference in free space converges
     like a critically damped system: no overshoot beyond 1% of the step, within 3% after 5
     time constants, no blow-up (omega dt = 0.25 at the 3.125 ms physics step)."""
-    env = PegInHoleEnv(mode="scratch", task=replace_config(envs.TaskConfig(), tether_force=(0, 0)))
+    env = PegInHoleEnv(mode="scratch", task=override(envs.TaskConfig(), {"tether_force": (0, 0)}))
     env.reset(seed=0)
     model, data = env.model, env.data
     start = env.robot.tip.copy()
@@ -429,7 +429,7 @@ def test_task_config_validation():
     with pytest.raises(ValueError, match="clearance"):
         envs.TaskConfig(clearance=(0.0, 1e-3))
     with pytest.raises(ValueError, match="subjects"):
-        replace_config(envs.TaskConfig(), strategy_subjects=("Z",))
+        override(envs.TaskConfig(), {"strategy.subjects": ("Z",)})
     from_json = envs.TaskConfig(tether_force=[1.0, 2.0])  # a list, as read from config.json
     assert from_json.tether_force == (1.0, 2.0) and hash(from_json)
     for gain in (0.0, -1.0, float("inf"), "2", True):
@@ -489,7 +489,7 @@ def test_success_and_failure_come_from_physics():
             assert info["lateral_force"] > config.lateral_force_limit
             seen.add("side_load")
     assert "side_load" in seen
-    stiff_z = replace_config(config, force_limit=8.0)
+    stiff_z = override(config, {"force_limit": 8.0})
     env = PegInHoleEnv(mode="scratch", task=stiff_z)
     env.reset(seed=0)
     info = _run(env, lambda: env.stiffness_to_action(np.eye(3) * 3000.0))

@@ -405,12 +405,3 @@ def with_robot_gain(config: TaskConfig, robot_gain: float) -> TaskConfig:
     if config.stiffness_gain is not None:
         return config
     return dataclasses.replace(config, stiffness_gain=float(robot_gain))
-
-
-def replace_config(config: TaskConfig, **changes) -> TaskConfig:
-    """``dataclasses.replace`` that also accepts ``strategy_<field>`` for the operator ranges."""
-    strategy_changes = {k[9:]: v for k, v in changes.items() if k.startswith("strategy_")}
-    task_changes = {k: v for k, v in changes.items() if not k.startswith("strategy_")}
-    if strategy_changes:
-        task_changes["strategy"] = dataclasses.replace(config.strategy, **strategy_changes)
-    return dataclasses.replace(config, **task_changes)
