@@ -22,18 +22,17 @@ from envs.observation import PRIOR, observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
 from envs.stiffness import LogEigenRange
+from envs.tasks.episode_stream import EpisodeStream
 from envs.tasks.peg_in_hole import (
     STIFFNESS_SOURCES,
     Episode,
     PegInHoleTask,
     TaskConfig,
-    sample_episodes,
     stiffness_schedules,
     with_robot_gain,
 )
 from human_prior.model import compose_spd
 
-EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -268,11 +267,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._renderer: mujoco.Renderer | None = None
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
-        # Episodes drawn ahead (the next one last) with the generator's state after each, the
-        # generator they came from and its state after the last one handed out.
-        self._upcoming: list[tuple[Episode, dict]] = []
-        self._upcoming_from: np.random.Generator | None = None
-        self._upcoming_state: dict | None = None
+        self._episodes = EpisodeStream(self.task_config, self.dt, self.n_steps)
         self._step = 0
         self._obs = np.zeros(obs_size)
         self._last_obs = np.zeros(obs_size)
@@ -340,7 +335,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
         config = self.task_config
-        self.episode = episode = self._next_episode()
+        self.episode = episode = self._episodes.next(self.np_random)
         self._prior, self._expert = stiffness_schedules(
             episode, self.stiffness_source, config, self.dt, self.n_steps
         )
@@ -366,31 +361,6 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._depth = self.task.depth(self.robot.tip)
         self._last_obs = self._get_obs()
         return self._last_obs
-
-    def _next_episode(self) -> Episode:
-        """The next episode from ``np_random``, exactly as one draw per reset would give it.
-        Episodes are drawn ``EPISODES_PER_DRAW`` at a time (their demonstrations computed
-        together, about a third of the cost each), and after each one the generator is set back
-        to where a single draw would have left it; the ones drawn ahead are used only while the
-        generator is the same object in that state (anything else: a new generator from
-        ``reset(seed=...)``, a draw or a state restored in between, discards them). A new
-        generator gets one episode first (evaluation reseeds every episode), then batches."""
-        rng = self.np_random
-        if not (
-            self._upcoming
-            and rng is self._upcoming_from
-            and rng.bit_generator.state == self._upcoming_state
-        ):
-            states: list = []
-            count = EPISODES_PER_DRAW if rng is self._upcoming_from else 1
-            episodes = sample_episodes(
-                rng, self.task_config, self.dt, self.n_steps, count, generator_states=states
-            )
-            self._upcoming = list(zip(episodes, states, strict=True))[::-1]
-            self._upcoming_from = rng
-        episode, self._upcoming_state = self._upcoming.pop()
-        rng.bit_generator.state = self._upcoming_state
-        return episode
 
     def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
         eigenvalues, axes = self.action_to_stiffness(action, step)

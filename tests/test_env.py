@@ -26,7 +26,7 @@ from envs.observation import (
     observation_size,
     observation_structure,
 )
-from envs.peg_in_hole import EPISODES_PER_DRAW
+from envs.tasks.episode_stream import EPISODES_PER_DRAW
 from envs.tasks.peg_in_hole import (
     sample_episode,
     sample_episodes,

@@ -1,5 +1,6 @@
 """Tasks: one module and one MJCF file each (``envs/assets/tasks/``)."""
 
+from envs.tasks.episode_stream import EpisodeStream
 from envs.tasks.peg_in_hole import (
     STIFFNESS_SOURCES,
     Episode,
@@ -14,6 +15,7 @@ from envs.tasks.peg_in_hole import (
 __all__ = [
     "STIFFNESS_SOURCES",
     "Episode",
+    "EpisodeStream",
     "PegInHoleTask",
     "Schedule",
     "TaskConfig",
