@@ -99,6 +99,11 @@ def test_rerun_skips_complete_runs_and_redoes_half_finished_ones(tmp_path):
     assert (
         first["residual-s0"]["timesteps"][0] == 0 and first["residual-s0"]["timesteps"][-1] >= 1024
     )
+    clipped = first["residual-s0"]["clipped_fraction"]  # one (timesteps, fraction) per rollout
+    rollout = 2 * 128  # TINY's 2 envs x PPO's n_steps
+    last = first["residual-s0"]["timesteps"][-1]
+    assert [t for t, _ in clipped] == list(range(rollout, last + 1, rollout))
+    assert all(0.0 <= f <= 1.0 for _, f in clipped)
     # A run that died half way: its folder has a progress file but no curve.
     died = curve_path(tmp_path, specs[1])
     died.unlink()
@@ -163,6 +168,10 @@ def test_smoke_study_end_to_end(tmp_path):
     ):
         assert (out / name).stat().st_size > 500, name
     assert "probability of improvement" in (out / "report.md").read_text()
+    clipped = study["statistics"]["clipped_fraction"]
+    assert set(clipped) == set(study["statistics"]["final_iqm"])
+    assert all(0.0 <= value <= 1.0 for row in clipped.values() for value in row.values())
+    assert "| residual | " in (out / "report.md").read_text().split("clipped sample components")[1]
 
 
 @pytest.mark.parametrize("to_group", [False, True], ids=["to the parent", "to every process"])
@@ -216,3 +225,26 @@ def test_two_tiny_trainings_through_a_real_local_ray_instance(tmp_path):
     import os
 
     assert os.getpid() not in pids  # they ran in Ray workers, not here
+
+
+def test_clipped_samples_count_the_components_outside_the_action_bounds():
+    from types import SimpleNamespace
+
+    import gymnasium as gym
+
+    from train.callbacks import ClippedSamples
+
+    recorded = {}
+    actions = np.array([[[0.5, -1.5]], [[1.0, 2.0]]])  # 2 steps x 1 env x 2 components: 2 of 4 out
+    model = SimpleNamespace(
+        rollout_buffer=SimpleNamespace(actions=actions),
+        action_space=gym.spaces.Box(-1.0, 1.0, shape=(2,)),
+        num_timesteps=2,
+        get_env=lambda: None,
+        logger=SimpleNamespace(record=lambda key, value: recorded.update({key: value})),
+    )
+    callback = ClippedSamples()
+    callback.init_callback(model)
+    callback.on_step()  # the step count, as SB3 updates it
+    callback.on_rollout_end()
+    assert callback.history == [(2, 0.5)] and recorded == {"rollout/clipped_fraction": 0.5}

@@ -10,6 +10,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.evaluation import evaluate_model, evaluation_seeds
@@ -116,3 +117,24 @@ class StopOnRequest(BaseCallback):
 
     def _on_step(self) -> bool:
         return not self.requested()
+
+
+class ClippedSamples(BaseCallback):
+    """The fraction of the policy's sampled action components outside the action space's bounds,
+    per rollout (SB3 clips them before the env sees them): how much of the exploration noise the
+    bounds cut off, which differs between action modes at the same noise. ``history`` holds
+    ``(timesteps, fraction)`` per rollout; TensorBoard gets ``rollout/clipped_fraction``."""
+
+    def __init__(self):
+        super().__init__()
+        self.history: list[tuple[int, float]] = []
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        actions = self.model.rollout_buffer.actions
+        space = self.model.action_space
+        fraction = float(np.mean((actions < space.low) | (actions > space.high)))
+        self.history.append((int(self.num_timesteps), fraction))
+        self.logger.record("rollout/clipped_fraction", fraction)

@@ -18,7 +18,13 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import EVAL_SEED_OFFSET
 from agents.ppo import make_ppo, make_training_env
-from train.callbacks import CheckpointEveryN, FixedEpisodeEvaluation, StopOnRequest, read_curve
+from train.callbacks import (
+    CheckpointEveryN,
+    ClippedSamples,
+    FixedEpisodeEvaluation,
+    StopOnRequest,
+    read_curve,
+)
 from train.checkpoints import attach_normalizer, save_checkpoint
 from train.cli import RunError, StopRequest, flag, signal_name, write_json_atomic
 from train.provenance import run_config
@@ -193,7 +199,11 @@ def train_with_checkpoints(
             out / "evaluations.json",
             history,
         )
-        callbacks = [CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta), evaluation]
+        callbacks = [
+            CheckpointEveryN(args.checkpoint_freq, out / "checkpoints", meta),
+            evaluation,
+            ClippedSamples(),  # TensorBoard's rollout/clipped_fraction
+        ]
         steps = max(args.total_timesteps - done, 0)
         stopped_by = learn_until_stopped(model, callbacks, steps, args.progress_bar, resume is None)
         if stopped_by is not None:

@@ -170,7 +170,22 @@ def analyse(
     if "pure model" in references and "expert replay" in references:
         for name in learners:
             report["gap_recovered"][name] = gap_recovered(report, name, references)
+    report["clipped_fraction"] = {
+        name: clipped for name in learners if (clipped := clipped_fraction(records, name))
+    }
     return report
+
+
+def clipped_fraction(records: dict[str, dict], learner: str) -> dict[str, float] | None:
+    """The mean over a learner's runs of the clipped share of its sampled action components in
+    its first and last rollouts (``None`` for runs recorded before it was)."""
+    runs = [r.get("clipped_fraction") for r in records.values() if r["spec"]["learner"] == learner]
+    if not runs or not all(runs):
+        return None
+    return {
+        "first": float(np.mean([run[0][1] for run in runs])),
+        "last": float(np.mean([run[-1][1] for run in runs])),
+    }
 
 
 def curve_scores_at(records: dict[str, dict], learner: str, step: int) -> np.ndarray | None:
@@ -272,6 +287,14 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
             f"| {name} | {value['p']:.2f} ({value['ci'][0]:.2f}-{value['ci'][1]:.2f}) | "
             f"{value['question']} |"
         )
+    if report.get("clipped_fraction"):
+        lines += [
+            "",
+            "| learner | clipped sample components: first rollout | last rollout |",
+            "|---|---|---|",
+        ]
+        for name, value in report["clipped_fraction"].items():
+            lines.append(f"| {name} | {100 * value['first']:.1f}% | {100 * value['last']:.1f}% |")
     lines += [
         "",
         "Figures: `final_iqm.png`, `sample_efficiency.png`, `probability_of_improvement.png`.",

@@ -32,7 +32,7 @@ import torch
 
 from agents.evaluation import EPISODE_SETS, evaluate_model, evaluation_seeds
 from agents.ppo import N_ENVS
-from train.callbacks import FixedEpisodeEvaluation
+from train.callbacks import ClippedSamples, FixedEpisodeEvaluation
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 from train.learners import LEARNERS
 from train.run import learn, start_training
@@ -167,7 +167,8 @@ def train_and_evaluate(
     )
     evaluation.init_callback(model)
     evaluation.evaluate_now()  # the starting point (the pure model in residual mode)
-    learn(model, [evaluation], spec.budget, stop_requested or (lambda: False))
+    clipped = ClippedSamples()
+    learn(model, [evaluation, clipped], spec.budget, stop_requested or (lambda: False))
     finished = model.num_timesteps >= spec.budget  # not stopped on request
     if finished and evaluation.history[-1]["timesteps"] < model.num_timesteps:
         evaluation.evaluate_now()
@@ -184,6 +185,7 @@ def train_and_evaluate(
         "success_rate": [entry["success_rate"] for entry in evaluation.history],
         "stiffness_error": [entry["stiffness_error"] for entry in evaluation.history],
         "peak_force": [entry["peak_force"] for entry in evaluation.history],
+        "clipped_fraction": clipped.history,  # (timesteps, fraction) per rollout
         "final": final,
         "wall_time_s": time.time() - started,
         "pid": os.getpid(),
