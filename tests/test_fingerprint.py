@@ -36,3 +36,9 @@ def test_the_fingerprint_tells_every_case_apart():
                 for key in ("obs", "reward", "info.reward_prior")
             ]
             assert not all(same), (first, second)
+
+
+def test_every_action_mode_has_a_fingerprint_case():
+    from envs.modes import MODES
+
+    assert set(MODES) <= {kwargs["mode"] for kwargs in CASES.values()}
