@@ -2,16 +2,18 @@
 controller, the reward's scales, the prior's schedules, the task with its operator model), one
 default per value, and dotted overrides (``"mode.beta"``, ``"task.stiffness_gain"``,
 ``"task.strategy.push_lean"``) that the env's ``overrides`` kwarg, ``train/ppo.py --env-set`` and a
-run's ``config.json`` all take. The env's flat kwargs (``beta=2.0``) are aliases of the tree's
-paths (``FLAT_PATHS``).
+run's ``config.json`` all take. The env's flat kwargs (``residual_frame="task"``) are aliases of
+the tree's paths (``FLAT_PATHS``).
 
-    config = override(EnvConfig(), {"mode.beta": 2.0, "task.strategy.push_lean": (0.08, 0.12)})
-    gymnasium.make("envs:PegInHole-v3", config=config)  # or overrides={...}, or beta=2.0
+    config = override(EnvConfig(), {"mode.residual_bounds": (2.0, 1.5), "task.stiffness_gain": 2.2})
+    gymnasium.make("envs:PegInHole-v3", config=config)  # or overrides={...}
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,10 +21,46 @@ from typing import Any
 import numpy as np
 
 from envs import mjcf
-from envs.modes import MODE_DEFAULTS
-from envs.tasks.peg_in_hole import TaskConfig
+from envs.modes import (
+    MODE_DEFAULTS,
+    MODES,
+    RESIDUAL_FRAMES,
+    RESIDUAL_PARAMETERIZATIONS,
+    ActionMode,
+    make_mode,
+)
+from envs.tasks.peg_in_hole import STIFFNESS_SOURCES, TaskConfig
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
+
+
+def _check_numbers(part: Any, names: tuple[str, ...], positive: bool = False) -> None:
+    """Each field in ``names`` a finite real number (``positive``: above zero), by name."""
+    for name in names:
+        value = getattr(part, name)
+        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+        if not number or not math.isfinite(value) or (positive and value <= 0):
+            kind = "a positive number" if positive else "a finite number"
+            raise ValueError(f"{type(part).__name__}.{name} must be {kind}, got {value!r}")
+
+
+def _check_pair(part: Any, name: str) -> None:
+    """A ``(first, second)`` pair of positive numbers, by name."""
+    value = getattr(part, name)
+    pair = isinstance(value, tuple) and len(value) == 2
+    if not pair or not all(
+        isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+        for v in value
+    ):
+        raise ValueError(
+            f"{type(part).__name__}.{name} must be two positive numbers, got {value!r}"
+        )
+
+
+def _check_choice(part: Any, name: str, choices: tuple) -> None:
+    value = getattr(part, name)
+    if value not in choices:
+        raise ValueError(f"{type(part).__name__}.{name} must be one of {choices}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -39,6 +77,31 @@ class ModeConfig:
     stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"]
     origin_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: scratch's a = 0
 
+    def __post_init__(self) -> None:  # the values' kinds; make_mode checks how they combine
+        _check_choice(self, "name", MODES)
+        _check_choice(self, "residual_parameterization", RESIDUAL_PARAMETERIZATIONS)
+        _check_choice(self, "residual_frame", RESIDUAL_FRAMES)
+        _check_choice(self, "residual_rotation", (True, False))
+        _check_numbers(self, ("beta", "max_rotation"), positive=True)
+        _check_pair(self, "residual_bounds")
+        _check_pair(self, "stiffness_range")
+
+
+def action_mode(mode: ModeConfig) -> ActionMode:
+    """The action mode a ``ModeConfig`` describes (``make_mode`` checks how its values combine)."""
+    origin = mode.origin_stiffness
+    return make_mode(
+        mode.name,
+        residual_rotation=mode.residual_rotation,
+        beta=mode.beta,
+        max_rotation=mode.max_rotation,
+        stiffness_range=tuple(mode.stiffness_range),
+        origin_stiffness=None if origin is None else np.asarray(origin),
+        residual_parameterization=mode.residual_parameterization,
+        residual_frame=mode.residual_frame,
+        residual_bounds=tuple(mode.residual_bounds),
+    )
+
 
 @dataclass(frozen=True)
 class ControllerConfig:
@@ -47,6 +110,9 @@ class ControllerConfig:
     damping_ratio: float = 1.0
     control_dt: float = 0.05
     physics_timestep: float = XML_TIMESTEP
+
+    def __post_init__(self) -> None:
+        _check_numbers(self, ("damping_ratio", "control_dt", "physics_timestep"), positive=True)
 
 
 @dataclass(frozen=True)
@@ -59,6 +125,9 @@ class RewardConfig:
     failure_penalty: float = 5.0
     prior_weight: float = 0.1
 
+    def __post_init__(self) -> None:
+        _check_numbers(self, tuple(f.name for f in dataclasses.fields(self)))
+
 
 @dataclass(frozen=True)
 class PriorConfig:
@@ -66,6 +135,10 @@ class PriorConfig:
 
     stiffness_source: str = "own"  # own, shuffled or mean
     observed_prior: str | None = None  # None: stiffness_source's; "none": the fields at zero
+
+    def __post_init__(self) -> None:
+        _check_choice(self, "stiffness_source", STIFFNESS_SOURCES)
+        _check_choice(self, "observed_prior", (None, "none", *STIFFNESS_SOURCES))
 
 
 @dataclass(frozen=True)
@@ -78,6 +151,10 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     prior: PriorConfig = field(default_factory=PriorConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, str):
+            raise ValueError(f"EnvConfig.robot must be a robot's name, got {self.robot!r}")
 
 
 FLAT_PATHS: dict[str, str] = {
@@ -105,12 +182,22 @@ def _as_field_value(current: Any, value: Any) -> Any:
     return value
 
 
-def override(config: Any, changes: Mapping[str, Any]) -> Any:
-    """``config`` with each dotted path of ``changes`` set (``{"mode.beta": 2.0}``; a path to a
-    part, ``"task"``, sets the whole part). ``ValueError`` names an unknown path and the fields
-    there; the parts check their values as they are built."""
+def override(
+    config: Any, changes: Mapping[str, Any], names: Mapping[str, str] | None = None
+) -> Any:
+    """``config`` with each dotted path of ``changes`` set (``{"mode.residual_frame": "task"}``;
+    a path to a part, ``"task"``, sets the whole part). ``ValueError`` names an unknown path and
+    the fields there; the parts check their values as they are built, and their errors name the
+    path (or ``names[path]``, the caller's name for it)."""
+    if not isinstance(changes, Mapping):
+        raise ValueError(f"overrides must be a dict of dotted paths, got {changes!r}")
     for path, value in changes.items():
-        config = _set(config, path.split("."), value, path)
+        try:
+            config = _set(config, path.split("."), value, path)
+        except ValueError as error:  # a part's check: say which value, as the caller named it
+            if str(error).startswith(("unknown config path", "config path")):
+                raise
+            raise ValueError(f"{(names or {}).get(path, path)}: {error}") from None
     return config
 
 
@@ -126,6 +213,13 @@ def _set(node: Any, keys: list[str], value: Any, path: str) -> Any:
         new = _set(current, keys[1:], value, path)
     elif dataclasses.is_dataclass(current) and isinstance(value, Mapping):
         new = override(current, value)  # a part given as a dict of its fields
+    elif dataclasses.is_dataclass(current):
+        if not isinstance(value, type(current)):
+            raise ValueError(
+                f"config path {path!r} is a {type(current).__name__}: give one, or a dict of its "
+                f"fields, got {value!r}"
+            )
+        new = value
     else:
         new = _as_field_value(current, value)
     return dataclasses.replace(node, **{head: new})
@@ -136,7 +230,8 @@ def from_flat(base: EnvConfig, **kwargs: Any) -> EnvConfig:
     unknown = set(kwargs) - set(FLAT_PATHS)
     if unknown:
         raise ValueError(f"unknown env kwarg(s) {sorted(unknown)}; known: {sorted(FLAT_PATHS)}")
-    return override(base, {FLAT_PATHS[name]: value for name, value in kwargs.items()})
+    paths = {FLAT_PATHS[name]: name for name in kwargs}
+    return override(base, {FLAT_PATHS[name]: value for name, value in kwargs.items()}, paths)
 
 
 def to_dict(config: Any) -> dict[str, Any]:

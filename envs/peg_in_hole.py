@@ -15,16 +15,14 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
 from envs import kernels, mjcf
-from envs.config import DEFAULT, FLAT_PATHS, XML_TIMESTEP, EnvConfig, resolve
+from envs.config import DEFAULT, FLAT_PATHS, XML_TIMESTEP, EnvConfig, action_mode, resolve
 from envs.impedance import CartesianImpedance
-from envs.modes import make_mode
 from envs.observation import PRIOR, observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
 from envs.stiffness import LogEigenRange
 from envs.tasks.episode_stream import EpisodeStream
 from envs.tasks.peg_in_hole import (
-    STIFFNESS_SOURCES,
     Episode,
     PegInHoleTask,
     TaskConfig,
@@ -140,9 +138,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``physics_timestep`` | ``0.003125`` | s per physics step (16 per control step) |
     | ``task`` | ``TaskConfig()`` | task constants and randomisation ranges; its ``stiffness_gain`` ``None`` is the robot's teleimpedance gain (1.9 floating peg, 2.6 arm) |
     | ``progress_weight``, ``success_bonus``, ``force_weight``, ``failure_penalty``, ``prior_weight`` | 1, 5, 0.5, 5, 0.1 | reward weights |
-    | ``config`` | ``None`` | an ``envs.config.EnvConfig`` (the whole tree; ``None``: the defaults); the flat kwargs above are its paths' aliases (``beta`` is ``mode.beta``), applied over it where they differ from their defaults |
-    | ``overrides`` | ``None`` | dotted paths over both (``{"mode.beta": 2.0, "task.strategy.push_lean": (0.08, 0.12)}``); ``env.config`` is the result |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` draws the stiffness ellipsoid at the peg |
+    | ``config`` | ``None`` | an ``envs.config.EnvConfig`` (the whole tree; ``None``: the defaults); the flat kwargs above are its paths' aliases (``residual_frame`` is ``mode.residual_frame``), applied over it where they differ from their defaults |
+    | ``overrides`` | ``None`` | dotted paths over both (``{"mode.residual_frame": "task", "task.strategy.push_lean": (0.08, 0.12)}``); ``env.config`` is the result |
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -170,11 +168,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         force_weight: float = DEFAULT.reward.force_weight,
         failure_penalty: float = DEFAULT.reward.failure_penalty,
         prior_weight: float = DEFAULT.reward.prior_weight,
-        config: EnvConfig | None = None,
-        overrides: Mapping[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        config: EnvConfig | None = None,
+        overrides: Mapping[str, Any] | None = None,
     ):
         if task is not None and not isinstance(task, TaskConfig):
             raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
@@ -184,34 +182,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         mode, robot = cfg.mode.name, cfg.robot
         stiffness_source, observed_prior = cfg.prior.stiffness_source, cfg.prior.observed_prior
         control_dt, physics_timestep = cfg.controller.control_dt, cfg.controller.physics_timestep
-        origin = cfg.mode.origin_stiffness
-        self.action_mode = make_mode(
-            mode,
-            residual_rotation=cfg.mode.residual_rotation,
-            beta=cfg.mode.beta,
-            max_rotation=cfg.mode.max_rotation,
-            stiffness_range=tuple(cfg.mode.stiffness_range),
-            origin_stiffness=None if origin is None else np.asarray(origin),
-            residual_parameterization=cfg.mode.residual_parameterization,
-            residual_frame=cfg.mode.residual_frame,
-            residual_bounds=tuple(cfg.mode.residual_bounds),
-        )
+        self.action_mode = action_mode(cfg.mode)
         if robot not in ROBOTS:
             raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-        if stiffness_source not in STIFFNESS_SOURCES:
-            raise ValueError(
-                f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {stiffness_source!r}"
-            )
-        if observed_prior not in (None, "none", *STIFFNESS_SOURCES):
-            raise ValueError(
-                f"observed_prior must be None, 'none' or one of {STIFFNESS_SOURCES}, got "
-                f"{observed_prior!r}"
-            )
         if observed_prior is not None and not self.action_mode.observes_prior:
             raise ValueError(f"observed_prior needs a mode that observes the prior, not {mode!r}")
-        for name, value in (("control_dt", control_dt), ("physics_timestep", physics_timestep)):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be positive, got {value}")
         frame_skip = int(round(control_dt / physics_timestep))
         if frame_skip < 1 or abs(frame_skip * physics_timestep - control_dt) > 1e-9:
             raise ValueError(

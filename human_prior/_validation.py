@@ -86,7 +86,12 @@ def check_config_ranges(config: object, skip: tuple[str, ...] = (), signed: tupl
             object.__setattr__(config, item.name, value)
         if item.name in skip:
             continue
-        values = np.atleast_1d(np.asarray(value, dtype=float))
+        try:
+            values = np.atleast_1d(np.asarray(value, dtype=float))
+        except (TypeError, ValueError):
+            raise ValueError(f"{cls}.{item.name} must be numbers, got {value!r}") from None
+        if isinstance(value, bool) or values.dtype != float:
+            raise ValueError(f"{cls}.{item.name} must be numbers, got {value!r}")
         if not np.all(np.isfinite(values)) or (item.name not in signed and np.any(values < 0)):
             sign = "" if item.name in signed else " and >= 0"
             raise ValueError(f"{cls}.{item.name} must be finite{sign}, got {value}")
@@ -96,7 +101,9 @@ def check_config_ranges(config: object, skip: tuple[str, ...] = (), signed: tupl
             else values
         )
         if values.size != default.size:  # a range given as one number, or the other way round
-            kind = "a (low, high) range" if default.size == 2 else "a number"
+            kind = {1: "a number", 2: "a (low, high) range"}.get(
+                default.size, f"{default.size} numbers"
+            )
             raise ValueError(f"{cls}.{item.name} must be {kind}, got {value}")
         if values.size == 2 and not values[0] <= values[1]:
             raise ValueError(f"{cls}.{item.name} must be a (low, high) range, got {value}")

@@ -658,7 +658,7 @@ def test_observed_prior_shows_another_source_while_the_own_prior_is_corrected():
     obs_blind, _ = blind.reset(seed=4)
     np.testing.assert_array_equal(obs_blind[PRIOR:], 0.0)
     np.testing.assert_array_equal(obs_blind[:PRIOR], obs_own[:PRIOR])
-    with pytest.raises(ValueError, match="observed_prior must be None, 'none' or one of"):
+    with pytest.raises(ValueError, match="PriorConfig.observed_prior must be one of"):
         PegInHoleEnv(observed_prior="bogus")
     with pytest.raises(ValueError, match="observed_prior needs a mode that observes the prior"):
         PegInHoleEnv(mode="scratch", observed_prior="mean")

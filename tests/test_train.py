@@ -112,43 +112,59 @@ def test_flags_come_from_the_args_fields():
 def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_path):
     from train.run import env_kwargs_of
 
-    argv = ["--env-set", "mode.residual_bounds=[2.0,1.5]", "prior.stiffness_source=mean"]
+    argv = ["--env-set", "mode.residual_bounds=[2.0,1.5]", "reward.force_weight=0.25"]
     args, _ = ppo.parse_args(argv)
-    assert args.env_set == ("mode.residual_bounds=[2.0,1.5]", "prior.stiffness_source=mean")
+    assert args.env_set == ("mode.residual_bounds=[2.0,1.5]", "reward.force_weight=0.25")
     kwargs = env_kwargs_of(args)
     assert kwargs["overrides"] == {
         "mode.residual_bounds": [2.0, 1.5],
-        "prior.stiffness_source": "mean",
+        "reward.force_weight": 0.25,
     }
     tree = resolve(**kwargs)
-    assert tree.mode.residual_bounds == (2.0, 1.5) and tree.prior.stiffness_source == "mean"
+    assert tree.mode.residual_bounds == (2.0, 1.5) and tree.reward.force_weight == 0.25
     path = tmp_path / "config.json"
     path.write_text(json.dumps({"args": {"env_set": list(args.env_set)}}))
     assert ppo.parse_args(["--config", str(path)])[0].env_set == args.env_set
     path.write_text(json.dumps({"args": {"env_set": "mode.beta=2"}}))
     with pytest.raises(RunError, match="args.env_set must be of type tuple"):
         ppo.parse_args(["--config", str(path)])
-    for bad, message in (("mode.bta=2", "'bta' is not one of"), ("mode.beta", "PATH=VALUE")):
+    for bad, message in (
+        ("mode.bta=2", "'bta' is not one of"),
+        ("mode.beta", "PATH=VALUE"),
+        ("robot=arm", "set it with --robot"),  # a flag's path: the flag, or the two disagree
+        ("mode.beta=2", "set it with --beta"),
+        ("mode.stiffness_range=[50]", "ModeConfig.stiffness_range must be two positive numbers"),
+        ("controller.control_dt=fast", "ControllerConfig.control_dt must be a positive number"),
+    ):
         with pytest.raises(RunError, match=message):
             ppo.validate(ppo.parse_args(["--env-set", bad])[0])
+    twice = ppo.parse_args(
+        ["--env-set", "reward.force_weight=1", "--env-set", "task.force_limit=35"]
+    )
+    assert twice[0].env_set == ("reward.force_weight=1", "task.force_limit=35")  # repeats add up
+    from train.run import env_choice
+
+    assert env_choice(kwargs)["overrides"] == kwargs["overrides"]  # the reference rows' too
 
 
-def test_a_run_takes_the_tuned_setting_of_the_learner_whose_env_it_trains_on():
-    from train.learners import ENV_DEFAULTS, LEARNERS, learner_of
+def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
+    from train.learners import LEARNERS, TUNED, tuned_learner_of
 
-    for learner in LEARNERS.values():  # each learner's env maps to a learner with that env
-        found = LEARNERS[learner_of(learner.env_kwargs())]
-        assert ENV_DEFAULTS | found.env_kwargs() == ENV_DEFAULTS | learner.env_kwargs()
-        assert not found.ppo
-    assert learner_of({"mode": "residual", "residual_frame": "task"}) == "residual-task-frame"
-    assert learner_of({"mode": "residual", "robot": "arm"}) == "residual"  # the robot aside
-    assert learner_of({"mode": "scratch", "stiffness_source": "mean"}) is None
+    for name in TUNED:  # every tuned learner is its own
+        assert tuned_learner_of(LEARNERS[name].env_kwargs()) == name
+    for control in ("residual", "residual-shuffled", "residual-mean", "residual-observes-none"):
+        assert tuned_learner_of(LEARNERS[control].env_kwargs()) == "residual-prior-axes"
+    assert tuned_learner_of(LEARNERS["residual-beta2"].env_kwargs()) == "residual-eigen"
+    assert tuned_learner_of({"mode": "scratch", "stiffness_source": "mean"}) == "scratch"
+    assert tuned_learner_of({"mode": "residual", "robot": "arm"}) == "residual-prior-axes"
     shuffled = ppo.parse_args(["--stiffness-source", "shuffled"])[1]
-    assert shuffled == ppo_settings(**dict(tuned_settings("residual")))  # its control's
-    beta2 = ppo.parse_args(["--residual-parameterization", "eigen", "--beta", "2"])[1]
-    assert beta2 == ppo_settings(**dict(tuned_settings("residual-eigen")))
-    untuned = ppo.parse_args(["--mode", "scratch", "--stiffness-source", "mean"])[1]
-    assert untuned == ppo_settings()  # no learner trains there: the equal defaults
+    assert shuffled == ppo_settings(**dict(tuned_settings("residual")))
+    other_task = ppo.parse_args(["--env-set", "task.stiffness_gain=2.2"])[1]
+    assert other_task == shuffled  # the task's values do not change the action space
+    beta = ppo.parse_args(["--residual-parameterization", "eigen", "--beta", "1.5"])[1]
+    assert beta == ppo_settings(**dict(tuned_settings("residual-eigen")))
+    other_start = {"mode": "scratch", "origin_stiffness": [[900.0, 0, 0], [0, 900, 0], [0, 0, 900]]}
+    assert tuned_learner_of(other_start) is None  # scratch from another a = 0: not tuned
 
 
 def test_a_run_on_the_arm_with_another_episodes_prior_compares_like_with_like(tmp_path):

@@ -4,7 +4,6 @@ non-learned rows beside them, with each robot's best constant as its stiffness m
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ import numpy as np
 
 from agents.ppo import ppo_settings
 from agents.stiffness_choices import constant_entry, reference_entries
-from envs.peg_in_hole import PegInHoleEnv
+from envs.config import resolve
 from train.cli import RunError, read_json
 
 # The best constant of each robot's stiffness map (N/m), as the map stored it: CMA-ES's best on its
@@ -195,6 +194,8 @@ def read_tuned(folder: Path = TUNED_DIR) -> dict[str, dict[str, dict[str, float]
         for learner, entry in record.get("learners", {}).items():
             if learner not in LEARNERS:
                 raise RunError(f"{path}: learner {learner!r} is not one of {sorted(LEARNERS)}")
+            if not isinstance(entry, dict) or not isinstance(entry.get("ppo"), dict):
+                raise RunError(f"{path}: {learner} needs a 'ppo' object of settings, got {entry!r}")
             unknown = set(entry["ppo"]) - set(ppo_settings())
             if unknown:
                 raise RunError(f"{path}: {learner}'s ppo has unknown setting(s) {sorted(unknown)}")
@@ -222,24 +223,23 @@ def tuned_settings(learner: str) -> tuple:
     return tuple(TUNED[name].items())
 
 
-ENV_DEFAULTS = {
-    name: parameter.default
-    for name, parameter in inspect.signature(PegInHoleEnv).parameters.items()
-    if parameter.default is not inspect.Parameter.empty
-}
-"""The env's kwargs and their defaults: two learners' envs are the same when their kwargs agree
-once these are filled in."""
+def action_space_of(env_kwargs: dict[str, Any]) -> tuple:
+    """What an env's action means (the mode, and the residual's parameterisation and frame, or
+    the full-authority modes' ``a = 0``): the part of a run that its tuned PPO setting belongs
+    to. The schedules' source, the bounds, the robot and the task do not change which learner's
+    tuning a run takes."""
+    mode = resolve(**env_kwargs).mode
+    if mode.name != "residual":
+        return (mode.name, mode.origin_stiffness)
+    frame = mode.residual_frame if mode.residual_parameterization == "log_euclidean" else None
+    return (mode.name, mode.residual_parameterization, frame)
 
 
-def learner_of(env_kwargs: dict[str, Any]) -> str | None:
-    """The study's learner that trains on the env of ``env_kwargs`` (the robot aside) with no PPO
-    options of its own (``train/ppo.py``'s run is that learner); ``None`` when none does."""
-
-    def full(kwargs: dict[str, Any]) -> dict[str, Any]:
-        return {key: value for key, value in (ENV_DEFAULTS | kwargs).items() if key != "robot"}
-
-    wanted = full(env_kwargs)
-    for learner in LEARNERS.values():
-        if not learner.ppo and full(learner.env_kwargs()) == wanted:
-            return learner.name
+def tuned_learner_of(env_kwargs: dict[str, Any]) -> str | None:
+    """The tuned learner (``TUNED``) whose action space an env of ``env_kwargs`` has
+    (``train/ppo.py`` starts from its setting); ``None`` when no tuned learner has it."""
+    wanted = action_space_of(env_kwargs)
+    for name in TUNED:
+        if action_space_of(LEARNERS[name].env_kwargs()) == wanted:
+            return name
     return None

@@ -122,8 +122,8 @@ class Args:
     env_set: tuple[str, ...] = option(
         (),
         "dotted overrides of the env's config tree (envs.config), PATH=VALUE each, the value "
-        "read as JSON where it parses (mode.beta=2 task.stiffness_gain=2.2 "
-        "mode.stiffness_range=[50,5000]); applied over the flags above",
+        "read as JSON where it parses (task.stiffness_gain=2.2 mode.residual_bounds=[2.0,1.5] "
+        "reward.force_weight=1); the paths the flags above set are theirs",
     )
     tuned: bool = option(
         True,
@@ -165,7 +165,7 @@ def build_parser() -> Parser:
         if isinstance(item.default, bool):
             kind: dict[str, Any] = {"action": argparse.BooleanOptionalAction}
         elif isinstance(item.default, tuple):
-            kind = {"nargs": "+", "type": str}
+            kind = {"nargs": "+", "type": str, "action": "extend"}  # repeats add up
         else:
             kind = {"type": type(item.default)}
         parser.add_argument(flag(item.name), default=argparse.SUPPRESS, help=help_text, **kind)
@@ -231,24 +231,25 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
 
 
 def tuned_overrides(args: Args) -> dict[str, Any]:
-    """The tuned PPO setting of the study's learner that the run is (``train.learners.learner_of``
-    its env kwargs); none with ``--no-tuned``, or for an env no tuned learner trains on."""
-    from train.learners import learner_of, tuned_settings
+    """The tuned PPO setting of the tuned learner with the run's action space
+    (``train.learners.tuned_learner_of``); none with ``--no-tuned`` or for an action space that no
+    tuned learner has."""
+    from train.learners import tuned_learner_of, tuned_settings
     from train.run import env_kwargs_of
 
-    learner = learner_of(env_kwargs_of(args)) if args.tuned else None
     try:
-        return {} if learner is None else dict(tuned_settings(learner))
-    except RunError:  # a learner not tuned: the equal defaults
+        learner = tuned_learner_of(env_kwargs_of(args)) if args.tuned else None
+    except (ValueError, RunError):  # a bad --env-set: validate() says so
         return {}
+    return {} if learner is None else dict(tuned_settings(learner))
 
 
 def validate(args: Args) -> None:
-    from envs.config import resolve
+    from envs.config import FLAT_PATHS, action_mode, resolve
     from envs.modes import EIGEN_OPTIONS, MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
     from envs.robots import ROBOTS
     from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
-    from train.run import env_kwargs_of
+    from train.run import env_kwargs_of, env_overrides
 
     for name, choices in (
         ("mode", MODES),
@@ -279,8 +280,12 @@ def validate(args: Args) -> None:
                     f"{flag(name)} is the eigen residual's option: it needs "
                     "--residual-parameterization eigen"
                 )
+    flagged = {FLAT_PATHS[item.name]: item.name for item in fields(Args) if item.name in FLAT_PATHS}
+    for path in env_overrides(args.env_set):
+        if path in flagged:
+            raise RunError(f"--env-set {path}: set it with {flag(flagged[path])}")
     try:  # the env's own checks, before any work
-        resolve(**env_kwargs_of(args))
+        action_mode(resolve(**env_kwargs_of(args)).mode)
     except ValueError as error:
         raise RunError(f"--env-set: {error}") from error
     if not 0 <= args.seed < EVAL_SEED_OFFSET // args.n_envs:

@@ -34,11 +34,14 @@ ENV_DEFAULTS = (("robot", "floating_peg"), ("stiffness_source", "own"))
 
 
 def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The robot and stiffness source that ``env_kwargs`` choose, where not the defaults: what
-    the reference rows of a run's table must share with it."""
-    return {
+    """The robot, stiffness source and config overrides that ``env_kwargs`` choose, where not the
+    defaults: what the reference rows of a run's table must share with it."""
+    chosen = {
         k: env_kwargs[k] for k, default in ENV_DEFAULTS if env_kwargs.get(k, default) != default
     }
+    if env_kwargs.get("overrides"):  # --env-set: the references run on the same task
+        chosen["overrides"] = env_kwargs["overrides"]
+    return chosen
 
 
 def env_kwargs_of(args: Any) -> dict[str, Any]:
@@ -129,10 +132,18 @@ def _resumed(args: Any, env_kwargs: dict[str, Any], resume: dict[str, Any], out:
         trained = recorded.get(name, defaults.get(name))
         given = env_kwargs.get(name, defaults.get(name))
         if trained != given:
-            option = "--env-set" if name == "overrides" else flag(name)
+            if name == "overrides":
+                hint = (
+                    "without --env-set"
+                    if not trained
+                    else "with --env-set "
+                    + " ".join(f"{path}={json.dumps(value)}" for path, value in trained.items())
+                )
+            else:
+                hint = f"with {flag(name)} {trained}"
             raise RunError(
                 f"checkpoint {resume['path']} was trained with {name} {trained!r}; resume it "
-                f"with {option} {trained}, got {given!r}"
+                f"{hint}, got {given!r}"
             )
     resumed_seed = (args.seed + int(resume["meta"]["num_timesteps"])) % (
         EVAL_SEED_OFFSET // args.n_envs

@@ -31,6 +31,7 @@ finished runs are kept; the same command continues).
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -197,10 +198,13 @@ def stage(args, out, settings: dict[str, list[tuple[float, float]]]) -> dict[str
     return rows
 
 
-def tuned_record(args: argparse.Namespace, choice: dict[str, dict]) -> dict[str, Any]:
-    """``tuned.json``: each learner's choice as ``train/tuned/<robot>.json`` stores it (its
-    entries are copied there for the study's ``--tuned`` and ``train/ppo.py`` to read)."""
-    command = "python train/tune.py " + " ".join(sys.argv[1:])
+def tuned_record(
+    args: argparse.Namespace, choice: dict[str, dict], argv: list[str] | None = None
+) -> dict[str, Any]:
+    """``tuned.json``: each learner's choice as ``train/tune.py``'s command line ``argv`` chose
+    it, as ``train/tuned/<robot>.json`` stores it (its entries are copied there for the study's
+    ``--tuned`` and ``train/ppo.py`` to read)."""
+    command = shlex.join(["python", "train/tune.py", *(sys.argv[1:] if argv is None else argv)])
     return {
         "robot": args.robot,
         "learners": {
@@ -252,7 +256,7 @@ def run(argv: list[str] | None) -> int:
         "wall_time_s": time.time() - started,
     }
     write_json_atomic(out / "tuning.json", {"settings": settings, "rows": rows, "choice": choice})
-    write_json_atomic(out / "tuned.json", tuned_record(args, choice))
+    write_json_atomic(out / "tuned.json", tuned_record(args, choice, argv))
     text = markdown(rows, choice, args)
     (out / "tuning.md").write_text(text)
     print(text)
