@@ -165,6 +165,10 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     assert beta == ppo_settings(**dict(tuned_settings("residual-eigen")))
     other_start = {"mode": "scratch", "origin_stiffness": [[900.0, 0, 0], [0, 900, 0], [0, 0, 900]]}
     assert tuned_learner_of(other_start) is None  # scratch from another a = 0: not tuned
+    assert ppo.settings_origin(ppo.parse_args([])[0]).startswith("tuned for residual-prior-axes")
+    assert "no tuned learner" in ppo.settings_origin(
+        ppo.Args(mode="scratch", env_set=("mode.origin_stiffness=[[900,0,0],[0,900,0],[0,0,900]]",))
+    )
 
 
 def test_a_run_on_the_arm_with_another_episodes_prior_compares_like_with_like(tmp_path):

@@ -230,18 +230,36 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     return args, ppo_settings(**(tuned_overrides(args) | ppo))  # a config's settings win
 
 
-def tuned_overrides(args: Args) -> dict[str, Any]:
-    """The tuned PPO setting of the tuned learner with the run's action space
-    (``train.learners.tuned_learner_of``); none with ``--no-tuned`` or for an action space that no
-    tuned learner has."""
-    from train.learners import tuned_learner_of, tuned_settings
+def tuned_learner(args: Args) -> str | None:
+    """The tuned learner with the run's action space (``train.learners.tuned_learner_of``), whose
+    PPO setting the run starts from; ``None`` with ``--no-tuned``, for an action space that no
+    tuned learner has, or for a bad ``--env-set`` (``validate`` says why)."""
+    from train.learners import tuned_learner_of
     from train.run import env_kwargs_of
 
+    if not args.tuned:
+        return None
     try:
-        learner = tuned_learner_of(env_kwargs_of(args)) if args.tuned else None
-    except (ValueError, RunError):  # a bad --env-set: validate() says so
-        return {}
+        return tuned_learner_of(env_kwargs_of(args))
+    except (ValueError, RunError):
+        return None
+
+
+def tuned_overrides(args: Args) -> dict[str, Any]:
+    """The PPO settings of the run's tuned learner (none without one)."""
+    from train.learners import tuned_settings
+
+    learner = tuned_learner(args)
     return {} if learner is None else dict(tuned_settings(learner))
+
+
+def settings_origin(args: Args) -> str:
+    """Where the run's PPO settings start (a ``--config``'s ``ppo`` section goes over them)."""
+    learner = tuned_learner(args)
+    if learner is not None:
+        return f"tuned for {learner} (train/tuned/floating_peg.json)"
+    why = "--no-tuned" if not args.tuned else "no tuned learner has this action space"
+    return f"the equal defaults of agents.ppo ({why})"
 
 
 def validate(args: Args) -> None:
@@ -314,6 +332,7 @@ def run(argv: list[str] | None) -> int:
     if (out / "results.json").exists() and not (args.force or args.resume):
         raise RunError(f"{out} already holds a finished run; use --out, --force or --resume")
     output_folder(str(out))
+    print(f"PPO settings: {settings_origin(args)}", flush=True)
     started = time.time()
     model, venv, stopped_by = train_with_checkpoints(args, out, resume, ppo)
     # A SIGTERM during the final evaluation (a few seconds) waits for it: the results are written,
