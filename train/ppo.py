@@ -28,6 +28,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.ppo import N_ENVS  # noqa: E402
+from envs.config import DEFAULT  # noqa: E402
 from envs.modes import MODE_DEFAULTS  # noqa: E402
 from train.checkpoints import load_checkpoint  # noqa: E402
 from train.cli import (  # noqa: E402
@@ -58,13 +59,13 @@ class Args:
     and ``config.json`` records them all so that ``--config`` can repeat the run."""
 
     mode: str = option(
-        "residual",
+        DEFAULT.mode.name,
         "action mode: residual (fine-tune the human prior), prior (full authority, pulled towards "
         "the prior), scratch (no prior) or diagonal (task-frame diagonal gains)",
     )
-    robot: str = option("floating_peg", "the robot that holds the peg: floating_peg or arm")
+    robot: str = option(DEFAULT.robot, "the robot that holds the peg: floating_peg or arm")
     stiffness_source: str = option(
-        "own",
+        DEFAULT.prior.stiffness_source,
         "the schedules the prior and the expert come from: the episode's own, another episode's "
         "(shuffled) or the population mean (mean): the information controls",
     )
