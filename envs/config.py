@@ -34,12 +34,17 @@ from envs.tasks.peg_in_hole import STIFFNESS_SOURCES, TaskConfig
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 
 
+def _is_number(value: Any, positive: bool) -> bool:
+    """A finite real number, not a bool (``positive``: above zero)."""
+    number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    return number and math.isfinite(value) and (not positive or value > 0)
+
+
 def _check_numbers(part: Any, names: tuple[str, ...], positive: bool = False) -> None:
     """Each field in ``names`` a finite real number (``positive``: above zero), by name."""
     for name in names:
         value = getattr(part, name)
-        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
-        if not number or not math.isfinite(value) or (positive and value <= 0):
+        if not _is_number(value, positive):
             kind = "a positive number" if positive else "a finite number"
             raise ValueError(f"{type(part).__name__}.{name} must be {kind}, got {value!r}")
 
@@ -48,10 +53,7 @@ def _check_pair(part: Any, name: str) -> None:
     """A ``(first, second)`` pair of positive numbers, by name."""
     value = getattr(part, name)
     pair = isinstance(value, tuple) and len(value) == 2
-    if not pair or not all(
-        isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-        for v in value
-    ):
+    if not pair or not all(_is_number(v, positive=True) for v in value):
         raise ValueError(
             f"{type(part).__name__}.{name} must be two positive numbers, got {value!r}"
         )

@@ -90,7 +90,7 @@ def check_config_ranges(config: object, skip: tuple[str, ...] = (), signed: tupl
             values = np.atleast_1d(np.asarray(value, dtype=float))
         except (TypeError, ValueError):
             raise ValueError(f"{cls}.{item.name} must be numbers, got {value!r}") from None
-        if isinstance(value, bool) or values.dtype != float:
+        if isinstance(value, bool):
             raise ValueError(f"{cls}.{item.name} must be numbers, got {value!r}")
         if not np.all(np.isfinite(values)) or (item.name not in signed and np.any(values < 0)):
             sign = "" if item.name in signed else " and >= 0"

@@ -4,6 +4,7 @@ non-learned rows beside them, with each robot's best constant as its stiffness m
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,15 +24,21 @@ from train.cli import RunError, read_json
 BEST_CONSTANTS_DIR = Path(__file__).parent / "best_constants"
 
 
-def read_best_constants(folder: Path = BEST_CONSTANTS_DIR) -> dict[str, tuple]:
-    """Each stored robot's best constant (3x3, N/m) from ``folder/<robot>.json``."""
-    constants = {}
+def stored_per_robot(folder: Path, what: str) -> Iterator[tuple[Path, dict[str, Any]]]:
+    """Each ``folder/<robot>.json`` with its record, checked to name the file's robot."""
     for path in sorted(folder.glob("*.json")):
-        record = read_json(path, "stored best constant")
+        record = read_json(path, what)
         if record.get("robot") != path.stem:
             raise RunError(f"{path}: robot {record.get('robot')!r} is not the file's {path.stem!r}")
-        constants[path.stem] = tuple(tuple(float(v) for v in row) for row in record["stiffness"])
-    return constants
+        yield path, record
+
+
+def read_best_constants(folder: Path = BEST_CONSTANTS_DIR) -> dict[str, tuple]:
+    """Each stored robot's best constant (3x3, N/m) from ``folder/<robot>.json``."""
+    return {
+        path.stem: tuple(tuple(float(v) for v in row) for row in record["stiffness"])
+        for path, record in stored_per_robot(folder, "stored best constant")
+    }
 
 
 BEST_CONSTANTS = read_best_constants()
@@ -186,10 +193,7 @@ TUNED_DIR = Path(__file__).parent / "tuned"
 def read_tuned(folder: Path = TUNED_DIR) -> dict[str, dict[str, dict[str, float]]]:
     """Each stored robot's tuned PPO settings per learner (over ``agents.ppo.ppo_settings``)."""
     tuned = {}
-    for path in sorted(folder.glob("*.json")):
-        record = read_json(path, "stored tuning choices")
-        if record.get("robot") != path.stem:
-            raise RunError(f"{path}: robot {record.get('robot')!r} is not the file's {path.stem!r}")
+    for path, record in stored_per_robot(folder, "stored tuning choices"):
         tuned[path.stem] = {}
         for learner, entry in record.get("learners", {}).items():
             if learner not in LEARNERS:
