@@ -59,17 +59,20 @@ def iqm(scores: np.ndarray) -> np.ndarray:
     return np.array([metrics.aggregate_iqm(scores)])
 
 
+def runs_of(records: dict[str, dict], learner: str) -> list[dict]:
+    """One learner's run records."""
+    return [r for r in records.values() if r["spec"]["learner"] == learner]
+
+
 def final_scores(records: dict[str, dict], learner: str) -> np.ndarray:
     """(n_runs, 1) success rates of one learner's runs at their final evaluation."""
-    values = [
-        r["final"]["success_rate"] for r in records.values() if r["spec"]["learner"] == learner
-    ]
+    values = [r["final"]["success_rate"] for r in runs_of(records, learner)]
     return np.array(values)[:, None]
 
 
 def curves(records: dict[str, dict], learner: str) -> tuple[np.ndarray, np.ndarray]:
     """Evaluation steps and the (n_runs, 1, n_steps) success-rate curves of one learner."""
-    runs = [r for r in records.values() if r["spec"]["learner"] == learner]
+    runs = runs_of(records, learner)
     steps = np.array(runs[0]["timesteps"])
     length = min(len(r["success_rate"]) for r in runs)
     scores = np.array([r["success_rate"][:length] for r in runs])[:, None, :]
@@ -179,7 +182,7 @@ def analyse(
 def clipped_fraction(records: dict[str, dict], learner: str) -> dict[str, float] | None:
     """The mean over a learner's runs of the clipped share of its sampled action components in
     its first and last rollouts (``None`` for runs recorded before it was)."""
-    runs = [r.get("clipped_fraction") for r in records.values() if r["spec"]["learner"] == learner]
+    runs = [r.get("clipped_fraction") for r in runs_of(records, learner)]
     if not runs or not all(runs):
         return None
     return {
