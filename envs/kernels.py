@@ -77,6 +77,56 @@ def residual_stiffness(action, prior_eigenvalues, prior_axes, beta, max_rotation
 
 
 @compiled
+def log_euclidean_stiffness(action, prior_eigenvalues, prior_axes, in_prior_axes, bounds):
+    """``log K = F (F^T log K_hat F + S(a)) F^T`` with ``F`` the prior's axes (``in_prior_axes``)
+    or the identity, ``S``'s diagonal ``bounds[0] * a[:3]`` and its (0,1), (0,2), (1,2) entries
+    ``bounds[1] * a[3:6]``; the action clipped to ``[-1, 1]``. Returns ``K``'s eigenvalues,
+    descending, and right-handed axes; ``a = 0`` gives the prior exactly."""
+    a = np.empty(6)
+    nonzero = False
+    for i in range(6):
+        a[i] = _clip_unit(action[i])
+        nonzero = nonzero or a[i] != 0.0
+    if not nonzero:
+        return prior_eigenvalues.copy(), prior_axes.copy()
+    frame = prior_axes if in_prior_axes else np.eye(3)
+    in_frame = _product(frame.T, prior_axes)  # the prior's axes written in the frame
+    logs = np.empty(3)
+    for k in range(3):
+        logs[k] = math.log(prior_eigenvalues[k])
+    log_matrix = compose(logs, in_frame)
+    for i in range(3):
+        log_matrix[i, i] += bounds[0] * a[i]
+    log_matrix[0, 1] += bounds[1] * a[3]
+    log_matrix[0, 2] += bounds[1] * a[4]
+    log_matrix[1, 2] += bounds[1] * a[5]
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        log_matrix[j, i] = log_matrix[i, j]
+    log_eigenvalues, vectors = np.linalg.eigh(log_matrix)  # ascending
+    eigenvalues = np.empty(3)
+    axes = np.empty((3, 3))
+    for k in range(3):
+        eigenvalues[k] = math.exp(log_eigenvalues[2 - k])
+        for i in range(3):
+            axes[i, k] = vectors[i, 2 - k]
+    if np.linalg.det(axes) < 0.0:
+        axes *= -1.0
+    return eigenvalues, _product(frame, axes)
+
+
+@compiled
+def _product(first, second):
+    """``first @ second`` for 3x3s (any memory layout)."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = (
+                first[i, 0] * second[0, j] + first[i, 1] * second[1, j] + first[i, 2] * second[2, j]
+            )
+    return out
+
+
+@compiled
 def log_range_stiffness(action, log_centre, half_span, log_min, log_max, rotation, frame):
     """``log lambda_i = log_centre_i + half_span a_i`` clipped to ``[log_min, log_max]``, axes
     ``R(rotation a[3:6]) frame``; the action clipped to ``[-1, 1]``."""

@@ -18,7 +18,7 @@ import numpy as np
 from envs import kernels
 from envs.stiffness import LogEigenRange, eigen_assignments, smallest_rotation
 from human_prior.metrics import spd_log
-from human_prior.model import compose_spd, sorted_eigh
+from human_prior.model import compose_spd
 
 MODES = ("residual", "prior", "scratch", "diagonal")
 RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
@@ -37,7 +37,6 @@ read them here."""
 FULL_ROTATION = 0.5 * math.pi  # rad per action unit of the full-authority modes
 _DIAGONAL = (np.arange(3), np.arange(3))
 _UPPER = (np.array([0, 0, 1]), np.array([1, 2, 2]))
-_LOWER = (_UPPER[1], _UPPER[0])
 
 
 class ActionMode:
@@ -136,7 +135,7 @@ class LogEuclideanResidualMode(ActionMode):
     act), and every ``K`` whose correction is within the bounds has its action
     (``action_for`` is exact there). Like the eigen residual it has no stiffness range: at the
     bounds' corners the eigenvalues reach up to ``e^(+-4.1)`` times the prior's (Gershgorin).
-    One ``eigh`` per control step (about 60 us)."""
+    One compiled ``eigh`` per control step (``kernels.log_euclidean_stiffness``)."""
 
     diagonal_bound: float = MODE_DEFAULTS["residual_bounds"][0]
     off_diagonal_bound: float = MODE_DEFAULTS["residual_bounds"][1]
@@ -153,22 +152,17 @@ class LogEuclideanResidualMode(ActionMode):
                 raise ValueError(f"{field_name} must be positive, got {value}")
         if self.frame not in RESIDUAL_FRAMES:
             raise ValueError(f"frame must be one of {RESIDUAL_FRAMES}, got {self.frame!r}")
-        self._scale = np.array([self.diagonal_bound] * 3 + [self.off_diagonal_bound] * 3)
+        self._bounds = np.array([self.diagonal_bound, self.off_diagonal_bound])
+        self._scale = np.repeat(self._bounds, 3)
 
     def _frame(self, prior_axes: np.ndarray) -> np.ndarray:
         return prior_axes if self.frame == "prior" else np.eye(3)
 
     def stiffness(self, action, prior_eigenvalues, prior_axes):
-        action = np.clip(self._checked(action), -1.0, 1.0)
-        if not action.any():
-            return prior_eigenvalues.copy(), prior_axes.copy()
-        frame = self._frame(prior_axes)
-        correction = np.zeros((3, 3))
-        correction[_DIAGONAL] = self.diagonal_bound * action[:3]
-        correction[_UPPER] = correction[_LOWER] = self.off_diagonal_bound * action[3:]
-        log_matrix = compose_spd(np.log(prior_eigenvalues), frame.T @ prior_axes) + correction
-        log_eigenvalues, vectors = sorted_eigh(log_matrix)
-        return np.exp(log_eigenvalues), frame @ vectors
+        return kernels.log_euclidean_stiffness(
+            self._checked(action), prior_eigenvalues, prior_axes, self.frame == "prior",
+            self._bounds,
+        )  # fmt: skip
 
     def correction(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         """``S``, unbounded: ``F^T (log K - log K_hat) F`` as its 6 components (diagonal, then

@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from envs import kernels
 from envs.modes import FULL_ROTATION, make_mode
+from human_prior.metrics import spd_log
 
 actions = arrays(np.float64, 6, elements=st.floats(-1.5, 1.5))  # beyond the box: clipped
 seeds = st.integers(0, 2**32 - 1)
@@ -64,6 +65,30 @@ def test_scratch_and_diagonal_stiffness_are_the_formula(action, seed):
     expected = np.exp(np.clip(middle + 0.5 * np.log(8000 / 30) * a[:3], np.log(30), np.log(8000)))
     np.testing.assert_allclose(eig_d, expected, rtol=1e-13)
     np.testing.assert_array_equal(axes_d, np.eye(3))
+
+
+@FAST
+@given(actions, seeds, st.sampled_from(["prior", "task"]))
+def test_log_euclidean_stiffness_is_the_formula(action, seed, frame):
+    """``log K = F (F^T log K_hat F + S(a)) F^T`` (the SPD logarithm of the composed matrices);
+    eigenvalues descending, axes right-handed."""
+    rng = np.random.default_rng(seed)
+    prior_eig, prior_axes = np.sort(rng.uniform(50.0, 5000.0, 3))[::-1], _random_axes(rng)
+    a = np.clip(action, -1.0, 1.0)
+    eig, axes = make_mode("residual", residual_frame=frame, residual_bounds=(1.7, 1.2)).stiffness(
+        action, prior_eig, prior_axes
+    )
+    F = prior_axes if frame == "prior" else np.eye(3)
+    S = np.diag(1.7 * a[:3])
+    S[0, 1], S[0, 2], S[1, 2] = 1.2 * a[3:]
+    S = np.triu(S) + np.triu(S, 1).T
+    log_K = F @ (F.T @ spd_log((prior_axes * prior_eig) @ prior_axes.T) @ F + S) @ F.T
+    np.testing.assert_allclose(spd_log((axes * eig) @ axes.T), log_K, atol=1e-9)
+    assert np.all(np.diff(eig) <= 0.0)
+    np.testing.assert_allclose(np.linalg.det(axes), 1.0, atol=1e-12)
+    if not a.any():
+        np.testing.assert_array_equal(eig, prior_eig)
+        np.testing.assert_array_equal(axes, prior_axes)
 
 
 @FAST
