@@ -124,7 +124,7 @@ def ablation(steps: int, n_envs: int, rounds: int = 2) -> dict[str, list[float]]
 class PredictPolicy(LearnedPolicy):
     """A learned policy through ``model.predict`` (what ``LearnedPolicy`` did before)."""
 
-    _actor = False
+    _layers = None  # no actor of its own: every action through model.predict
 
     def __init__(self, model, normalizer=None):
         self.model, self.normalizer = model, normalizer

@@ -135,12 +135,39 @@ class RewardConfig:
 class PriorConfig:
     """Whose ``K_hat`` / ``K_star`` schedules the episode uses, and whose ``K_hat`` it shows."""
 
-    stiffness_source: str = "own"  # own, shuffled or mean
+    stiffness_source: str = "own"  # own, shuffled, mean or constant
     observed_prior: str | None = None  # None: stiffness_source's; "none": the fields at zero
+    constant_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: "constant"'s
 
-    def __post_init__(self) -> None:
+    def __post_init__(self) -> None:  # the values' kinds; check_combination how they combine
         _check_choice(self, "stiffness_source", STIFFNESS_SOURCES)
         _check_choice(self, "observed_prior", (None, "none", *STIFFNESS_SOURCES))
+        if self.constant_stiffness is not None:
+            _check_spd(self, "constant_stiffness")
+
+    def check_combination(self) -> None:
+        """The constant is given exactly when a source in use is ``"constant"`` (checked on the
+        whole tree, as dotted overrides set one value at a time)."""
+        uses_constant = "constant" in (self.stiffness_source, self.observed_prior)
+        if uses_constant != (self.constant_stiffness is not None):
+            raise ValueError(
+                "prior.constant_stiffness must be given exactly when the source or the observed "
+                f"prior is 'constant', got {self.constant_stiffness!r} with "
+                f"stiffness_source={self.stiffness_source!r}, "
+                f"observed_prior={self.observed_prior!r}"
+            )
+
+
+def _check_spd(part: Any, name: str) -> None:
+    """A finite, symmetric, positive definite 3x3 (N/m), by name."""
+    value = np.asarray(getattr(part, name), dtype=float)
+    if value.shape != (3, 3) or not np.all(np.isfinite(value)):
+        raise ValueError(f"{type(part).__name__}.{name} must be a finite 3x3, got {value.tolist()}")
+    if not np.allclose(value, value.T) or np.linalg.eigvalsh(value).min() <= 0.0:
+        raise ValueError(
+            f"{type(part).__name__}.{name} must be symmetric positive definite, got "
+            f"{value.tolist()}"
+        )
 
 
 @dataclass(frozen=True)
@@ -166,6 +193,7 @@ FLAT_PATHS: dict[str, str] = {
     "origin_stiffness": "mode.origin_stiffness",
     "stiffness_source": "prior.stiffness_source",
     "observed_prior": "prior.observed_prior",
+    "constant_stiffness": "prior.constant_stiffness",
     **{f.name: f"controller.{f.name}" for f in dataclasses.fields(ControllerConfig)},
     **{f.name: f"reward.{f.name}" for f in dataclasses.fields(RewardConfig)},
     "task": "task",
@@ -258,7 +286,9 @@ def resolve(
     if config is not None and not isinstance(config, EnvConfig):
         raise ValueError(f"config must be an EnvConfig, got {type(config).__name__}")
     given = {name: value for name, value in flat.items() if _differs(name, value)}
-    return override(from_flat(config or DEFAULT, **given), overrides or {})
+    resolved = override(from_flat(config or DEFAULT, **given), overrides or {})
+    resolved.prior.check_combination()
+    return resolved
 
 
 DEFAULT = EnvConfig()

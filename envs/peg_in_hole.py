@@ -26,6 +26,7 @@ from envs.tasks.peg_in_hole import (
     Episode,
     PegInHoleTask,
     TaskConfig,
+    constant_schedule,
     stiffness_schedules,
     with_robot_gain,
 )
@@ -131,7 +132,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``max_rotation`` | ``0.6`` | ``eigen`` residual: rad, axis rotation bound per component |
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
     | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
-    | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``) or the population mean (``"mean"``): the controls |
+    | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``), the population mean (``"mean"``) or ``constant_stiffness`` as the prior at every step (``"constant"``, the expert the episode's own): the controls |
+    | ``constant_stiffness`` | ``None`` | N/m (3x3 SPD), the prior of ``stiffness_source="constant"`` (a base that is not the human's) |
     | ``observed_prior`` | ``None`` | the source whose ``K_hat`` the observation shows (``None``: ``stiffness_source``'s); ``"mean"`` with the own prior in use separates observing the prior from being corrected from it, ``"none"`` holds the prior's fields at zero (controls) |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |
@@ -159,6 +161,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         residual_bounds: tuple[float, float] = DEFAULT.mode.residual_bounds,
         stiffness_source: str = DEFAULT.prior.stiffness_source,
         observed_prior: str | None = DEFAULT.prior.observed_prior,
+        constant_stiffness: np.ndarray | None = DEFAULT.prior.constant_stiffness,
         damping_ratio: float = DEFAULT.controller.damping_ratio,
         control_dt: float = DEFAULT.controller.control_dt,
         physics_timestep: float = DEFAULT.controller.physics_timestep,
@@ -239,6 +242,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             interpolates_reference=self.robot.interpolates_reference,
         )
         self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
+        constant = cfg.prior.constant_stiffness
+        self._constant = None if constant is None else constant_schedule(constant, self.n_steps)
         self._renderer: mujoco.Renderer | None = None
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
@@ -312,7 +317,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         config = self.task_config
         self.episode = episode = self._episodes.next(self.np_random)
         self._prior, self._expert = stiffness_schedules(
-            episode, self.stiffness_source, config, self.dt, self.n_steps
+            episode, self.stiffness_source, config, self.dt, self.n_steps, self._constant
         )
         self._prior_obs = self._prior_observation(episode)
         self.task.apply(episode)
@@ -426,7 +431,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         observed = self._prior
         if self.observed_prior != self.stiffness_source:
             observed, _ = stiffness_schedules(
-                episode, self.observed_prior, self.task_config, self.dt, self.n_steps
+                episode,
+                self.observed_prior,
+                self.task_config,
+                self.dt,
+                self.n_steps,
+                self._constant,
             )
         return kernels.prior_observation(observed.eigenvalues, observed.axes)
 

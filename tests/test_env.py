@@ -242,8 +242,9 @@ def test_episode_draws_do_not_depend_on_the_mode_or_the_stiffness_source():
     every control, so all of them are compared on identical evaluation episodes."""
     draws = []
     for mode in MODES:
-        for source in ("own", "shuffled", "mean"):
-            env = PegInHoleEnv(mode=mode, stiffness_source=source)
+        for source in ("own", "shuffled", "mean", "constant"):
+            constant = np.diag([900.0, 700.0, 2500.0]) if source == "constant" else None
+            env = PegInHoleEnv(mode=mode, stiffness_source=source, constant_stiffness=constant)
             env.reset(seed=5)
             draws.append(_draws(env))
     for other in draws[1:]:
@@ -264,6 +265,31 @@ def test_controls_replace_the_schedules_not_the_episode():
 
 
 STIFFNESS = ("own", "shuffled", "mean")
+
+
+def test_a_constant_prior_is_the_residuals_base_at_every_step():
+    """``stiffness_source="constant"``: ``a = 0`` commands the constant at every step, the
+    observation shows it, the expert stays the episode's own; the constant is checked."""
+    constant = np.array([[900.0, 150.0, 0.0], [150.0, 700.0, 40.0], [0.0, 40.0, 2500.0]])
+    env = PegInHoleEnv(mode="residual", stiffness_source="constant", constant_stiffness=constant)
+    own = PegInHoleEnv(mode="residual")
+    first, _ = env.reset(seed=6)
+    own.reset(seed=6)
+    np.testing.assert_array_equal(env.expert_stiffness, own.expert_stiffness)
+    for _ in range(5):
+        obs, _, _, _, info = env.step(np.zeros(6))
+        np.testing.assert_allclose(info["stiffness"], constant, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(env.prior_stiffness, constant, rtol=1e-12, atol=1e-9)
+        np.testing.assert_array_equal(obs[PRIOR:], first[PRIOR:])  # no time basis, no episode
+    assert env.config.prior.constant_stiffness == tuple(map(tuple, constant))
+    with pytest.raises(ValueError, match="prior.constant_stiffness must be given exactly when"):
+        PegInHoleEnv(stiffness_source="constant")
+    with pytest.raises(ValueError, match="prior.constant_stiffness must be given exactly when"):
+        PegInHoleEnv(constant_stiffness=constant)
+    with pytest.raises(ValueError, match="constant_stiffness must be symmetric positive definite"):
+        PegInHoleEnv(stiffness_source="constant", constant_stiffness=-constant)
+    with pytest.raises(ValueError, match="constant_stiffness must be a finite 3x3"):
+        PegInHoleEnv(stiffness_source="constant", constant_stiffness=np.eye(2))
 
 
 def test_zero_residual_is_exactly_the_prior():

@@ -77,8 +77,9 @@ class Learner:
 
     def env_kwargs(self) -> dict[str, Any]:
         kwargs = {"mode": self.mode} | dict(self.env)
-        if "origin_stiffness" in kwargs:
-            kwargs["origin_stiffness"] = [list(row) for row in kwargs["origin_stiffness"]]
+        for name in ("origin_stiffness", "constant_stiffness"):  # 3x3s, as JSON lists
+            if name in kwargs:
+                kwargs[name] = [list(row) for row in kwargs[name]]
         return kwargs
 
 
@@ -118,6 +119,13 @@ LEARNERS = {
             "scratch",
             env=(("origin_stiffness", BEST_CONSTANT),),
             role="control: scratch started at the best constant (an engineer's start)",
+        ),
+        Learner(
+            "residual-best-constant",
+            "residual",
+            env=(("stiffness_source", "constant"), ("constant_stiffness", BEST_CONSTANT)),
+            role="control: the same residual on the best constant instead of K_hat(t) (a base "
+            "that is not the human's; it observes the constant)",
         ),
         Learner(
             "residual-shuffled",

@@ -61,9 +61,12 @@ class RunSpec:
             raise RunError(f"final_episodes must be >= 0, got {self.final_episodes}")
         if self.ppo and not self.tag:
             raise RunError(f"a run with PPO settings {self.ppo} needs a tag for its key")
-        if self.robot != "floating_peg" and "origin_stiffness" in dict(LEARNERS[self.learner].env):
+        starts_at_the_constant = {"origin_stiffness", "constant_stiffness"} & set(
+            dict(LEARNERS[self.learner].env)
+        )
+        if self.robot != "floating_peg" and starts_at_the_constant:
             raise RunError(
-                f"learner {self.learner!r} starts at the floating peg's best constant; it is not "
+                f"learner {self.learner!r} builds on the floating peg's best constant; it is not "
                 f"defined for robot {self.robot!r}"
             )
 

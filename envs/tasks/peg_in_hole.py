@@ -51,7 +51,7 @@ _WALL_SIZE = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")
 NOMINAL_HALF_GAP = mjcf.length(_WALL_POS[0] - _WALL_SIZE[0])  # m, 10.25 (clearance 0.25 mm)
 HOLE_DEPTH = mjcf.length(-(_WALL_POS[2] - _WALL_SIZE[2]))  # m, 35 mm
 SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
-STIFFNESS_SOURCES = ("own", "shuffled", "mean")
+STIFFNESS_SOURCES = ("own", "shuffled", "mean", "constant")
 MEAN_POPULATION = 256  # episodes behind the population-mean schedules
 MEAN_POPULATION_SEED = 20_260_101
 
@@ -264,12 +264,25 @@ def population_mean(
     return prior, compose_spd(expert.eigenvalues, expert.axes)
 
 
+def constant_schedule(stiffness: np.ndarray, n_steps: int) -> Schedule:
+    """One SPD stiffness (N/m) at every control step ``k = 0..n_steps``, in the eigen form."""
+    eigenvalues, axes = sorted_eigh(np.asarray(stiffness, dtype=float))
+    return Schedule(np.tile(eigenvalues, (n_steps + 1, 1)), np.tile(axes, (n_steps + 1, 1, 1)))
+
+
 def stiffness_schedules(
-    episode: Episode, source: str, config: TaskConfig, control_dt: float, n_steps: int
+    episode: Episode,
+    source: str,
+    config: TaskConfig,
+    control_dt: float,
+    n_steps: int,
+    constant: Schedule | None = None,
 ) -> tuple[Schedule, np.ndarray]:
     """The ``(prior, expert)`` schedules an episode runs with: its own (``"own"``), those of another
-    episode (``"shuffled"``: same quality, no information about this one) or the population's mean
-    (``"mean"``). The reference path is always the episode's own."""
+    episode (``"shuffled"``: same quality, no information about this one), the population's mean
+    (``"mean"``), or one stiffness at every step as the prior (``"constant"``: ``constant``, a
+    base that is not the human's; the expert stays the episode's own). The reference path is
+    always the episode's own."""
     if source == "own":
         return episode.prior, episode.expert
     if source == "shuffled":
@@ -279,6 +292,10 @@ def stiffness_schedules(
         return partner.prior, partner.expert
     if source == "mean":
         return population_mean(config, control_dt, n_steps)
+    if source == "constant":
+        if constant is None:
+            raise ValueError("stiffness_source 'constant' needs the constant's schedule")
+        return constant, episode.expert
     raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
 
 
