@@ -9,10 +9,11 @@ evaluation ones), in the prior's axes and in the task frame: the percentiles its
 (1.7 on the diagonal, 1.2 off it) were chosen from.
 
 ``--sources`` measures, for each prior the residual can start from (the episode's own ``K_hat``,
-another episode's, the population mean's), how far it is from the episode's own ``K_star``
-(``||log K_star - log K_prior||_F`` per control step) and how much of that a correction that
-depends on the phase alone leaves (the correction's mean over episodes at each step, subtracted),
-in the task frame and in the prior's axes: what a residual that ignores the episode would keep.
+another episode's, the population mean's, the best constant), how far it is from the episode's
+own ``K_star`` (``||log K_star - log K_prior||_F`` per control step) and how much of that a
+correction that depends on the phase alone leaves (the correction's mean over episodes at each
+step, subtracted), in the task frame and in the prior's axes: what a residual that ignores the
+episode would keep.
 
     python scripts/residual_reach.py --episodes 200 --bounds --sources
 """
@@ -35,6 +36,7 @@ from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.tasks.peg_in_hole import STIFFNESS_SOURCES  # noqa: E402
 from human_prior.metrics import spd_log  # noqa: E402
 from human_prior.model import compose_spd  # noqa: E402
+from train.learners import BEST_CONSTANT, BEST_CONSTANTS  # noqa: E402
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
 EIGEN = {"mode": "residual", "residual_parameterization": "eigen"}
@@ -46,6 +48,8 @@ ACTION_SPACES = {
     "residual, log-Euclidean, prior's axes, bounds 1.7 / 1.2": LOG_EUCLIDEAN,
     "residual, log-Euclidean, task frame, bounds 1.7 / 1.2": LOG_EUCLIDEAN
     | {"residual_frame": "task"},
+    "residual, log-Euclidean, prior's axes, on the best constant (not K_hat)": LOG_EUCLIDEAN
+    | {"stiffness_source": "constant", "constant_stiffness": BEST_CONSTANT},
     "diagonal (task-frame gains)": {"mode": "diagonal"},
 }
 PERCENTILES = (50, 90, 99, 99.5)
@@ -84,8 +88,10 @@ def print_bounds(n_episodes: int) -> None:
 def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
     """``log K_star - log K_prior`` at every control step of ``n_episodes`` calibration episodes,
     ``(episodes, steps, 3, 3)``, in the task frame and in the prior's axes, for the prior of
-    ``source`` against each episode's own ``K_star``."""
-    env = PegInHoleEnv(mode="residual", stiffness_source=source)
+    ``source`` (``"constant"``: the floating peg's best constant) against each episode's own
+    ``K_star``."""
+    constant = BEST_CONSTANT if source == "constant" else None
+    env = PegInHoleEnv(mode="residual", stiffness_source=source, constant_stiffness=constant)
     task, prior_axes = [], []
     for seed in evaluation_seeds(n_episodes, "calibration"):
         env.reset(seed=seed)
@@ -133,7 +139,10 @@ def main(argv: list[str] | None = None) -> int:
     print("| action space | expert's action: success (95% CI) | outcomes |")
     print("|---|---|---|")
     for name, env_kwargs in ACTION_SPACES.items():
-        summary, _ = evaluate(ExpertReplayPolicy, env_kwargs | {"robot": args.robot}, seeds, name)
+        env_kwargs = env_kwargs | {"robot": args.robot}
+        if "constant_stiffness" in env_kwargs:  # the robot's own best constant
+            env_kwargs["constant_stiffness"] = BEST_CONSTANTS[args.robot]
+        summary, _ = evaluate(ExpertReplayPolicy, env_kwargs, seeds, name)
         outcomes = ", ".join(f"{k} {v}" for k, v in sorted(summary.outcomes.items()))
         print(
             f"| {name} | {100 * summary.success_rate:.0f}% ({100 * summary.success_ci_low:.0f}-"

@@ -76,6 +76,9 @@ def test_learners_set_up_their_controls():
     assert LEARNERS["residual-mean"].env_kwargs()["stiffness_source"] == "mean"
     origin = np.array(LEARNERS["scratch-best-constant"].env_kwargs()["origin_stiffness"])
     np.testing.assert_array_equal(origin, BEST_CONSTANT)
+    on_the_constant = LEARNERS["residual-best-constant"].env_kwargs()
+    assert on_the_constant["stiffness_source"] == "constant"
+    np.testing.assert_array_equal(on_the_constant["constant_stiffness"], BEST_CONSTANT)
     assert dict(LEARNERS["scratch-action-noise"].ppo) == {"noise_units": "action"}
     with pytest.raises(RunError, match="learner must be one of .*got 'bogus'"):
         RunSpec("bogus", 0, **TINY)

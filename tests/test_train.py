@@ -155,6 +155,11 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     for control in ("residual", "residual-shuffled", "residual-mean", "residual-observes-none"):
         assert tuned_learner_of(LEARNERS[control].env_kwargs()) == "residual-prior-axes"
     assert tuned_learner_of(LEARNERS["residual-beta2"].env_kwargs()) == "residual-eigen"
+    # a residual on a constant base is another action space: its a = 0 is the constant
+    assert tuned_learner_of(LEARNERS["residual-best-constant"].env_kwargs()) in (
+        None,
+        "residual-best-constant",
+    )
     assert tuned_learner_of({"mode": "scratch", "stiffness_source": "mean"}) == "scratch"
     assert tuned_learner_of({"mode": "residual", "robot": "arm"}) == "residual-prior-axes"
     shuffled = ppo.parse_args(["--stiffness-source", "shuffled"])[1]

@@ -31,6 +31,7 @@ MODE_COLOURS = {
     "residual-eigen": "saddlebrown",
     "residual-observes-mean": "orchid",
     "residual-observes-none": "teal",
+    "residual-best-constant": "limegreen",
 }
 
 

@@ -237,14 +237,18 @@ def tuned_settings(learner: str) -> tuple:
 
 def action_space_of(env_kwargs: dict[str, Any]) -> tuple:
     """What an env's action means (the mode, and the residual's parameterisation and frame, or
-    the full-authority modes' ``a = 0``): the part of a run that its tuned PPO setting belongs
-    to. The schedules' source, the bounds, the robot and the task do not change which learner's
-    tuning a run takes."""
-    mode = resolve(**env_kwargs).mode
+    the full-authority modes' ``a = 0``, and a residual's constant base): the part of a run that
+    its tuned PPO setting belongs to. The human schedules' source (own, shuffled, mean), the
+    bounds, the robot and the task do not change which learner's tuning a run takes."""
+    config = resolve(**env_kwargs)
+    mode = config.mode
     if mode.name != "residual":
         return (mode.name, mode.origin_stiffness)
     frame = mode.residual_frame if mode.residual_parameterization == "log_euclidean" else None
-    return (mode.name, mode.residual_parameterization, frame)
+    constant = (
+        config.prior.constant_stiffness if config.prior.stiffness_source == "constant" else None
+    )
+    return (mode.name, mode.residual_parameterization, frame, constant)
 
 
 def tuned_learner_of(env_kwargs: dict[str, Any]) -> str | None:
