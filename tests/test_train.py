@@ -138,6 +138,12 @@ def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_pa
     ):
         with pytest.raises(RunError, match=message):
             ppo.validate(ppo.parse_args(["--env-set", bad])[0])
+    with pytest.raises(RunError, match="--stiffness-source constant needs its stiffness"):
+        ppo.validate(ppo.parse_args(["--stiffness-source", "constant"])[0])
+    constant = "prior.constant_stiffness=[[900,0,0],[0,700,0],[0,0,2500]]"
+    on_a_constant = ppo.parse_args(["--stiffness-source", "constant", "--env-set", constant])[0]
+    ppo.validate(on_a_constant)
+    assert resolve(**env_kwargs_of(on_a_constant)).prior.constant_stiffness[2][2] == 2500
     twice = ppo.parse_args(
         ["--env-set", "reward.force_weight=1", "--env-set", "task.force_limit=35"]
     )

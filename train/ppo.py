@@ -303,6 +303,13 @@ def validate(args: Args) -> None:
     for path in env_overrides(args.env_set):
         if path in flagged:
             raise RunError(f"--env-set {path}: set it with {flag(flagged[path])}")
+    if args.stiffness_source == "constant" and "prior.constant_stiffness" not in env_overrides(
+        args.env_set
+    ):
+        raise RunError(
+            "--stiffness-source constant needs its stiffness: --env-set "
+            "'prior.constant_stiffness=[[kxx, kxy, kxz], [kxy, kyy, kyz], [kxz, kyz, kzz]]' (N/m)"
+        )
     try:  # the env's own checks, before any work
         action_mode(resolve(**env_kwargs_of(args)).mode)
     except ValueError as error:
