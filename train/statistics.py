@@ -23,7 +23,11 @@ from train.benchmark_figures import (
 TARGET_SUCCESS = 0.8
 TARGETS = (0.5, 0.8)  # fractions of the expert's success whose first crossing the report gives
 EARLY_STEPS = 100_000  # the curve point at which the early pairs and the early gap are read
-EARLY_PAIRS = (("residual", "scratch"), ("residual", "residual-eigen"))
+EARLY_PAIRS = (
+    ("residual", "scratch"),
+    ("residual", "residual-eigen"),
+    ("residual", "residual-best-constant"),
+)
 
 PAIRS = (
     ("residual", "scratch", "does the human prior help against learning from nothing?"),
@@ -36,6 +40,16 @@ PAIRS = (
     ("residual", "residual-shuffled", "information: this episode's prior, or another's?"),
     ("residual", "residual-mean", "information: this episode's prior, or the population's mean?"),
     ("residual", "scratch-best-constant", "the prior, or an engineer's best constant as start?"),
+    (
+        "residual",
+        "residual-best-constant",
+        "the same residual: on the human schedule, or on the best constant?",
+    ),
+    (
+        "residual-best-constant",
+        "scratch-best-constant",
+        "from the best constant: the bounded residual, or full authority?",
+    ),
     ("residual", "prior", "residual, or full authority pulled towards the prior?"),
     ("prior", "scratch", "does observing the prior help a full-authority learner?"),
     ("residual", "diagonal", "the prior, or the gains most users would try first?"),
