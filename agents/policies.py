@@ -15,7 +15,8 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.torch_layers import FlattenExtractor
+from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional
 
@@ -84,14 +85,15 @@ class LearnedPolicy:
     """A trained SB3 model with the observation normalisation it was trained with.
 
     The deterministic action of an actor-critic policy with a Box action space (PPO's) is its
-    Gaussian's mean, clipped to the space: computed here by the actor alone, the same torch calls
-    SB3's ``predict`` makes for it (the same numbers, bit for bit: a test compares them) without
-    the value head, the distribution object, the modules' call machinery and the per-call set-up,
-    which cost several times the network itself (evaluation calls it one observation at a time:
-    about 40 us here against 190 us through the modules and 240 us through ``predict``). The
-    actor's layers are read once; the optimiser updates their tensors in place, so a policy made
-    before more training acts with the new weights. Other models, and stochastic actions, go
-    through ``model.predict``."""
+    Gaussian's mean, clipped to the space: for SB3's standard MLP policy on flat, non-image
+    observations it is computed here from the actor's own tensors (the same torch calls SB3's
+    ``predict`` makes for it, bit for bit: a test compares them) without the value head, the
+    distribution object, the modules' call machinery and the per-call set-up, which cost more
+    than the network itself (evaluation calls it one observation at a time: 64-80 us a call here
+    against 115-136 us through the modules, README "Speed"). The actor's tensors are referenced,
+    not copied: the optimiser updates them in place, so a policy made before more training acts
+    with the new weights. Any other architecture (a custom extractor, extractor network, layer
+    or policy method), other models, and stochastic actions go through ``model.predict``."""
 
     def __init__(self, model: BaseAlgorithm, normalizer: VecNormalize | None = None):
         self.model = model
@@ -104,7 +106,7 @@ class LearnedPolicy:
             and not policy.squash_output
         ):
             policy.set_training_mode(False)  # as predict() does at every call
-            self._layers = _actor_layers(policy)
+            self._layers = _standard_actor_layers(policy)
             self._low = model.action_space.low
             self._high = model.action_space.high
 
@@ -132,25 +134,45 @@ class LearnedPolicy:
         return action if observation.ndim > len(shape) else action[0]
 
 
-def _actor_layers(policy: ActorCriticPolicy) -> list:
-    """The actor as plain functions on its own tensors: the features extractor, the policy net's
-    ``Linear`` layers and activations, the action layer; the modules themselves (their exact
-    ``forward``) wherever a layer is of another kind."""
+_PLAIN_ACTIVATIONS = {torch.nn.Tanh: torch.tanh, torch.nn.ReLU: torch.relu}
 
-    def plain(module: torch.nn.Module):
-        if isinstance(module, torch.nn.Linear):
-            return functools.partial(functional.linear, weight=module.weight, bias=module.bias)
-        if type(module) is torch.nn.Tanh:
-            return torch.tanh
-        if type(module) is torch.nn.ReLU:
-            return torch.relu
-        return module
 
-    extractor = policy.pi_features_extractor
-    flatten = type(extractor) is FlattenExtractor  # its forward: torch.flatten from dim 1
-    first = [functools.partial(torch.flatten, start_dim=1) if flatten else extractor]
-    layers = list(policy.mlp_extractor.policy_net) + [policy.action_net]
-    return first + [plain(module) for module in layers]
+def _standard_actor_layers(policy: ActorCriticPolicy) -> list | None:
+    """The actor of SB3's standard MLP policy as plain functions on its own tensors: flatten, the
+    policy net's ``Linear`` layers and activations (Tanh, ReLU), the action layer. ``None``
+    wherever the policy is not exactly that (a subclass overriding how features, latents or the
+    distribution are computed, another extractor or extractor network, another layer type,
+    image observations, which SB3 rescales), so that ``predict`` falls back to SB3's own path."""
+    standard_methods = all(
+        getattr(type(policy), name) is getattr(ActorCriticPolicy, name)
+        for name in (
+            "extract_features",
+            "get_distribution",
+            "_get_action_dist_from_latent",
+            "_predict",
+        )
+    )
+    extractor, networks = policy.pi_features_extractor, policy.mlp_extractor
+    if not (
+        standard_methods
+        and type(extractor) is FlattenExtractor
+        and type(networks) is MlpExtractor
+        and isinstance(policy.observation_space, spaces.Box)
+        and not is_image_space(policy.observation_space, check_channels=False)
+        and type(policy.action_net) is torch.nn.Linear
+    ):
+        return None
+    layers = [functools.partial(torch.flatten, start_dim=1)]  # FlattenExtractor's forward
+    for module in [*networks.policy_net, policy.action_net]:
+        if type(module) is torch.nn.Linear:
+            layers.append(
+                functools.partial(functional.linear, weight=module.weight, bias=module.bias)
+            )
+        elif type(module) in _PLAIN_ACTIVATIONS:
+            layers.append(_PLAIN_ACTIVATIONS[type(module)])
+        else:
+            return None
+    return layers
 
 
 SWITCH_STIFF = np.diag([8000.0, 8000.0, 3000.0])  # N/m: holds the peg against the cable

@@ -142,8 +142,9 @@ class PriorConfig:
     def __post_init__(self) -> None:  # the values' kinds; check_combination how they combine
         _check_choice(self, "stiffness_source", STIFFNESS_SOURCES)
         _check_choice(self, "observed_prior", (None, "none", *STIFFNESS_SOURCES))
-        if self.constant_stiffness is not None:
-            _check_spd(self, "constant_stiffness")
+        if self.constant_stiffness is not None:  # held as a symmetric 3x3 of float tuples
+            constant = _spd(self, "constant_stiffness")
+            object.__setattr__(self, "constant_stiffness", tuple(map(tuple, constant.tolist())))
 
     def check_combination(self) -> None:
         """The constant is given exactly when a source in use is ``"constant"`` (checked on the
@@ -158,16 +159,25 @@ class PriorConfig:
             )
 
 
-def _check_spd(part: Any, name: str) -> None:
-    """A finite, symmetric, positive definite 3x3 (N/m), by name."""
-    value = np.asarray(getattr(part, name), dtype=float)
-    if value.shape != (3, 3) or not np.all(np.isfinite(value)):
-        raise ValueError(f"{type(part).__name__}.{name} must be a finite 3x3, got {value.tolist()}")
-    if not np.allclose(value, value.T) or np.linalg.eigvalsh(value).min() <= 0.0:
+def _spd(part: Any, name: str) -> np.ndarray:
+    """The field as a finite, symmetric (to 1e-9 relative, then symmetrised), positive definite
+    3x3 (N/m); ``ValueError`` names the field and the value."""
+    value = getattr(part, name)
+    try:
+        matrix = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        matrix = np.empty(0)
+    if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+        raise ValueError(f"{type(part).__name__}.{name} must be a finite 3x3, got {value!r}")
+    scale = np.abs(matrix).max()
+    if np.abs(matrix - matrix.T).max() > 1e-9 * scale:
+        raise ValueError(f"{type(part).__name__}.{name} must be symmetric, got {value!r}")
+    matrix = 0.5 * (matrix + matrix.T)
+    if np.linalg.eigvalsh(matrix).min() <= 0.0:
         raise ValueError(
-            f"{type(part).__name__}.{name} must be symmetric positive definite, got "
-            f"{value.tolist()}"
+            f"{type(part).__name__}.{name} must be symmetric positive definite, got {value!r}"
         )
+    return matrix
 
 
 @dataclass(frozen=True)

@@ -160,9 +160,12 @@ class LogEuclideanResidualMode(ActionMode):
 
     def stiffness(self, action, prior_eigenvalues, prior_axes):
         return kernels.log_euclidean_stiffness(
-            self._checked(action), prior_eigenvalues, prior_axes, self.frame == "prior",
+            self._checked(action),
+            np.asarray(prior_eigenvalues, dtype=np.float64),
+            np.asarray(prior_axes, dtype=np.float64),
+            self.frame == "prior",
             self._bounds,
-        )  # fmt: skip
+        )
 
     def correction(self, K, prior_eigenvalues, prior_axes) -> np.ndarray:
         """``S``, unbounded: ``F^T (log K - log K_hat) F`` as its 6 components (diagonal, then

@@ -206,6 +206,38 @@ def test_a_learned_policys_deterministic_action_is_sb3s_bit_for_bit():
     assert not np.array_equal(stochastic, batch)  # sampled by SB3
 
 
+def test_a_learned_policy_takes_its_fast_path_only_for_the_standard_mlp():
+    """Another activation keeps the fast path (and its equality); a layer type or a policy
+    method of its own falls back to ``model.predict``; training after the policy was made is
+    seen (the actor's tensors are referenced, not copied)."""
+    import torch
+
+    venv = make_training_env({"mode": "residual"}, n_envs=1, seed=0)
+    observations = np.random.default_rng(2).normal(0.0, 3.0, (16, 37))
+    relu = make_ppo(venv, seed=0, net_arch=dict(pi=[32], vf=[32]))
+    relu.policy.mlp_extractor.policy_net[1] = torch.nn.ReLU()
+    policy = LearnedPolicy(relu)
+    with torch.no_grad():
+        for parameter in relu.policy.parameters():
+            parameter.normal_(0.0, 0.5)  # after the policy was made
+    assert policy._layers is not None
+    np.testing.assert_array_equal(
+        policy.predict(observations)[0], relu.predict(observations, deterministic=True)[0]
+    )
+
+    class Scaled(torch.nn.Linear):
+        def forward(self, x):
+            return 2.0 * super().forward(x)
+
+    custom = make_ppo(venv, seed=0)
+    custom.policy.action_net = Scaled(64, 6)
+    fallback = LearnedPolicy(custom)
+    assert fallback._layers is None
+    np.testing.assert_array_equal(
+        fallback.predict(observations)[0], custom.predict(observations, deterministic=True)[0]
+    )
+
+
 def test_evaluation_is_on_fixed_episodes_and_reports_everything():
     seeds = evaluation_seeds(5)
     assert seeds == evaluation_seeds(5) and min(seeds) >= 1_000_000

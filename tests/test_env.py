@@ -14,7 +14,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 
 import envs
 from envs import PegInHoleEnv, kernels, physics_loop
-from envs.config import override
+from envs.config import PriorConfig, override
 from envs.modes import MODES
 from envs.observation import (
     AXIAL_FORCE,
@@ -290,6 +290,13 @@ def test_a_constant_prior_is_the_residuals_base_at_every_step():
         PegInHoleEnv(stiffness_source="constant", constant_stiffness=-constant)
     with pytest.raises(ValueError, match="constant_stiffness must be a finite 3x3"):
         PegInHoleEnv(stiffness_source="constant", constant_stiffness=np.eye(2))
+    with pytest.raises(ValueError, match="constant_stiffness must be a finite 3x3"):
+        PegInHoleEnv(stiffness_source="constant", constant_stiffness=[[1.0, 2.0], [3.0]])
+    lopsided = constant + np.triu(np.full((3, 3), 1e-3), 1)
+    with pytest.raises(ValueError, match=r"constant_stiffness must be symmetric, got"):
+        PegInHoleEnv(stiffness_source="constant", constant_stiffness=lopsided)
+    held = PriorConfig("constant", constant_stiffness=constant).constant_stiffness
+    assert held == tuple(map(tuple, constant.tolist())) and isinstance(held[0][0], float)
 
 
 def test_zero_residual_is_exactly_the_prior():

@@ -162,10 +162,10 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
         assert tuned_learner_of(LEARNERS[control].env_kwargs()) == "residual-prior-axes"
     assert tuned_learner_of(LEARNERS["residual-beta2"].env_kwargs()) == "residual-eigen"
     # a residual on a constant base is another action space: its a = 0 is the constant
-    assert tuned_learner_of(LEARNERS["residual-best-constant"].env_kwargs()) in (
-        None,
-        "residual-best-constant",
-    )
+    on_the_constant = LEARNERS["residual-best-constant"].env_kwargs()
+    assert tuned_learner_of(on_the_constant) == "residual-best-constant"
+    another = on_the_constant | {"constant_stiffness": np.diag([900.0, 700.0, 2500.0])}
+    assert tuned_learner_of(another) is None  # another constant: another a = 0, no tuning
     assert tuned_learner_of({"mode": "scratch", "stiffness_source": "mean"}) == "scratch"
     assert tuned_learner_of({"mode": "residual", "robot": "arm"}) == "residual-prior-axes"
     shuffled = ppo.parse_args(["--stiffness-source", "shuffled"])[1]
