@@ -58,11 +58,7 @@ def _turned_axes(action, scale, axes):
     R = rotation_matrix(
         scale * _clip_unit(action[3]), scale * _clip_unit(action[4]), scale * _clip_unit(action[5])
     )
-    turned = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            turned[i, j] = R[i, 0] * axes[0, j] + R[i, 1] * axes[1, j] + R[i, 2] * axes[2, j]
-    return turned
+    return _product(R, axes)
 
 
 @compiled
