@@ -29,7 +29,7 @@ from envs.modes import (
     ActionMode,
     make_mode,
 )
-from envs.tasks.peg_in_hole import STIFFNESS_SOURCES, TaskConfig
+from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES, TaskConfig
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 
@@ -147,13 +147,13 @@ class PriorConfig:
             object.__setattr__(self, "constant_stiffness", tuple(map(tuple, constant.tolist())))
 
     def check_combination(self) -> None:
-        """The constant is given exactly when a source in use is ``"constant"`` (checked on the
-        whole tree, as dotted overrides set one value at a time)."""
-        uses_constant = "constant" in (self.stiffness_source, self.observed_prior)
+        """The constant is given exactly when a source in use needs it (``"constant"``,
+        ``"recentred"``; checked on the whole tree, as dotted overrides set one value at a time)."""
+        uses_constant = bool({self.stiffness_source, self.observed_prior} & set(CONSTANT_SOURCES))
         if uses_constant != (self.constant_stiffness is not None):
             raise ValueError(
                 "prior.constant_stiffness must be given exactly when the source or the observed "
-                f"prior is 'constant', got {self.constant_stiffness!r} with "
+                f"prior is one of {CONSTANT_SOURCES}, got {self.constant_stiffness!r} with "
                 f"stiffness_source={self.stiffness_source!r}, "
                 f"observed_prior={self.observed_prior!r}"
             )

@@ -30,10 +30,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402, F401  (registers the ids)
 from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
-from agents.policies import ExpertReplayPolicy  # noqa: E402
+from agents.policies import ExpertReplayPolicy, PureModelPolicy  # noqa: E402
 from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
-from envs.tasks.peg_in_hole import STIFFNESS_SOURCES  # noqa: E402
+from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES  # noqa: E402
 from human_prior.metrics import spd_log  # noqa: E402
 from human_prior.model import compose_spd  # noqa: E402
 from train.learners import BEST_CONSTANT, BEST_CONSTANTS  # noqa: E402
@@ -50,6 +50,11 @@ ACTION_SPACES = {
     | {"residual_frame": "task"},
     "residual, log-Euclidean, prior's axes, on the best constant (not K_hat)": LOG_EUCLIDEAN
     | {"stiffness_source": "constant", "constant_stiffness": BEST_CONSTANT},
+    "residual, log-Euclidean, prior's axes, on K_hat's time-average (flattened)": LOG_EUCLIDEAN
+    | {"stiffness_source": "flattened"},
+    "residual, log-Euclidean, prior's axes, on K_hat's time course at the best constant's level "
+    "(recentred)": LOG_EUCLIDEAN
+    | {"stiffness_source": "recentred", "constant_stiffness": BEST_CONSTANT},
     "diagonal (task-frame gains)": {"mode": "diagonal"},
 }
 PERCENTILES = (50, 90, 99, 99.5)
@@ -88,9 +93,9 @@ def print_bounds(n_episodes: int) -> None:
 def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
     """``log K_star - log K_prior`` at every control step of ``n_episodes`` calibration episodes,
     ``(episodes, steps, 3, 3)``, in the task frame and in the prior's axes, for the prior of
-    ``source`` (``"constant"``: the floating peg's best constant) against each episode's own
-    ``K_star``."""
-    constant = BEST_CONSTANT if source == "constant" else None
+    ``source`` (``"constant"``, ``"recentred"``: on the floating peg's best constant) against
+    each episode's own ``K_star``."""
+    constant = BEST_CONSTANT if source in CONSTANT_SOURCES else None
     env = PegInHoleEnv(mode="residual", stiffness_source=source, constant_stiffness=constant)
     task, prior_axes = [], []
     for seed in evaluation_seeds(n_episodes, "calibration"):
@@ -118,6 +123,11 @@ def print_source_gaps(n_episodes: int) -> None:
     print()
 
 
+def success_cell(summary) -> str:
+    low, high = summary.success_ci_low, summary.success_ci_high
+    return f"{100 * summary.success_rate:.0f}% ({100 * low:.0f}-{100 * high:.0f})"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=200)
@@ -136,19 +146,18 @@ def main(argv: list[str] | None = None) -> int:
         print_source_gaps(args.episodes)
     seeds = evaluation_seeds(args.episodes)
     print(f"K_star commanded in each action space, {args.episodes} evaluation episodes\n")
-    print("| action space | expert's action: success (95% CI) | outcomes |")
-    print("|---|---|---|")
+    print("| action space | expert's action: success (95% CI) | outcomes | the base (a = 0) |")
+    print("|---|---|---|---|")
     for name, env_kwargs in ACTION_SPACES.items():
         env_kwargs = env_kwargs | {"robot": args.robot}
         if "constant_stiffness" in env_kwargs:  # the robot's own best constant
             env_kwargs["constant_stiffness"] = BEST_CONSTANTS[args.robot]
         summary, _ = evaluate(ExpertReplayPolicy, env_kwargs, seeds, name)
         outcomes = ", ".join(f"{k} {v}" for k, v in sorted(summary.outcomes.items()))
-        print(
-            f"| {name} | {100 * summary.success_rate:.0f}% ({100 * summary.success_ci_low:.0f}-"
-            f"{100 * summary.success_ci_high:.0f}) | {outcomes} |",
-            flush=True,
-        )
+        base = "—"
+        if env_kwargs["mode"] == "residual":  # the prior in use, uncorrected
+            base = success_cell(evaluate(PureModelPolicy, env_kwargs, seeds, name)[0])
+        print(f"| {name} | {success_cell(summary)} | {outcomes} | {base} |", flush=True)
     return 0
 
 

@@ -28,10 +28,13 @@ from envs.observation import (
 )
 from envs.tasks.episode_stream import EPISODES_PER_DRAW
 from envs.tasks.peg_in_hole import (
+    CONSTANT_SOURCES,
+    STIFFNESS_SOURCES,
     sample_episode,
     sample_episodes,
     with_robot_gain,
 )
+from human_prior.metrics import spd_log
 
 MODE_IDS = {
     "residual": "PegInHoleResidual-v3",
@@ -242,8 +245,8 @@ def test_episode_draws_do_not_depend_on_the_mode_or_the_stiffness_source():
     every control, so all of them are compared on identical evaluation episodes."""
     draws = []
     for mode in MODES:
-        for source in ("own", "shuffled", "mean", "constant"):
-            constant = np.diag([900.0, 700.0, 2500.0]) if source == "constant" else None
+        for source in STIFFNESS_SOURCES:
+            constant = np.diag([900.0, 700.0, 2500.0]) if source in CONSTANT_SOURCES else None
             env = PegInHoleEnv(mode=mode, stiffness_source=source, constant_stiffness=constant)
             env.reset(seed=5)
             draws.append(_draws(env))
@@ -297,6 +300,40 @@ def test_a_constant_prior_is_the_residuals_base_at_every_step():
         PegInHoleEnv(stiffness_source="constant", constant_stiffness=lopsided)
     held = PriorConfig("constant", constant_stiffness=constant).constant_stiffness
     assert held == tuple(map(tuple, constant.tolist())) and isinstance(held[0][0], float)
+
+
+def test_flattened_and_recentred_priors_split_the_human_schedule_into_level_and_shape():
+    """``"flattened"``: the own ``K_hat``'s log-Euclidean time-average at every step;
+    ``"recentred"``: its time course on the constant's level, so that its log-mean is the
+    constant's and its deviations from the mean are the own prior's; ``a = 0`` commands either,
+    and the expert stays the episode's own."""
+    constant = np.array([[900.0, 150.0, 0.0], [150.0, 700.0, 40.0], [0.0, 40.0, 2500.0]])
+    own = PegInHoleEnv(mode="residual")
+    flat = PegInHoleEnv(mode="residual", stiffness_source="flattened")
+    moved = PegInHoleEnv(mode="residual", stiffness_source="recentred", constant_stiffness=constant)
+    for env in (own, flat, moved):
+        env.reset(seed=11)
+    logs = {
+        name: spd_log(np.array([e.prior_schedule.matrix(k) for k in range(e.n_steps + 1)]))
+        for name, e in (("own", own), ("flat", flat), ("moved", moved))
+    }
+    own_mean = logs["own"].mean(axis=0)
+    np.testing.assert_allclose(
+        logs["flat"], np.broadcast_to(own_mean, logs["flat"].shape), atol=1e-9
+    )
+    np.testing.assert_allclose(logs["moved"].mean(axis=0), spd_log(constant), atol=1e-9)
+    np.testing.assert_allclose(
+        logs["moved"] - logs["moved"].mean(axis=0), logs["own"] - own_mean, atol=1e-9
+    )
+    assert np.ptp(logs["own"][:, 2, 2]) > 0.1  # the own prior has a time course to move
+    for env in (flat, moved):
+        np.testing.assert_array_equal(env.expert_stiffness, own.expert_stiffness)
+        _, _, _, _, info = env.step(np.zeros(6))
+        np.testing.assert_allclose(info["stiffness"], env.prior_schedule.matrix(0), rtol=1e-9)
+    with pytest.raises(ValueError, match="prior.constant_stiffness must be given exactly when"):
+        PegInHoleEnv(stiffness_source="recentred")
+    with pytest.raises(ValueError, match="prior.constant_stiffness must be given exactly when"):
+        PegInHoleEnv(stiffness_source="flattened", constant_stiffness=constant)
 
 
 def test_zero_residual_is_exactly_the_prior():

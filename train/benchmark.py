@@ -45,7 +45,13 @@ from train.learners import LEARNERS, tuned_settings  # noqa: E402
 from train.study import RunSpec, execute  # noqa: E402
 
 MAIN = ("residual", "prior", "scratch", "diagonal")
-CONTROLS = ("scratch-best-constant", "residual-best-constant", "residual-shuffled")
+CONTROLS = (
+    "scratch-best-constant",
+    "residual-best-constant",
+    "residual-flattened",
+    "residual-recentred",
+    "residual-shuffled",
+)
 EXTRA = (
     "residual-mean",
     "residual-observes-mean",

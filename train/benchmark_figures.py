@@ -32,6 +32,8 @@ MODE_COLOURS = {
     "residual-observes-mean": "orchid",
     "residual-observes-none": "teal",
     "residual-best-constant": "limegreen",
+    "residual-flattened": "coral",
+    "residual-recentred": "darkseagreen",
 }
 
 

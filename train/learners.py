@@ -128,6 +128,20 @@ LEARNERS = {
             "that is not the human's; it observes the constant)",
         ),
         Learner(
+            "residual-flattened",
+            "residual",
+            env=(("stiffness_source", "flattened"),),
+            role="control: the same residual on the time-average of the episode's own K_hat (the "
+            "human's level without its time course; it observes that constant)",
+        ),
+        Learner(
+            "residual-recentred",
+            "residual",
+            env=(("stiffness_source", "recentred"), ("constant_stiffness", BEST_CONSTANT)),
+            role="control: the same residual on the episode's K_hat time course moved onto the "
+            "best constant's level (the human's shape without its level)",
+        ),
+        Learner(
             "residual-shuffled",
             "residual",
             env=(("stiffness_source", "shuffled"),),
@@ -237,18 +251,18 @@ def tuned_settings(learner: str) -> tuple:
 
 def action_space_of(env_kwargs: dict[str, Any]) -> tuple:
     """What an env's action means (the mode, and the residual's parameterisation and frame, or
-    the full-authority modes' ``a = 0``, and a residual's constant base): the part of a run that
-    its tuned PPO setting belongs to. The human schedules' source (own, shuffled, mean), the
-    bounds, the robot and the task do not change which learner's tuning a run takes."""
+    the full-authority modes' ``a = 0``, and a residual's base where it is not a human schedule
+    as drawn: constant, flattened, recentred): the part of a run that its tuned PPO setting
+    belongs to. The human schedules' source (own, shuffled, mean), the bounds, the robot and the
+    task do not change which learner's tuning a run takes."""
     config = resolve(**env_kwargs)
-    mode = config.mode
+    mode, prior = config.mode, config.prior
     if mode.name != "residual":
         return (mode.name, mode.origin_stiffness)
     frame = mode.residual_frame if mode.residual_parameterization == "log_euclidean" else None
-    constant = (
-        config.prior.constant_stiffness if config.prior.stiffness_source == "constant" else None
-    )
-    return (mode.name, mode.residual_parameterization, frame, constant)
+    drawn = prior.stiffness_source in ("own", "shuffled", "mean")
+    base = None if drawn else (prior.stiffness_source, prior.constant_stiffness)
+    return (mode.name, mode.residual_parameterization, frame, base)
 
 
 def tuned_learner_of(env_kwargs: dict[str, Any]) -> str | None:

@@ -67,7 +67,9 @@ class Args:
     stiffness_source: str = option(
         DEFAULT.prior.stiffness_source,
         "the schedules the prior and the expert come from: the episode's own, another episode's "
-        "(shuffled) or the population mean (mean): the information controls",
+        "(shuffled) or the population mean (mean); or, with the episode's own expert, a constant "
+        "prior (constant), the own prior's time-average (flattened) or its time course on a "
+        "constant's level (recentred): the information controls",
     )
     total_timesteps: int = option(300_000, "environment steps to train for (all envs together)")
     seed: int = option(
@@ -267,7 +269,7 @@ def validate(args: Args) -> None:
     from envs.config import FLAT_PATHS, action_mode, resolve
     from envs.modes import EIGEN_OPTIONS, MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
     from envs.robots import ROBOTS
-    from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
+    from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES
     from train.run import env_kwargs_of, env_overrides
 
     for name, choices in (
@@ -300,14 +302,13 @@ def validate(args: Args) -> None:
                     "--residual-parameterization eigen"
                 )
     flagged = {FLAT_PATHS[item.name]: item.name for item in fields(Args) if item.name in FLAT_PATHS}
-    for path in env_overrides(args.env_set):
+    overrides = env_overrides(args.env_set)
+    for path in overrides:
         if path in flagged:
             raise RunError(f"--env-set {path}: set it with {flag(flagged[path])}")
-    if args.stiffness_source == "constant" and "prior.constant_stiffness" not in env_overrides(
-        args.env_set
-    ):
+    if args.stiffness_source in CONSTANT_SOURCES and "prior.constant_stiffness" not in overrides:
         raise RunError(
-            "--stiffness-source constant needs its stiffness: --env-set "
+            f"--stiffness-source {args.stiffness_source} needs its stiffness: --env-set "
             "'prior.constant_stiffness=[[kxx, kxy, kxz], [kxy, kyy, kyz], [kxz, kyz, kzz]]' (N/m)"
         )
     try:  # the env's own checks, before any work

@@ -46,6 +46,26 @@ PAIRS = (
         "the same residual: on the human schedule, or on the best constant?",
     ),
     (
+        "residual",
+        "residual-flattened",
+        "the human level: does the human prior's time course help the residual?",
+    ),
+    (
+        "residual-recentred",
+        "residual-best-constant",
+        "the best constant's level: does the human prior's time course help the residual?",
+    ),
+    (
+        "residual-recentred",
+        "residual",
+        "the human time course: on the best constant's level, or on the human's?",
+    ),
+    (
+        "residual-best-constant",
+        "residual-flattened",
+        "a constant base: the best constant, or the human prior's time-average?",
+    ),
+    (
         "residual-best-constant",
         "scratch-best-constant",
         "from the best constant: the bounded residual, or full authority?",

@@ -51,7 +51,8 @@ _WALL_SIZE = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")
 NOMINAL_HALF_GAP = mjcf.length(_WALL_POS[0] - _WALL_SIZE[0])  # m, 10.25 (clearance 0.25 mm)
 HOLE_DEPTH = mjcf.length(-(_WALL_POS[2] - _WALL_SIZE[2]))  # m, 35 mm
 SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
-STIFFNESS_SOURCES = ("own", "shuffled", "mean", "constant")
+STIFFNESS_SOURCES = ("own", "shuffled", "mean", "constant", "flattened", "recentred")
+CONSTANT_SOURCES = ("constant", "recentred")  # the sources that need ``constant_stiffness``
 MEAN_POPULATION = 256  # episodes behind the population-mean schedules
 MEAN_POPULATION_SEED = 20_260_101
 
@@ -270,6 +271,30 @@ def constant_schedule(stiffness: np.ndarray, n_steps: int) -> Schedule:
     return Schedule(np.tile(eigenvalues, (n_steps + 1, 1)), np.tile(axes, (n_steps + 1, 1, 1)))
 
 
+def _log_schedule(schedule: Schedule) -> np.ndarray:
+    """``log K(k)`` at every control step, ``(n+1, 3, 3)``."""
+    return compose_spd(np.log(schedule.eigenvalues), schedule.axes)
+
+
+def _exp_schedule(logs: np.ndarray) -> Schedule:
+    eigenvalues, axes = sorted_eigh(logs)
+    return Schedule(np.exp(eigenvalues), axes)
+
+
+def flattened_schedule(prior: Schedule) -> Schedule:
+    """The prior's log-Euclidean time-average at every step, ``exp(mean_k log K_hat(k))``: the
+    human's level without the shape of its time course."""
+    logs = _log_schedule(prior)
+    return _exp_schedule(np.broadcast_to(logs.mean(axis=0), logs.shape))
+
+
+def recentred_schedule(prior: Schedule, constant: Schedule) -> Schedule:
+    """The prior's time course moved onto a constant's level, ``exp(log C + log K_hat(k) -
+    mean_k log K_hat(k))``: the human's shape without its level."""
+    logs = _log_schedule(prior)
+    return _exp_schedule(_log_schedule(constant)[:1] + logs - logs.mean(axis=0))
+
+
 def stiffness_schedules(
     episode: Episode,
     source: str,
@@ -280,9 +305,11 @@ def stiffness_schedules(
 ) -> tuple[Schedule, np.ndarray]:
     """The ``(prior, expert)`` schedules an episode runs with: its own (``"own"``), those of another
     episode (``"shuffled"``: same quality, no information about this one), the population's mean
-    (``"mean"``), or one stiffness at every step as the prior (``"constant"``: ``constant``, a
-    base that is not the human's; the expert stays the episode's own). The reference path is
-    always the episode's own."""
+    (``"mean"``), or as the prior one stiffness at every step (``"constant"``: ``constant``, a
+    base that is not the human's), the own prior's time-average (``"flattened"``: its level
+    without its shape) or its time course on ``constant``'s level (``"recentred"``: its shape
+    without its level). The expert and the reference path are always the episode's own, except
+    for ``"shuffled"`` and ``"mean"``'s expert."""
     if source == "own":
         return episode.prior, episode.expert
     if source == "shuffled":
@@ -292,10 +319,14 @@ def stiffness_schedules(
         return partner.prior, partner.expert
     if source == "mean":
         return population_mean(config, control_dt, n_steps)
-    if source == "constant":
+    if source == "flattened":
+        return flattened_schedule(episode.prior), episode.expert
+    if source in CONSTANT_SOURCES:
         if constant is None:
-            raise ValueError("stiffness_source 'constant' needs the constant's schedule")
-        return constant, episode.expert
+            raise ValueError(f"stiffness_source {source!r} needs the constant's schedule")
+        if source == "constant":
+            return constant, episode.expert
+        return recentred_schedule(episode.prior, constant), episode.expert
     raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
 
 
