@@ -81,6 +81,28 @@ class ConstantStiffnessPolicy(StiffnessPolicy):
         return self.stiffness
 
 
+class ScheduleReplayPolicy(StiffnessPolicy):
+    """Replays a stiffness schedule built from each episode: ``schedule(env)`` gives it at every
+    control step, ``(n_steps + 1, 3, 3)`` N/m, once per episode (non-learned rows made of the
+    episode's schedules, such as the human time course on another level). One env, not a
+    ``VecEnv``."""
+
+    kind = "constant"
+
+    def __init__(self, env: Any, schedule: Any):
+        if isinstance(env, VecEnv):
+            raise ValueError("ScheduleReplayPolicy replays one env's episodes, not a VecEnv's")
+        super().__init__(env)
+        self.schedule = schedule
+        self._episode, self._stiffness = None, None
+
+    def stiffness_argument(self) -> np.ndarray:
+        env = self.env.unwrapped
+        if env.episode is not self._episode:
+            self._episode, self._stiffness = env.episode, np.asarray(self.schedule(env))
+        return self._stiffness[env.control_step]
+
+
 class LearnedPolicy:
     """A trained SB3 model with the observation normalisation it was trained with.
 

@@ -293,6 +293,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         raise ValueError(f"kind must be 'prior', 'expert' or 'constant', got {kind!r}")
 
     @property
+    def control_step(self) -> int:
+        """The control step ``k`` the schedules are read at now (``0..n_steps``)."""
+        return self._k()
+
+    @property
     def prior_schedule(self):
         """The episode's ``K_hat`` schedule in use (``stiffness_source``'s), every control step."""
         return self._prior

@@ -30,10 +30,22 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402, F401  (registers the ids)
 from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
-from agents.policies import ExpertReplayPolicy, PureModelPolicy  # noqa: E402
+from agents.policies import (  # noqa: E402
+    ConstantStiffnessPolicy,
+    ExpertReplayPolicy,
+    PureModelPolicy,
+    ScheduleReplayPolicy,
+)
 from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
-from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES  # noqa: E402
+from envs.tasks.peg_in_hole import (  # noqa: E402
+    CONSTANT_SOURCES,
+    STIFFNESS_SOURCES,
+    constant_schedule,
+    flattened_schedule,
+    recentred_schedule,
+    stiffness_schedules,
+)
 from human_prior.metrics import spd_log  # noqa: E402
 from human_prior.model import compose_spd  # noqa: E402
 from train.learners import BEST_CONSTANT, BEST_CONSTANTS  # noqa: E402
@@ -123,6 +135,59 @@ def print_source_gaps(n_episodes: int) -> None:
     print()
 
 
+def human_schedule(source: str, constant=None, flatten: bool = False):
+    """``schedule(env)`` for ``ScheduleReplayPolicy``: the prior of ``source`` (own, shuffled,
+    mean) for the env's episode, flattened to its time-average, or its time course moved onto
+    ``constant``'s level."""
+
+    def schedule(env) -> np.ndarray:
+        prior, _ = stiffness_schedules(env.episode, source, env.task_config, env.dt, env.n_steps)
+        if flatten:
+            prior = flattened_schedule(prior)
+        elif constant is not None:
+            prior = recentred_schedule(prior, constant_schedule(constant, env.n_steps))
+        return compose_spd(prior.eigenvalues, prior.axes)
+
+    return schedule
+
+
+def print_shapes(n_episodes: int, robot: str) -> None:
+    """Each base the residual can start from, replayed without correction (full authority, so
+    the stiffness commanded is the schedule's), on the evaluation episodes and the fresh set:
+    the human prior split into its level and its time course, and the time course's controls."""
+    constant = np.array(BEST_CONSTANTS[robot])
+    rows = {
+        "pure model K_hat (human level, own time course)": PureModelPolicy,
+        "K_hat's time-average (human level, no time course)": lambda env: ScheduleReplayPolicy(
+            env, human_schedule("own", flatten=True)
+        ),
+        "best constant (its level, no time course)": lambda env: ConstantStiffnessPolicy(
+            env, constant
+        ),
+        "best constant's level, the own K_hat's time course": lambda env: ScheduleReplayPolicy(
+            env, human_schedule("own", constant)
+        ),
+        "best constant's level, the population-mean K_hat's time course": (
+            lambda env: ScheduleReplayPolicy(env, human_schedule("mean", constant))
+        ),
+        "best constant's level, another episode's K_hat time course": (
+            lambda env: ScheduleReplayPolicy(env, human_schedule("shuffled", constant))
+        ),
+        "expert replay K_star": ExpertReplayPolicy,
+    }
+    sets = {"evaluation": n_episodes, "fresh": n_episodes}
+    print(f"Each base replayed as it is ({robot}, scratch mode), success (95% CI)\n")
+    print("| schedule | " + " | ".join(f"{n} {name} episodes" for name, n in sets.items()) + " |")
+    print("|---|" + "---|" * len(sets))
+    for name, policy in rows.items():
+        cells = [
+            success_cell(evaluate(policy, {"mode": "scratch", "robot": robot}, seeds, name)[0])
+            for seeds in (evaluation_seeds(n, episode_set) for episode_set, n in sets.items())
+        ]
+        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    print()
+
+
 def success_cell(summary) -> str:
     low, high = summary.success_ci_low, summary.success_ci_high
     return f"{100 * summary.success_rate:.0f}% ({100 * low:.0f}-{100 * high:.0f})"
@@ -136,6 +201,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--sources", action="store_true", help="each prior's gap to the own K_star first"
     )
+    parser.add_argument(
+        "--shapes",
+        action="store_true",
+        help="each base replayed first: the human prior's level and time course apart",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         print(f"error: --episodes must be positive, got {args.episodes}", file=sys.stderr)
@@ -144,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         print_bounds(args.episodes)
     if args.sources:
         print_source_gaps(args.episodes)
+    if args.shapes:
+        print_shapes(args.episodes, args.robot)
     seeds = evaluation_seeds(args.episodes)
     print(f"K_star commanded in each action space, {args.episodes} evaluation episodes\n")
     print("| action space | expert's action: success (95% CI) | outcomes | the base (a = 0) |")

@@ -20,6 +20,7 @@ from agents.policies import (
     ExpertReplayPolicy,
     LearnedPolicy,
     PureModelPolicy,
+    ScheduleReplayPolicy,
 )
 from agents.ppo import N_ENVS, PPO_DEFAULTS, FreshInfoDummyVecEnv, make_ppo, make_training_env
 from agents.stiffness_choices import (
@@ -61,6 +62,28 @@ def test_constant_policy_checks_its_matrix():
         ConstantStiffnessPolicy(env, np.diag([1.0, -1.0, 1.0]))
     with pytest.raises(ValueError, match="3x3"):
         ConstantStiffnessPolicy(env, np.eye(2))
+
+
+def test_schedule_replay_commands_each_episodes_schedule_at_its_step():
+    """The schedule is built once per episode, from that episode, and read at the control step:
+    replaying the episode's own ``K_hat`` this way is the pure model."""
+    env = gym.make("PegInHoleScratch-v3")
+    built = []
+
+    def own_prior(unwrapped):
+        built.append(unwrapped.episode)
+        return np.array([unwrapped.prior_schedule.matrix(k) for k in range(unwrapped.n_steps + 1)])
+
+    policy = ScheduleReplayPolicy(env, own_prior)
+    for seed in (2, 3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(4):
+            expected = env.unwrapped.prior_stiffness
+            obs, _, _, _, info = env.step(policy.predict(obs)[0])
+            np.testing.assert_allclose(info["stiffness"], expected, rtol=1e-5, atol=1e-2)
+    assert len(built) == 2 and built[0] is not built[1]
+    with pytest.raises(ValueError, match="not a VecEnv"):
+        ScheduleReplayPolicy(make_vec_env("PegInHoleScratch-v3", n_envs=1), own_prior)
 
 
 def command(venv, policy, steps=3):
@@ -352,3 +375,30 @@ def test_each_action_space_commands_the_expert_through_its_inverse(capsys):
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]
     assert len(rows) == 1 + len(residual_reach.ACTION_SPACES)
     assert residual_reach.main(["--episodes", "0"]) == 2
+
+
+def test_the_reach_scripts_replayed_bases_are_the_envs_bases(capsys):
+    """``residual_reach.py --shapes`` replays the same schedules the env's ``"flattened"`` and
+    ``"recentred"`` sources give the residual as its base, and prints one row per schedule for
+    each episode set."""
+    from scripts import residual_reach
+
+    constant = np.array(BEST_CONSTANTS["floating_peg"])
+    scratch = gym.make("PegInHoleScratch-v3").unwrapped
+    scratch.reset(seed=4)
+    for source, kwargs, schedule in (
+        ("flattened", {}, residual_reach.human_schedule("own", flatten=True)),
+        (
+            "recentred",
+            {"constant_stiffness": constant},
+            residual_reach.human_schedule("own", constant),
+        ),
+    ):
+        base = gym.make("PegInHole-v3", stiffness_source=source, **kwargs).unwrapped
+        base.reset(seed=4)
+        expected = [base.prior_schedule.matrix(k) for k in range(base.n_steps + 1)]
+        np.testing.assert_allclose(schedule(scratch), expected, rtol=1e-9)
+    assert residual_reach.main(["--episodes", "2", "--shapes"]) == 0
+    out = capsys.readouterr().out
+    assert "| 2 evaluation episodes | 2 fresh episodes |" in out
+    assert "| best constant's level, the own K_hat's time course | " in out
