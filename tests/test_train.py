@@ -154,7 +154,7 @@ def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_pa
 
 
 def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
-    from train.learners import LEARNERS, TUNED, tuned_learner_of
+    from train.learners import LEARNERS, TUNED, action_space_of, tuned_learner_of
 
     for name in TUNED:  # every tuned learner is its own
         assert tuned_learner_of(LEARNERS[name].env_kwargs()) == name
@@ -164,6 +164,13 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     # a residual on a constant base is another action space: its a = 0 is the constant
     on_the_constant = LEARNERS["residual-best-constant"].env_kwargs()
     assert tuned_learner_of(on_the_constant) == "residual-best-constant"
+    observing = LEARNERS["residual-best-constant-observes-own"].env_kwargs()
+    assert tuned_learner_of(observing) == "residual-best-constant"  # what it sees is not its a
+    for base in ("residual-flattened", "residual-recentred"):  # bases of their own
+        assert action_space_of(LEARNERS[base].env_kwargs()) not in {
+            action_space_of(on_the_constant),
+            action_space_of(LEARNERS["residual"].env_kwargs()),
+        }
     another = on_the_constant | {"constant_stiffness": np.diag([900.0, 700.0, 2500.0])}
     assert tuned_learner_of(another) is None  # another constant: another a = 0, no tuning
     assert tuned_learner_of({"mode": "scratch", "stiffness_source": "mean"}) == "scratch"

@@ -53,6 +53,7 @@ CONTROLS = (
     "residual-shuffled",
 )
 EXTRA = (
+    "residual-best-constant-observes-own",
     "residual-mean",
     "residual-observes-mean",
     "residual-observes-none",

@@ -33,6 +33,7 @@ MODE_COLOURS = {
     "residual-observes-none": "teal",
     "residual-best-constant": "limegreen",
     "residual-flattened": "coral",
+    "residual-best-constant-observes-own": "olivedrab",
     "residual-recentred": "darkseagreen",
 }
 

@@ -128,6 +128,18 @@ LEARNERS = {
             "that is not the human's; it observes the constant)",
         ),
         Learner(
+            "residual-best-constant-observes-own",
+            "residual",
+            env=(
+                ("stiffness_source", "constant"),
+                ("constant_stiffness", BEST_CONSTANT),
+                ("observed_prior", "own"),
+            ),
+            role="control: the residual on the best constant, observing the episode's own K_hat "
+            "(the human schedule as information, not as the base)",
+            tuned_as="residual-best-constant",
+        ),
+        Learner(
             "residual-flattened",
             "residual",
             env=(("stiffness_source", "flattened"),),

@@ -46,6 +46,11 @@ PAIRS = (
         "the same residual: on the human schedule, or on the best constant?",
     ),
     (
+        "residual-best-constant-observes-own",
+        "residual-best-constant",
+        "on the best constant: does observing the human schedule help?",
+    ),
+    (
         "residual",
         "residual-flattened",
         "the human level: does the human prior's time course help the residual?",
