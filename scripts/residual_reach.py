@@ -179,13 +179,35 @@ def print_shapes(n_episodes: int, robot: str) -> None:
     print(f"Each base replayed as it is ({robot}, scratch mode), success (95% CI)\n")
     print("| schedule | " + " | ".join(f"{n} {name} episodes" for name, n in sets.items()) + " |")
     print("|---|" + "---|" * len(sets))
+    successes = {}  # (row, set) -> per-episode success, the same episodes in every row
     for name, policy in rows.items():
-        cells = [
-            success_cell(evaluate(policy, {"mode": "scratch", "robot": robot}, seeds, name)[0])
-            for seeds in (evaluation_seeds(n, episode_set) for episode_set, n in sets.items())
-        ]
+        cells = []
+        for episode_set, n in sets.items():
+            env_kwargs = {"mode": "scratch", "robot": robot}
+            summary, records = evaluate(policy, env_kwargs, evaluation_seeds(n, episode_set), name)
+            successes[name, episode_set] = np.array([r.success for r in records], dtype=float)
+            cells.append(success_cell(summary))
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    names = list(rows)
+    print("\nPaired differences on the same episodes, points (95% bootstrap CI over episodes)\n")
+    print("| difference | " + " | ".join(f"{name} episodes" for name in sets) + " |")
+    print("|---|" + "---|" * len(sets))
+    for first, second in ((3, 2), (3, 4), (3, 5), (4, 2)):
+        cells = [
+            paired_difference_cell(successes[names[first], s], successes[names[second], s])
+            for s in sets
+        ]
+        print(f"| {names[first]} - {names[second]} | " + " | ".join(cells) + " |")
     print()
+
+
+def paired_difference_cell(first: np.ndarray, second: np.ndarray, reps: int = 10_000) -> str:
+    """Mean of ``first - second`` over the same episodes, in points, with a percentile bootstrap
+    CI that resamples episodes (seeded: the same figures every time)."""
+    difference = first - second
+    draws = np.random.default_rng(0).integers(0, len(difference), (reps, len(difference)))
+    low, high = np.percentile(difference[draws].mean(axis=1), [2.5, 97.5])
+    return f"{100 * difference.mean():+.1f} ({100 * low:+.1f} to {100 * high:+.1f})"
 
 
 def success_cell(summary) -> str:
