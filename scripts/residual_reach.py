@@ -21,6 +21,7 @@ episode would keep.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -135,52 +136,82 @@ def print_source_gaps(n_episodes: int) -> None:
     print()
 
 
-def human_schedule(source: str, constant=None, flatten: bool = False):
+def human_schedule(source: str, level=None, flatten: bool = False):
     """``schedule(env)`` for ``ScheduleReplayPolicy``: the prior of ``source`` (own, shuffled,
-    mean) for the env's episode, flattened to its time-average, or its time course moved onto
-    ``constant``'s level."""
+    mean) for the env's episode; flattened to its time-average; or its time course moved onto
+    another level: ``"own"`` the episode's own ``K_hat``'s time-average, a 3x3 that constant's."""
 
     def schedule(env) -> np.ndarray:
-        prior, _ = stiffness_schedules(env.episode, source, env.task_config, env.dt, env.n_steps)
+        def prior_of(name: str):
+            return stiffness_schedules(env.episode, name, env.task_config, env.dt, env.n_steps)[0]
+
+        prior = prior_of(source)
         if flatten:
             prior = flattened_schedule(prior)
-        elif constant is not None:
-            prior = recentred_schedule(prior, constant_schedule(constant, env.n_steps))
+        elif isinstance(level, str):
+            prior = recentred_schedule(prior, flattened_schedule(prior_of(level)))
+        elif level is not None:
+            prior = recentred_schedule(prior, constant_schedule(level, env.n_steps))
         return compose_spd(prior.eigenvalues, prior.axes)
 
     return schedule
 
 
-def print_shapes(n_episodes: int, robot: str) -> None:
-    """Each base the residual can start from, replayed without correction (full authority, so
-    the stiffness commanded is the schedule's), on the evaluation episodes and the fresh set:
-    the human prior split into its level and its time course, and the time course's controls."""
-    constant = np.array(BEST_CONSTANTS[robot])
-    rows = {
-        "pure model K_hat (human level, own time course)": PureModelPolicy,
-        "K_hat's time-average (human level, no time course)": lambda env: ScheduleReplayPolicy(
-            env, human_schedule("own", flatten=True)
-        ),
-        "best constant (its level, no time course)": lambda env: ConstantStiffnessPolicy(
-            env, constant
-        ),
-        "best constant's level, the own K_hat's time course": lambda env: ScheduleReplayPolicy(
-            env, human_schedule("own", constant)
-        ),
-        "best constant's level, the population-mean K_hat's time course": (
-            lambda env: ScheduleReplayPolicy(env, human_schedule("mean", constant))
-        ),
-        "best constant's level, another episode's K_hat time course": (
-            lambda env: ScheduleReplayPolicy(env, human_schedule("shuffled", constant))
-        ),
-        "expert replay K_star": ExpertReplayPolicy,
-    }
+# The ``--shapes`` rows: (name, source of the time course, its level); level None keeps the
+# source's own, "flat" is the own prior's time-average, "C" the (scaled) best constant's.
+SHAPE_ROWS = (
+    ("K_hat: own level, own time course (the pure model)", "own", None),
+    ("own level, no time course", "own", "flat"),
+    ("own level, the population mean's time course", "mean", "own"),
+    ("own level, another episode's time course", "shuffled", "own"),
+    ("C: C's level, no time course", None, "C"),
+    ("C's level, own time course", "own", "C"),
+    ("C's level, the population mean's time course", "mean", "C"),
+    ("C's level, another episode's time course", "shuffled", "C"),
+    ("expert replay K_star", None, None),
+)
+SHAPE_DIFFERENCES = (  # (first, second) row indices
+    (5, 4),
+    (5, 6),
+    (5, 7),
+    (6, 4),
+    (7, 4),
+    (0, 2),
+    (0, 3),
+    (0, 1),
+)
+
+
+def shape_policy(source: str | None, level, constant: np.ndarray):
+    """The policy factory of one ``SHAPE_ROWS`` row."""
+    if source is None:
+        if level == "C":
+            return lambda env: ConstantStiffnessPolicy(env, constant)
+        return ExpertReplayPolicy
+    if level is None:
+        return PureModelPolicy
+    levels = {"C": constant, "own": "own", "flat": None}
+    schedule = human_schedule(source, levels[level], flatten=level == "flat")
+    return lambda env: ScheduleReplayPolicy(env, schedule)
+
+
+def print_shapes(n_episodes: int, robot: str, level_scale: float = 1.0) -> None:
+    """Each base the residual can start from, replayed without correction (full authority: the
+    schedule is commanded as it is within scratch's eigenvalue range, [30, 8000] N/m, clipped
+    outside it), on the evaluation episodes and the fresh set: the human prior split into its
+    level and its time course, and the time course's controls on two levels (the own prior's and
+    ``C``, ``level_scale`` times the robot's best constant)."""
+    constant = level_scale * np.array(BEST_CONSTANTS[robot])
     sets = {"evaluation": n_episodes, "fresh": n_episodes}
-    print(f"Each base replayed as it is ({robot}, scratch mode), success (95% CI)\n")
+    print(
+        f"Each base replayed as it is ({robot}, scratch mode; C = {level_scale:g} x the best "
+        "constant), success (95% CI)\n"
+    )
     print("| schedule | " + " | ".join(f"{n} {name} episodes" for name, n in sets.items()) + " |")
     print("|---|" + "---|" * len(sets))
     successes = {}  # (row, set) -> per-episode success, the same episodes in every row
-    for name, policy in rows.items():
+    for name, source, level in SHAPE_ROWS:
+        policy = shape_policy(source, level, constant)
         cells = []
         for episode_set, n in sets.items():
             env_kwargs = {"mode": "scratch", "robot": robot}
@@ -188,11 +219,11 @@ def print_shapes(n_episodes: int, robot: str) -> None:
             successes[name, episode_set] = np.array([r.success for r in records], dtype=float)
             cells.append(success_cell(summary))
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
-    names = list(rows)
+    names = [row[0] for row in SHAPE_ROWS]
     print("\nPaired differences on the same episodes, points (95% bootstrap CI over episodes)\n")
     print("| difference | " + " | ".join(f"{name} episodes" for name in sets) + " |")
     print("|---|" + "---|" * len(sets))
-    for first, second in ((3, 2), (3, 4), (3, 5), (4, 2)):
+    for first, second in SHAPE_DIFFERENCES:
         cells = [
             paired_difference_cell(successes[names[first], s], successes[names[second], s])
             for s in sets
@@ -228,6 +259,16 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="each base replayed first: the human prior's level and time course apart",
     )
+    parser.add_argument(
+        "--no-reach", action="store_true", help="only the tables asked for first, not the reach"
+    )
+    parser.add_argument(
+        "--level-scale",
+        type=float,
+        default=1.0,
+        help="--shapes: C, the level the time courses are moved onto, is this times the best "
+        "constant",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         print(f"error: --episodes must be positive, got {args.episodes}", file=sys.stderr)
@@ -236,8 +277,16 @@ def main(argv: list[str] | None = None) -> int:
         print_bounds(args.episodes)
     if args.sources:
         print_source_gaps(args.episodes)
+    if not (math.isfinite(args.level_scale) and args.level_scale > 0):
+        print(
+            f"error: --level-scale must be a positive number, got {args.level_scale}",
+            file=sys.stderr,
+        )
+        return 2
     if args.shapes:
-        print_shapes(args.episodes, args.robot)
+        print_shapes(args.episodes, args.robot, args.level_scale)
+    if args.no_reach:
+        return 0
     seeds = evaluation_seeds(args.episodes)
     print(f"K_star commanded in each action space, {args.episodes} evaluation episodes\n")
     print("| action space | expert's action: success (95% CI) | outcomes | the base (a = 0) |")

@@ -29,6 +29,7 @@ from agents.stiffness_choices import (
     grid_entries,
     reference_entries,
 )
+from human_prior.metrics import spd_log
 from train.learners import BEST_CONSTANTS
 
 
@@ -398,7 +399,30 @@ def test_the_reach_scripts_replayed_bases_are_the_envs_bases(capsys):
         base.reset(seed=4)
         expected = [base.prior_schedule.matrix(k) for k in range(base.n_steps + 1)]
         np.testing.assert_allclose(schedule(scratch), expected, rtol=1e-9)
-    assert residual_reach.main(["--episodes", "2", "--shapes"]) == 0
+    own_level = residual_reach.human_schedule("mean", "own")(scratch)  # the own prior's level
+    own = np.array([scratch.prior_schedule.matrix(k) for k in range(scratch.n_steps + 1)])
+    np.testing.assert_allclose(
+        spd_log(own_level).mean(axis=0), spd_log(own).mean(axis=0), atol=1e-9
+    )
+    assert residual_reach.main(["--episodes", "2", "--shapes", "--no-reach"]) == 0
     out = capsys.readouterr().out
     assert "| 2 evaluation episodes | 2 fresh episodes |" in out
-    assert "| best constant's level, the own K_hat's time course | " in out
+    rows = [line for line in out.splitlines() if line.startswith("| ") and "%" in line]
+    assert len(rows) == len(residual_reach.SHAPE_ROWS)
+    differences = [line for line in out.splitlines() if " - " in line and line.startswith("| ")]
+    assert len(differences) == len(residual_reach.SHAPE_DIFFERENCES)
+    assert "K_star commanded" not in out  # --no-reach
+    assert residual_reach.main(["--shapes", "--level-scale", "0"]) == 2
+
+
+def test_paired_differences_are_the_mean_over_the_same_episodes():
+    from scripts.residual_reach import paired_difference_cell
+
+    first, second = np.array([1.0, 1, 0, 0]), np.array([0.0, 1, 0, 0])
+    assert paired_difference_cell(first, second).startswith("+25.0 (+0.0 to +")
+    assert paired_difference_cell(second, first).startswith("-25.0 (-")
+    assert paired_difference_cell(first, first) == "+0.0 (+0.0 to +0.0)"
+    many = np.tile([1.0, 0.0], 200)  # every episode differs: a tight interval around +50
+    cell = paired_difference_cell(many, np.zeros(400))
+    low, high = (float(x) for x in cell[cell.index("(") + 1 : -1].split(" to "))
+    assert cell.startswith("+50.0") and 44 < low < 50 < high < 56

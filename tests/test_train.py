@@ -166,11 +166,16 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     assert tuned_learner_of(on_the_constant) == "residual-best-constant"
     observing = LEARNERS["residual-best-constant-observes-own"].env_kwargs()
     assert tuned_learner_of(observing) == "residual-best-constant"  # what it sees is not its a
-    for base in ("residual-flattened", "residual-recentred"):  # bases of their own
-        assert action_space_of(LEARNERS[base].env_kwargs()) not in {
-            action_space_of(on_the_constant),
-            action_space_of(LEARNERS["residual"].env_kwargs()),
-        }
+    spaces = {
+        action_space_of(LEARNERS[name].env_kwargs())
+        for name in (
+            "residual",
+            "residual-best-constant",
+            "residual-flattened",
+            "residual-recentred",
+        )
+    }
+    assert len(spaces) == 4  # four bases, four action spaces
     another = on_the_constant | {"constant_stiffness": np.diag([900.0, 700.0, 2500.0])}
     assert tuned_learner_of(another) is None  # another constant: another a = 0, no tuning
     assert tuned_learner_of({"mode": "scratch", "stiffness_source": "mean"}) == "scratch"
