@@ -54,6 +54,7 @@ CONTROLS = (
 )
 EXTRA = (
     "residual-best-constant-observes-own",
+    "residual-recentred-constant-setting",
     "residual-mean",
     "residual-observes-mean",
     "residual-observes-none",

@@ -34,6 +34,7 @@ MODE_COLOURS = {
     "residual-best-constant": "limegreen",
     "residual-flattened": "coral",
     "residual-best-constant-observes-own": "olivedrab",
+    "residual-recentred-constant-setting": "seagreen",
     "residual-recentred": "darkseagreen",
 }
 

@@ -154,6 +154,14 @@ LEARNERS = {
             "best constant's level (the human's shape without its level)",
         ),
         Learner(
+            "residual-recentred-constant-setting",
+            "residual",
+            env=(("stiffness_source", "recentred"), ("constant_stiffness", BEST_CONSTANT)),
+            role="control: residual-recentred at the constant-base residual's tuned setting (the "
+            "two then differ only in the base)",
+            tuned_as="residual-best-constant",
+        ),
+        Learner(
             "residual-shuffled",
             "residual",
             env=(("stiffness_source", "shuffled"),),

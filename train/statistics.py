@@ -61,6 +61,11 @@ PAIRS = (
         "the best constant's level: does the human prior's time course help the residual?",
     ),
     (
+        "residual-recentred-constant-setting",
+        "residual-best-constant",
+        "at one setting: the best constant's level with the human time course, or without?",
+    ),
+    (
         "residual-recentred",
         "residual",
         "the human time course: on the best constant's level, or on the human's?",
