@@ -248,8 +248,7 @@ def sample_episodes(
 
 def _log_mean(logs: list[np.ndarray]) -> Schedule:
     """Log-Euclidean mean per control step of ``log K_i(k)``: ``exp(mean_i log K_i(k))``."""
-    eigenvalues, axes = sorted_eigh(np.mean(logs, axis=0))
-    return Schedule(np.exp(eigenvalues), axes)
+    return _exp_schedule(np.mean(logs, axis=0))
 
 
 @lru_cache(maxsize=8)
@@ -260,7 +259,7 @@ def population_mean(
     ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
     rng = np.random.default_rng(MEAN_POPULATION_SEED)
     episodes = sample_episodes(rng, config, control_dt, n_steps, MEAN_POPULATION)
-    prior = _log_mean([compose_spd(np.log(e.prior.eigenvalues), e.prior.axes) for e in episodes])
+    prior = _log_mean([_log_schedule(e.prior) for e in episodes])
     expert = _log_mean([spd_log(e.expert) for e in episodes])
     return prior, compose_spd(expert.eigenvalues, expert.axes)
 
