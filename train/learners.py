@@ -83,6 +83,12 @@ class Learner:
         return kwargs
 
 
+# The own K_hat's time course on the best constant's level (residual-recentred and its control).
+RECENTRED_ON_BEST_CONSTANT = (
+    ("stiffness_source", "recentred"),
+    ("constant_stiffness", BEST_CONSTANT),
+)
+
 LEARNERS = {
     learner.name: learner
     for learner in (
@@ -149,14 +155,14 @@ LEARNERS = {
         Learner(
             "residual-recentred",
             "residual",
-            env=(("stiffness_source", "recentred"), ("constant_stiffness", BEST_CONSTANT)),
+            env=RECENTRED_ON_BEST_CONSTANT,
             role="control: the same residual on the episode's K_hat time course moved onto the "
             "best constant's level (the human's shape without its level)",
         ),
         Learner(
             "residual-recentred-constant-setting",
             "residual",
-            env=(("stiffness_source", "recentred"), ("constant_stiffness", BEST_CONSTANT)),
+            env=RECENTRED_ON_BEST_CONSTANT,
             role="control: residual-recentred at the constant-base residual's tuned setting (the "
             "two then differ only in the base)",
             tuned_as="residual-best-constant",
