@@ -91,6 +91,14 @@ def test_controls_run_at_their_partners_tuned_setting():
     assert benchmark.parse_args(["--learners", "residual", "scratch", "--tuned"]).tuned
 
 
+def test_a_control_changes_its_partners_tuned_setting_only_where_it_says():
+    partner, control = dict(tuned_settings("scratch")), dict(tuned_settings("scratch-low-lr"))
+    assert control["learning_rate"] == 3e-4 != partner["learning_rate"]
+    assert {k: v for k, v in control.items() if k != "learning_rate"} == {
+        k: v for k, v in partner.items() if k != "learning_rate"
+    }
+
+
 def test_stored_tuning_choices_are_checked(tmp_path):
     (tmp_path / "arm.json").write_text('{"robot": "floating_peg", "learners": {}}')
     with pytest.raises(RunError, match="not the file's 'arm'"):

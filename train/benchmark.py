@@ -55,6 +55,7 @@ CONTROLS = (
 EXTRA = (
     "residual-best-constant-observes-own",
     "residual-recentred-constant-setting",
+    "scratch-low-lr",
     "residual-mean",
     "residual-observes-mean",
     "residual-observes-none",

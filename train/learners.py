@@ -203,6 +203,14 @@ LEARNERS = {
             "(2.8x more in stiffness units)",
         ),
         Learner(
+            "scratch-low-lr",
+            "scratch",
+            ppo=(("learning_rate", 3e-4),),
+            role="control (long budgets): scratch at its tuning's runner-up learning rate, 3e-4 "
+            "(the tuning chose 1e-3 at 150k steps; a faster rate may not hold to 1M)",
+            tuned_as="scratch",
+        ),
+        Learner(
             "residual-beta2",
             "residual",
             env=(("residual_parameterization", "eigen"), ("beta", 2.0)),
@@ -261,7 +269,8 @@ TUNED: dict[str, dict[str, float]] = read_tuned().get("floating_peg", {})
 
 def tuned_settings(learner: str) -> tuple:
     """The PPO settings ``learner`` runs at in a tuned study: its own tuning's choice, or that of
-    the learner it is a control of (``Learner.tuned_as``)."""
+    the learner it is a control of (``Learner.tuned_as``) with the control's own PPO settings
+    over it (what the control changes)."""
     if learner not in LEARNERS:
         raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {learner!r}")
     name = learner
@@ -272,7 +281,8 @@ def tuned_settings(learner: str) -> tuple:
             f"learner {learner!r} has no tuned setting (tuned: {sorted(TUNED)}); tune it with "
             "train/tune.py or run the study at equal settings (without --tuned)"
         )
-    return tuple(TUNED[name].items())
+    own = {} if name == learner else dict(LEARNERS[learner].ppo)
+    return tuple((TUNED[name] | own).items())
 
 
 def action_space_of(env_kwargs: dict[str, Any]) -> tuple:

@@ -80,6 +80,8 @@ PAIRS = (
         "scratch-best-constant",
         "from the best constant: the bounded residual, or full authority?",
     ),
+    ("residual", "scratch-low-lr", "against scratch at its slower learning rate (long budgets)"),
+    ("scratch-low-lr", "scratch", "scratch: the slower learning rate, or the tuned one?"),
     ("residual", "prior", "residual, or full authority pulled towards the prior?"),
     ("prior", "scratch", "does observing the prior help a full-authority learner?"),
     ("residual", "diagonal", "the prior, or the gains most users would try first?"),
