@@ -114,7 +114,7 @@ def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
     for seed in evaluation_seeds(n_episodes, "calibration"):
         env.reset(seed=seed)
         prior = env.prior_schedule
-        gap = spd_log(env.episode.expert) - compose_spd(np.log(prior.eigenvalues), prior.axes)
+        gap = spd_log(env.episode.expert) - prior.log_matrices()
         task.append(gap)
         prior_axes.append(np.swapaxes(prior.axes, -1, -2) @ gap @ prior.axes)
     return {"task frame": np.array(task), "prior's axes": np.array(prior_axes)}

@@ -110,6 +110,17 @@ class Schedule:
     def matrix(self, k: int) -> np.ndarray:
         return compose_spd(self.eigenvalues[k], self.axes[k])
 
+    def log_matrices(self) -> np.ndarray:
+        """``log K(k)`` at every control step, ``(n+1, 3, 3)`` (the log-Euclidean averages and
+        the controls' bases are taken there)."""
+        return compose_spd(np.log(self.eigenvalues), self.axes)
+
+    @classmethod
+    def from_log_matrices(cls, logs: np.ndarray) -> Schedule:
+        """The schedule whose ``log K(k)`` are ``logs``, ``(n+1, 3, 3)`` symmetric."""
+        eigenvalues, axes = sorted_eigh(logs)
+        return cls(np.exp(eigenvalues), axes)
+
 
 @dataclass(frozen=True)
 class Episode:
@@ -248,7 +259,7 @@ def sample_episodes(
 
 def _log_mean(logs: list[np.ndarray]) -> Schedule:
     """Log-Euclidean mean per control step of ``log K_i(k)``: ``exp(mean_i log K_i(k))``."""
-    return _exp_schedule(np.mean(logs, axis=0))
+    return Schedule.from_log_matrices(np.mean(logs, axis=0))
 
 
 @lru_cache(maxsize=8)
@@ -259,7 +270,7 @@ def population_mean(
     ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
     rng = np.random.default_rng(MEAN_POPULATION_SEED)
     episodes = sample_episodes(rng, config, control_dt, n_steps, MEAN_POPULATION)
-    prior = _log_mean([_log_schedule(e.prior) for e in episodes])
+    prior = _log_mean([e.prior.log_matrices() for e in episodes])
     expert = _log_mean([spd_log(e.expert) for e in episodes])
     return prior, compose_spd(expert.eigenvalues, expert.axes)
 
@@ -270,28 +281,18 @@ def constant_schedule(stiffness: np.ndarray, n_steps: int) -> Schedule:
     return Schedule(np.tile(eigenvalues, (n_steps + 1, 1)), np.tile(axes, (n_steps + 1, 1, 1)))
 
 
-def _log_schedule(schedule: Schedule) -> np.ndarray:
-    """``log K(k)`` at every control step, ``(n+1, 3, 3)``."""
-    return compose_spd(np.log(schedule.eigenvalues), schedule.axes)
-
-
-def _exp_schedule(logs: np.ndarray) -> Schedule:
-    eigenvalues, axes = sorted_eigh(logs)
-    return Schedule(np.exp(eigenvalues), axes)
-
-
 def flattened_schedule(prior: Schedule) -> Schedule:
     """The prior's log-Euclidean time-average at every step, ``exp(mean_k log K_hat(k))``: the
     human's level without the shape of its time course."""
-    logs = _log_schedule(prior)
-    return _exp_schedule(np.broadcast_to(logs.mean(axis=0), logs.shape))
+    logs = prior.log_matrices()
+    return Schedule.from_log_matrices(np.broadcast_to(logs.mean(axis=0), logs.shape))
 
 
 def recentred_schedule(prior: Schedule, constant: Schedule) -> Schedule:
     """The prior's time course moved onto a constant's level, ``exp(log C + log K_hat(k) -
     mean_k log K_hat(k))``: the human's shape without its level."""
-    logs = _log_schedule(prior)
-    return _exp_schedule(_log_schedule(constant)[:1] + logs - logs.mean(axis=0))
+    logs = prior.log_matrices()
+    return Schedule.from_log_matrices(constant.log_matrices()[:1] + logs - logs.mean(axis=0))
 
 
 def stiffness_schedules(
