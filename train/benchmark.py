@@ -32,7 +32,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from envs.robots import ROBOTS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -110,12 +109,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="run every training as a Ray task on this cluster ('auto', "
         "'ray://host:10001', or 'local' to start one here)",
     )
-    parser.add_argument(
-        "--robot",
-        default="floating_peg",
-        choices=sorted(ROBOTS),
-        help="the robot that holds the peg (the arm: the 7-DoF Panda model)",
-    )
+    parser.add_robot_argument()
     parser.add_argument(
         "--tuned",
         action="store_true",

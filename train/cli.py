@@ -36,6 +36,17 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's hook: usage + message + exit(2) otherwise
         raise RunError(message)
 
+    def add_robot_argument(self) -> None:
+        """``--robot``, one of ``envs.robots.ROBOTS`` (the floating peg by default)."""
+        from envs.robots import ROBOTS
+
+        self.add_argument(
+            "--robot",
+            default="floating_peg",
+            choices=sorted(ROBOTS),
+            help="the robot that holds the peg (the arm: the 7-DoF Panda model)",
+        )
+
 
 def run_cli(body: Callable[[], int]) -> int:
     """Run a script's body: a ``RunError`` becomes ``error: ...`` on stderr and exit code 2, a

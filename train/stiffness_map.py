@@ -22,7 +22,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from envs.robots import ROBOTS  # noqa: E402
 from train.cli import Parser, output_folder, positive_integers, run_cli  # noqa: E402
 
 # The map's best constant, as the study reads it (its copy: train/best_constants/<robot>.json).
@@ -42,12 +41,7 @@ def run(argv: list[str] | None) -> int:
     parser.add_argument(
         "--search-episodes", type=int, default=40, help="training episodes per search candidate"
     )
-    parser.add_argument(
-        "--robot",
-        default="floating_peg",
-        choices=sorted(ROBOTS),
-        help="the robot that holds the peg",
-    )
+    parser.add_robot_argument()
     parser.add_argument(
         "--episode-set",
         default="evaluation",

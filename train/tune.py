@@ -42,7 +42,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from agents.ppo import EXPLORATION, PPO_DEFAULTS  # noqa: E402
-from envs.robots import ROBOTS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -126,7 +125,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--eval-interval", type=int, default=25_000)
     parser.add_argument("--eval-episodes", type=int, default=50, help="calibration episodes")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_robot_argument()
     parser.add_argument("--out", default="results/tuning")
     args = parser.parse_args(argv)
     positive_integers(args, "seeds", "budget", "eval_interval", "eval_episodes", "workers")
