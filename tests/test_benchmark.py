@@ -69,6 +69,30 @@ def test_statistics_on_known_scores():
     assert report["auc"]["scratch"] == pytest.approx((curve[0] + 2 * curve[1] + curve[2]) / 4)
 
 
+def test_early_pairs_are_read_at_each_curve_point_before_the_last():
+    """A 1M study gets the pairs at 100k and 300k on the curve; a 300k study only at 100k (its
+    300k is the final evaluation's)."""
+
+    def records(last: int) -> dict:
+        steps = [0, 100_000, 200_000, 300_000] + ([last] if last > 300_000 else [])
+        return {
+            f"{learner}-s{seed}": {
+                "spec": {"learner": learner},
+                "timesteps": steps,
+                "success_rate": [level * (i + 1) / len(steps) for i in range(len(steps))],
+                "final": {"success_rate": level},
+            }
+            for learner, level in (("residual", 0.9), ("scratch-low-lr", 0.5))
+            for seed in range(3)
+        }
+
+    for last, expected in ((300_000, {"100k"}), (1_000_000, {"100k", "300k"})):
+        poi = analyse(records(last), {}, ("residual", "scratch-low-lr"), reps=200)
+        names = {n for n in poi["probability_of_improvement"] if n.endswith("(curve)")}
+        assert names == {f"residual > scratch-low-lr at {k} (curve)" for k in expected}
+        assert all(poi["probability_of_improvement"][n]["p"] == 1.0 for n in names)
+
+
 def test_learners_set_up_their_controls():
     from train.learners import BEST_CONSTANT, LEARNERS
 

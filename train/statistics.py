@@ -10,6 +10,7 @@ beats a random run of ``b`` (ties count one half).
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -22,9 +23,11 @@ from train.benchmark_figures import (
 
 TARGET_SUCCESS = 0.8
 TARGETS = (0.5, 0.8)  # fractions of the expert's success whose first crossing the report gives
-EARLY_STEPS = 100_000  # the curve point at which the early pairs and the early gap are read
+EARLY_STEPS = 100_000  # the curve point at which the early gap is read
+CURVE_PAIR_STEPS = (EARLY_STEPS, 300_000)  # the early pairs' curve points, where runs go beyond
 EARLY_PAIRS = (
     ("residual", "scratch"),
+    ("residual", "scratch-low-lr"),
     ("residual", "residual-eigen"),
     ("residual", "residual-best-constant"),
 )
@@ -166,14 +169,16 @@ def analyse(
         f"{a} > {b}": (scores[a], scores[b]) for a, b, _ in PAIRS if a in scores and b in scores
     }
     questions = {f"{a} > {b}": question for a, b, question in PAIRS}
-    for a, b in EARLY_PAIRS:
+    for (a, b), step in itertools.product(EARLY_PAIRS, CURVE_PAIR_STEPS):
         if a not in scores or b not in scores:
             continue
-        early = {name: curve_scores_at(records, name, EARLY_STEPS) for name in (a, b)}
+        if any(curves(records, name)[0][-1] <= step for name in (a, b)):
+            continue  # the final evaluation is the comparison there
+        early = {name: curve_scores_at(records, name, step) for name in (a, b)}
         if all(v is not None for v in early.values()):
-            name = f"{a} > {b} at {EARLY_STEPS // 1000}k (curve)"
+            name = f"{a} > {b} at {step // 1000}k (curve)"
             pairs[name] = (early[a], early[b])
-            questions[name] = f"{questions[f'{a} > {b}']} (after {EARLY_STEPS:,} steps)"
+            questions[name] = f"{questions[f'{a} > {b}']} (after {step:,} steps)"
     if "residual" in scores and "pure model" in references:
         pure = np.full_like(scores["residual"], references["pure model"])
         pairs["residual > pure model"] = (scores["residual"], pure)
