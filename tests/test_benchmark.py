@@ -73,11 +73,12 @@ def test_early_pairs_are_read_at_each_curve_point_before_the_last():
     """A 1M study gets the pairs at 100k and 300k on the curve; a 300k study only at 100k (its
     300k is the final evaluation's)."""
 
-    def records(last: int) -> dict:
-        steps = [0, 100_000, 200_000, 300_000] + ([last] if last > 300_000 else [])
+    def records(budget: int) -> dict:  # the last curve point one rollout past the budget
+        steps = [0, 100_000, 200_000, 300_000] + ([budget] if budget > 300_000 else [])
+        steps.append(budget + 1_472)
         return {
             f"{learner}-s{seed}": {
-                "spec": {"learner": learner},
+                "spec": {"learner": learner, "budget": budget},
                 "timesteps": steps,
                 "success_rate": [level * (i + 1) / len(steps) for i in range(len(steps))],
                 "final": {"success_rate": level},

@@ -172,7 +172,7 @@ def analyse(
     for (a, b), step in itertools.product(EARLY_PAIRS, CURVE_PAIR_STEPS):
         if a not in scores or b not in scores:
             continue
-        if any(curves(records, name)[0][-1] <= step for name in (a, b)):
+        if any(budget_of(records, name) <= step for name in (a, b)):
             continue  # the final evaluation is the comparison there
         early = {name: curve_scores_at(records, name, step) for name in (a, b)}
         if all(v is not None for v in early.values()):
@@ -240,6 +240,13 @@ def clipped_fraction(records: dict[str, dict], learner: str) -> dict[str, float]
         "first": float(np.mean([run[0][1] for run in runs])),
         "last": float(np.mean([run[-1][1] for run in runs])),
     }
+
+
+def budget_of(records: dict[str, dict], learner: str) -> int:
+    """The env steps one learner's runs trained for: their spec's budget (the curve's last point
+    lies one rollout past it), else the curve's last step."""
+    runs = runs_of(records, learner)
+    return min(int(r["spec"].get("budget", r["timesteps"][-1])) for r in runs)
 
 
 def curve_scores_at(records: dict[str, dict], learner: str, step: int) -> np.ndarray | None:
