@@ -36,7 +36,7 @@ MODE_COLOURS = {
     "residual-best-constant-observes-own": "olivedrab",
     "residual-recentred-constant-setting": "seagreen",
     "residual-recentred": "darkseagreen",
-    "scratch-low-lr": "dimgray",
+    "scratch-low-lr": "crimson",
 }
 
 
