@@ -69,7 +69,7 @@ def test_statistics_on_known_scores():
     assert report["auc"]["scratch"] == pytest.approx((curve[0] + 2 * curve[1] + curve[2]) / 4)
 
 
-def test_early_pairs_are_read_at_each_curve_point_before_the_last():
+def test_early_pairs_are_read_at_each_curve_point_before_the_budget():
     """A 1M study gets the pairs at 100k and 300k on the curve; a 300k study only at 100k (its
     300k is the final evaluation's)."""
 
