@@ -29,6 +29,8 @@ from envs.modes import (
     ActionMode,
     make_mode,
 )
+from envs.robots import ROBOTS
+from envs.stiffness import LogEigenRange
 from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES, TaskConfig
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
@@ -87,6 +89,7 @@ class ModeConfig:
         _check_numbers(self, ("beta", "max_rotation"), positive=True)
         _check_pair(self, "residual_bounds")
         _check_pair(self, "stiffness_range")
+        LogEigenRange(*self.stiffness_range)  # low below high, in every mode
 
 
 def action_mode(mode: ModeConfig) -> ActionMode:
@@ -115,6 +118,21 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         _check_numbers(self, ("damping_ratio", "control_dt", "physics_timestep"), positive=True)
+
+    @property
+    def frame_skip(self) -> int:
+        """Physics steps per control step."""
+        return int(round(self.control_dt / self.physics_timestep))
+
+    def check_combination(self) -> None:
+        """A control step is a whole number of physics steps (checked on the whole tree, as
+        dotted overrides set one value at a time)."""
+        skip = self.frame_skip
+        if skip < 1 or abs(skip * self.physics_timestep - self.control_dt) > 1e-9:
+            raise ValueError(
+                f"control_dt ({self.control_dt}) must be a whole number of physics_timestep "
+                f"({self.physics_timestep})"
+            )
 
 
 @dataclass(frozen=True)
@@ -194,6 +212,19 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.robot, str):
             raise ValueError(f"EnvConfig.robot must be a robot's name, got {self.robot!r}")
+
+    def check_combination(self) -> None:
+        """How the parts' values combine, once the whole tree is set: a known robot, a
+        control step of whole physics steps, the prior's constant where a source needs it, and an
+        observed prior only in a mode that observes one."""
+        if self.robot not in ROBOTS:
+            raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {self.robot!r}")
+        self.controller.check_combination()
+        self.prior.check_combination()
+        if self.prior.observed_prior is not None and not action_mode(self.mode).observes_prior:
+            raise ValueError(
+                f"observed_prior needs a mode that observes the prior, not {self.mode.name!r}"
+            )
 
 
 FLAT_PATHS: dict[str, str] = {
@@ -297,7 +328,7 @@ def resolve(
         raise ValueError(f"config must be an EnvConfig, got {type(config).__name__}")
     given = {name: value for name, value in flat.items() if _differs(name, value)}
     resolved = override(from_flat(config or DEFAULT, **given), overrides or {})
-    resolved.prior.check_combination()
+    resolved.check_combination()
     return resolved
 
 

@@ -42,8 +42,9 @@ REFERENCE_ERROR = START["reference_error"]
 PHASE = START["phase"]
 LOG_STIFFNESS = START["log_stiffness"]
 PRIOR = START["prior_log_eigenvalues"]
+PRIOR_SIZE = sum(OBSERVATION_STRUCTURE[name] for name in PRIOR_FIELDS)
 SIZE_WITHOUT_PRIOR = PRIOR
-SIZE_WITH_PRIOR = PRIOR + sum(OBSERVATION_STRUCTURE[name] for name in PRIOR_FIELDS)
+SIZE_WITH_PRIOR = PRIOR + PRIOR_SIZE
 
 
 def observation_structure(observes_prior: bool) -> dict[str, int]:

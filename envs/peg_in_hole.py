@@ -17,19 +17,12 @@ from gymnasium.utils import EzPickle
 from envs import kernels, mjcf
 from envs.config import DEFAULT, FLAT_PATHS, XML_TIMESTEP, EnvConfig, action_mode, resolve
 from envs.impedance import CartesianImpedance
-from envs.observation import PRIOR, observation_size, observation_structure
+from envs.observation import observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
-from envs.stiffness import LogEigenRange
+from envs.schedules import ScheduleChoice
 from envs.tasks.episode_stream import EpisodeStream
-from envs.tasks.peg_in_hole import (
-    Episode,
-    PegInHoleTask,
-    TaskConfig,
-    constant_schedule,
-    stiffness_schedules,
-    with_robot_gain,
-)
+from envs.tasks.peg_in_hole import Episode, PegInHoleTask, TaskConfig, with_robot_gain
 from human_prior.model import compose_spd
 
 _WARNINGS = (
@@ -183,27 +176,15 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self.config = resolve(config, overrides, **flat)
         cfg = self.config
         mode, robot = cfg.mode.name, cfg.robot
-        stiffness_source, observed_prior = cfg.prior.stiffness_source, cfg.prior.observed_prior
         control_dt, physics_timestep = cfg.controller.control_dt, cfg.controller.physics_timestep
         self.action_mode = action_mode(cfg.mode)
-        if robot not in ROBOTS:
-            raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-        if observed_prior is not None and not self.action_mode.observes_prior:
-            raise ValueError(f"observed_prior needs a mode that observes the prior, not {mode!r}")
-        frame_skip = int(round(control_dt / physics_timestep))
-        if frame_skip < 1 or abs(frame_skip * physics_timestep - control_dt) > 1e-9:
-            raise ValueError(
-                f"control_dt ({control_dt}) must be a whole number of physics_timestep "
-                f"({physics_timestep})"
-            )
+        frame_skip = cfg.controller.frame_skip  # resolve checked how the values combine
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         EzPickle.__init__(
             self, config=cfg, render_mode=render_mode, width=width, height=height
         )  # the whole tree: a copy is this env
         self.mode = mode
-        self.stiffness_source = stiffness_source
-        self.observed_prior = stiffness_source if observed_prior is None else observed_prior
         self.task_config = with_robot_gain(cfg.task, ROBOTS[robot].stiffness_gain)
         self.weights = dict(
             progress=cfg.reward.progress_weight,
@@ -212,7 +193,6 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             failure=cfg.reward.failure_penalty,
             prior=cfg.reward.prior_weight,
         )
-        LogEigenRange(*cfg.mode.stiffness_range)  # validated in every mode
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
         obs_size = observation_size(self.action_mode.observes_prior)
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
@@ -242,8 +222,9 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             interpolates_reference=self.robot.interpolates_reference,
         )
         self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
-        constant = cfg.prior.constant_stiffness
-        self._constant = None if constant is None else constant_schedule(constant, self.n_steps)
+        self._schedules = ScheduleChoice(
+            cfg.prior, self.task_config, self.dt, self.n_steps, self.action_mode.observes_prior
+        )
         self._renderer: mujoco.Renderer | None = None
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
@@ -319,12 +300,13 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
 
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
-        config = self.task_config
         self.episode = episode = self._episodes.next(self.np_random)
-        self._prior, self._expert = stiffness_schedules(
-            episode, self.stiffness_source, config, self.dt, self.n_steps, self._constant
+        schedules = self._schedules.for_episode(episode)
+        self._prior, self._expert, self._prior_obs = (
+            schedules.prior,
+            schedules.expert,
+            schedules.observed,
         )
-        self._prior_obs = self._prior_observation(episode)
         self.task.apply(episode)
         self.robot.set_joint_friction(episode.joint_friction)
         self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
@@ -424,26 +406,6 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         info["subject"] = self.episode.subject
         info["step"] = self._step
         return info
-
-    def _prior_observation(self, episode: Episode) -> np.ndarray:
-        """The prior's part of the observation per control step: none without it, the prior in
-        use, another source's (``observed_prior``, a control) or zeros (``"none"``: the fields
-        kept, constant, so neither a prior nor a time basis)."""
-        if not self.action_mode.observes_prior:
-            return np.zeros((self.n_steps + 1, 0))
-        if self.observed_prior == "none":
-            return np.zeros((self.n_steps + 1, observation_size(True) - PRIOR))
-        observed = self._prior
-        if self.observed_prior != self.stiffness_source:
-            observed, _ = stiffness_schedules(
-                episode,
-                self.observed_prior,
-                self.task_config,
-                self.dt,
-                self.n_steps,
-                self._constant,
-            )
-        return kernels.prior_observation(observed.eigenvalues, observed.axes)
 
     def _get_obs(self) -> np.ndarray:
         """Filled in place (the layout is ``envs.observation``'s, the docstring's table), returned

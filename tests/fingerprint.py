@@ -15,6 +15,7 @@ import numpy as np
 FINGERPRINT = Path(__file__).parent / "data" / "rollout_fingerprint.npz"
 EPISODES = 2
 STEPS = 25  # control steps per episode at most (1.25 s: contact and the switch included)
+CONSTANT = ((800.0, 100.0, 0.0), (100.0, 1500.0, 0.0), (0.0, 0.0, 3000.0))  # N/m, SPD
 CASES = {
     "floating_peg/residual": {"mode": "residual"},
     "floating_peg/residual-task": {"mode": "residual", "residual_frame": "task"},
@@ -24,6 +25,19 @@ CASES = {
     "floating_peg/diagonal": {"mode": "diagonal"},
     "floating_peg/residual-shuffled": {"mode": "residual", "stiffness_source": "shuffled"},
     "floating_peg/residual-mean": {"mode": "residual", "stiffness_source": "mean"},
+    "floating_peg/residual-observes-mean": {"mode": "residual", "observed_prior": "mean"},
+    "floating_peg/residual-observes-none": {"mode": "residual", "observed_prior": "none"},
+    "floating_peg/residual-flattened": {"mode": "residual", "stiffness_source": "flattened"},
+    "floating_peg/residual-recentred": {
+        "mode": "residual",
+        "stiffness_source": "recentred",
+        "constant_stiffness": CONSTANT,
+    },
+    "floating_peg/prior-constant": {
+        "mode": "prior",
+        "stiffness_source": "constant",
+        "constant_stiffness": CONSTANT,
+    },
     "arm/residual": {"mode": "residual", "robot": "arm"},
     "arm/scratch": {"mode": "scratch", "robot": "arm"},
     "arm/diagonal": {"mode": "diagonal", "robot": "arm"},
