@@ -54,6 +54,7 @@ CONTROLS = (
 EXTRA = (
     "residual-best-constant-observes-own",
     "residual-recentred-constant-setting",
+    "residual-recentred-task-frame",
     "scratch-low-lr",
     "residual-mean",
     "residual-observes-mean",

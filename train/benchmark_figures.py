@@ -36,6 +36,7 @@ MODE_COLOURS = {
     "residual-best-constant-observes-own": "olivedrab",
     "residual-recentred-constant-setting": "seagreen",
     "residual-recentred": "darkseagreen",
+    "residual-recentred-task-frame": "darkcyan",
     "scratch-low-lr": "crimson",
 }
 

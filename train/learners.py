@@ -160,6 +160,13 @@ LEARNERS = {
             "best constant's level (the human's shape without its level)",
         ),
         Learner(
+            "residual-recentred-task-frame",
+            "residual",
+            env=(*RECENTRED_ON_BEST_CONSTANT, ("residual_frame", "task")),
+            role="control: residual-recentred with its correction written in the task frame "
+            "(the human time course's axes turn over the episode; the task frame does not)",
+        ),
+        Learner(
             "residual-recentred-constant-setting",
             "residual",
             env=RECENTRED_ON_BEST_CONSTANT,

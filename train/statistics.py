@@ -74,6 +74,17 @@ PAIRS = (
         "the human time course: on the best constant's level, or on the human's?",
     ),
     (
+        "residual-recentred-task-frame",
+        "residual-best-constant",
+        "the best constant's level, the correction in the task frame: does the time course help?",
+    ),
+    (
+        "residual-recentred-task-frame",
+        "residual-recentred",
+        "the human time course on the best constant: the correction in the task frame or the "
+        "prior's turning axes?",
+    ),
+    (
         "residual-best-constant",
         "residual-flattened",
         "a constant base: the best constant, or the human prior's time-average?",
