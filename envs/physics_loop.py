@@ -18,6 +18,16 @@ import numpy as np
 
 NO_END, SUCCESS, FORCE, SIDE_LOAD = 0, 1, 2, 3
 
+# ``frame`` (``hole_frame``): the hole's position, then its rotation matrix row-major, whose
+# columns are the hole's axes: u and v across the hole, n along it (out of the part).
+POSITION = 0
+U_X, U_Y, U_Z = 3, 6, 9
+V_X, V_Y, V_Z = 4, 7, 10
+N_X, N_Y, N_Z = 5, 8, 11
+
+# ``limits`` (``end_limits``): the episode's end, as the loop compares it.
+FORCE_SQ, SIDE_LOAD_SQ, SUCCESS_DEPTH, HALF_WIDTH = 0, 1, 2, 3
+
 
 def _load_mj_step():
     """MuJoCo's own ``mj_step`` from the library the bindings use (same process, same symbols)."""
@@ -44,15 +54,17 @@ _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
 def _advance(
     model_ref, data_ref, nstep, contact, tip, frame, limits, torque, torque_limit, ctrl, ctrl_step
 ):
-    """``frame``: hole position (3) and rotation matrix, row-major (9); ``limits``: squared force
-    limit, squared side-load limit, success depth, half width of the peg; ``torque``: the joint
+    """``frame``: the hole's pose (``hole_frame``); ``limits``: the end's limits
+    (``end_limits``); ``torque``: the joint
     torques the actuators apply (a view, empty for a robot without torque limits) and their
     ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view) and ``ctrl_step``
     what to add to them after every physics step (the reference moving at its velocity; empty:
     the reference is held over the control step). Returns ``(substeps, end, peak_force_sq,
     peak_side_sq, depth, saturated)``: the depth of the tip along the hole's axis at the last step
     and the number of steps in which MuJoCo clamped a joint torque at its limit."""
-    force_sq, side_sq_limit, success_depth, half_width = limits[0], limits[1], limits[2], limits[3]
+    force_sq, side_sq_limit = limits[FORCE_SQ], limits[SIDE_LOAD_SQ]
+    success_depth, half_width = limits[SUCCESS_DEPTH], limits[HALF_WIDTH]
+    hole_x, hole_y, hole_z = frame[POSITION], frame[POSITION + 1], frame[POSITION + 2]
     peak = 0.0
     side_peak = 0.0
     depth = 0.0
@@ -69,21 +81,21 @@ def _advance(
         total = fx * fx + fy * fy + fz * fz
         side = 0.0
         if total > 0.0:
-            along = fx * frame[5] + fy * frame[8] + fz * frame[11]
+            along = fx * frame[N_X] + fy * frame[N_Y] + fz * frame[N_Z]
             side = total - along * along
             if total > peak:
                 peak = total
             if side > side_peak:
                 side_peak = side
-        dx, dy, dz = tip[0] - frame[0], tip[1] - frame[1], tip[2] - frame[2]
-        depth = -(dx * frame[5] + dy * frame[8] + dz * frame[11])
+        dx, dy, dz = tip[0] - hole_x, tip[1] - hole_y, tip[2] - hole_z
+        depth = -(dx * frame[N_X] + dy * frame[N_Y] + dz * frame[N_Z])
         if total > force_sq:
             return substep, FORCE, peak, side_peak, depth, saturated
         if side > side_sq_limit:
             return substep, SIDE_LOAD, peak, side_peak, depth, saturated
         if depth >= success_depth:
-            u = dx * frame[3] + dy * frame[6] + dz * frame[9]
-            v = dx * frame[4] + dy * frame[7] + dz * frame[10]
+            u = dx * frame[U_X] + dy * frame[U_Y] + dz * frame[U_Z]
+            v = dx * frame[V_X] + dy * frame[V_Y] + dz * frame[V_Z]
             if abs(u) < half_width and abs(v) < half_width:
                 return substep, SUCCESS, peak, side_peak, depth, saturated
     return nstep, NO_END, peak, side_peak, depth, saturated
@@ -100,3 +112,14 @@ def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
 def hole_frame(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     """Pack the hole's pose for ``advance``: position then the row-major rotation matrix."""
     return np.concatenate((np.asarray(position, float), np.asarray(rotation, float).ravel()))
+
+
+def end_limits(
+    force_limit: float, side_load_limit: float, success_depth: float, half_width: float
+) -> np.ndarray:
+    """Pack the episode's end for ``advance``: the net contact force's and the side load's limits
+    (N; compared squared), the success depth and the peg's half width (m)."""
+    limits = np.empty(4)
+    limits[FORCE_SQ], limits[SIDE_LOAD_SQ] = force_limit**2, side_load_limit**2
+    limits[SUCCESS_DEPTH], limits[HALF_WIDTH] = success_depth, half_width
+    return limits

@@ -379,13 +379,8 @@ class PegInHoleTask:
         self._contact = data.sensordata[adr : adr + 3]
         self._addresses = physics_loop.addresses(model, data)
         self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
-        self._limits = np.array(
-            [
-                config.force_limit**2,
-                config.lateral_force_limit**2,
-                config.success_depth,
-                PEG_HALF_WIDTH,
-            ]
+        self._limits = physics_loop.end_limits(
+            config.force_limit, config.lateral_force_limit, config.success_depth, PEG_HALF_WIDTH
         )
         self._hole_pos = data.xpos[self.hole_id]
         self._hole_mat = data.xmat[self.hole_id]
