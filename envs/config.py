@@ -30,7 +30,6 @@ from envs.modes import (
     make_mode,
 )
 from envs.robots import ROBOTS
-from envs.stiffness import LogEigenRange
 from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES, TaskConfig
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
@@ -81,7 +80,7 @@ class ModeConfig:
     stiffness_range: tuple[float, float] = MODE_DEFAULTS["stiffness_range"]
     origin_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: scratch's a = 0
 
-    def __post_init__(self) -> None:  # the values' kinds; make_mode checks how they combine
+    def __post_init__(self) -> None:  # each value alone; make_mode checks how they combine
         _check_choice(self, "name", MODES)
         _check_choice(self, "residual_parameterization", RESIDUAL_PARAMETERIZATIONS)
         _check_choice(self, "residual_frame", RESIDUAL_FRAMES)
@@ -89,7 +88,12 @@ class ModeConfig:
         _check_numbers(self, ("beta", "max_rotation"), positive=True)
         _check_pair(self, "residual_bounds")
         _check_pair(self, "stiffness_range")
-        LogEigenRange(*self.stiffness_range)  # low below high, in every mode
+        low, high = self.stiffness_range
+        if not low < high:  # every mode: the full-authority modes' range, the residual's clip
+            raise ValueError(
+                f"ModeConfig.stiffness_range must be (low, high) with low < high, got "
+                f"{self.stiffness_range!r}"
+            )
 
 
 def action_mode(mode: ModeConfig) -> ActionMode:
@@ -153,7 +157,7 @@ class RewardConfig:
 class PriorConfig:
     """Whose ``K_hat`` / ``K_star`` schedules the episode uses, and whose ``K_hat`` it shows."""
 
-    stiffness_source: str = "own"  # own, shuffled, mean or constant
+    stiffness_source: str = "own"  # one of STIFFNESS_SOURCES (envs.tasks.peg_in_hole)
     observed_prior: str | None = None  # None: stiffness_source's; "none": the fields at zero
     constant_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: "constant"'s
 
@@ -217,14 +221,14 @@ class EnvConfig:
         """How the parts' values combine, once the whole tree is set: a known robot, a
         control step of whole physics steps, the prior's constant where a source needs it, and an
         observed prior only in a mode that observes one."""
+        self.prior.check_combination()
         if self.robot not in ROBOTS:
             raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {self.robot!r}")
-        self.controller.check_combination()
-        self.prior.check_combination()
         if self.prior.observed_prior is not None and not action_mode(self.mode).observes_prior:
             raise ValueError(
                 f"observed_prior needs a mode that observes the prior, not {self.mode.name!r}"
             )
+        self.controller.check_combination()
 
 
 FLAT_PATHS: dict[str, str] = {

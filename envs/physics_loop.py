@@ -54,14 +54,14 @@ _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
 def _advance(
     model_ref, data_ref, nstep, contact, tip, frame, limits, torque, torque_limit, ctrl, ctrl_step
 ):
-    """``frame``: the hole's pose (``hole_frame``); ``limits``: the end's limits
-    (``end_limits``); ``torque``: the joint
-    torques the actuators apply (a view, empty for a robot without torque limits) and their
-    ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view) and ``ctrl_step``
-    what to add to them after every physics step (the reference moving at its velocity; empty:
-    the reference is held over the control step). Returns ``(substeps, end, peak_force_sq,
-    peak_side_sq, depth, saturated)``: the depth of the tip along the hole's axis at the last step
-    and the number of steps in which MuJoCo clamped a joint torque at its limit."""
+    """``frame``: the hole's pose (``hole_frame``); ``limits``: the end's limits (``end_limits``);
+    ``torque``: the joint torques the actuators apply (a view, empty for a robot without torque
+    limits) and their ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view)
+    and ``ctrl_step`` what to add to them after every physics step (the reference moving at its
+    velocity; empty: the reference is held over the control step). Returns ``(substeps, end,
+    peak_force_sq, peak_side_sq, depth, saturated)``: the depth of the tip along the hole's axis
+    at the last step and the number of steps in which MuJoCo clamped a joint torque at its
+    limit."""
     force_sq, side_sq_limit = limits[FORCE_SQ], limits[SIDE_LOAD_SQ]
     success_depth, half_width = limits[SUCCESS_DEPTH], limits[HALF_WIDTH]
     hole_x, hole_y, hole_z = frame[POSITION], frame[POSITION + 1], frame[POSITION + 2]

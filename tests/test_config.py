@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from envs import PegInHoleEnv
-from envs.config import FLAT_PATHS, EnvConfig, from_flat, override, to_dict
+from envs.config import FLAT_PATHS, EnvConfig, from_flat, override, resolve, to_dict
+from envs.schedules import ScheduleChoice
 from envs.tasks import TaskConfig
 
 NOT_IN_THE_TREE = {"self", "config", "overrides", "render_mode", "width", "height"}
@@ -123,3 +124,63 @@ def test_a_pickled_env_is_built_from_its_tree():
 def test_a_value_of_the_wrong_shape_is_refused_by_name(changes, message):
     with pytest.raises(ValueError, match=message):
         override(EnvConfig(), changes)
+
+
+@pytest.mark.parametrize(
+    ("flat", "message"),
+    [
+        ({"robot": "ur5"}, "robot must be one of"),
+        ({"control_dt": 0.051}, "whole number of physics_timestep"),
+        ({"mode": "scratch", "observed_prior": "mean"}, "observed_prior needs a mode"),
+        ({"stiffness_source": "recentred"}, "constant_stiffness must be given"),
+        ({"stiffness_range": (500.0, 50.0)}, "ModeConfig.stiffness_range must be"),
+    ],
+)
+def test_resolve_refuses_values_that_do_not_combine(flat, message):
+    """The whole tree is checked once it is set, without building an env (``train/ppo.py``
+    validates a run's tree this way before any work)."""
+    with pytest.raises(ValueError, match=message):
+        resolve(**flat)
+
+
+def test_overrides_may_pass_through_a_combination_that_does_not_hold():
+    """One dotted value at a time: 10 ms / 3.125 ms is no whole number, 10 ms / 2.5 ms is."""
+    config = resolve(
+        overrides={"controller.control_dt": 0.01, "controller.physics_timestep": 0.0025}
+    )
+    assert config.controller.frame_skip == 4
+
+
+def _choice(env: PegInHoleEnv) -> ScheduleChoice:
+    return ScheduleChoice(
+        env.config.prior, env.task_config, env.dt, env.n_steps, env.action_mode.observes_prior
+    )
+
+
+def test_the_schedules_follow_the_prior_config():
+    own = PegInHoleEnv()
+    own.reset(seed=5)
+    episode, steps = own.episode, own.n_steps + 1
+    schedules = _choice(own).for_episode(episode)
+    np.testing.assert_array_equal(schedules.prior.eigenvalues, episode.prior.eigenvalues)
+    np.testing.assert_array_equal(schedules.expert, episode.expert)
+    assert schedules.observed.shape == (steps, 12)
+    np.testing.assert_array_equal(schedules.observed[:, :3], np.log(episode.prior.eigenvalues))
+
+    observing = _choice(PegInHoleEnv(observed_prior="mean")).for_episode(episode)
+    mean = _choice(PegInHoleEnv(stiffness_source="mean")).for_episode(episode)
+    np.testing.assert_array_equal(observing.prior.eigenvalues, episode.prior.eigenvalues)
+    np.testing.assert_array_equal(observing.observed, mean.observed)  # sees the mean's fields
+    assert not np.allclose(observing.observed, schedules.observed)
+
+    blind = _choice(PegInHoleEnv(observed_prior="none")).for_episode(episode)
+    np.testing.assert_array_equal(blind.observed, np.zeros((steps, 12)))
+    assert _choice(PegInHoleEnv(mode="scratch")).for_episode(episode).observed.shape == (steps, 0)
+
+    constant = np.diag([800.0, 1500.0, 3000.0])
+    on_constant = _choice(
+        PegInHoleEnv(stiffness_source="constant", constant_stiffness=constant)
+    ).for_episode(episode)
+    for k in (0, steps - 1):
+        np.testing.assert_allclose(on_constant.prior.matrix(k), constant, rtol=1e-12)
+    np.testing.assert_array_equal(on_constant.expert, episode.expert)  # the own expert

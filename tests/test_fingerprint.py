@@ -1,5 +1,7 @@
 """No result moves: the rollouts of every action mode on both robots equal the stored fingerprint
-(``tests/fingerprint.py``, written from the code the README's study ran on)."""
+(``tests/fingerprint.py``; written from 4b90b4c, the code of the README's latest studies, whose
+compiled log-Euclidean kernel (67c0d67) moved the residual cases' last bits, up to 2e-9 relative,
+against the file before it; the comparison's tolerance is 1e-7 relative)."""
 
 from __future__ import annotations
 
