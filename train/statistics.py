@@ -40,6 +40,11 @@ PAIRS = (
         "residual-task-frame",
         "the correction in the prior's axes or the task frame?",
     ),
+    (
+        "residual",
+        "residual-task-frame",
+        "on the human prior: the correction in the prior's axes (the study's) or the task frame?",
+    ),
     ("residual", "residual-shuffled", "information: this episode's prior, or another's?"),
     ("residual", "residual-mean", "information: this episode's prior, or the population's mean?"),
     ("residual", "scratch-best-constant", "the prior, or an engineer's best constant as start?"),
