@@ -7,7 +7,6 @@ expert replay (``K_star``, privileged: the demonstrator's real stiffness) and co
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -15,11 +14,9 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.preprocessing import is_image_space
-from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
-from torch.nn import functional
 
+from agents.mlp_layers import flatten, run, standard_mlp_layers
 from envs.observation import AXIAL_FORCE, PHASE
 
 
@@ -112,9 +109,9 @@ class LearnedPolicy:
     ``predict`` makes for it, bit for bit: a test compares them) without the value head, the
     distribution object, the modules' call machinery and the per-call set-up, which cost more
     than the network itself (evaluation calls it one observation at a time: 64-80 us a call here
-    against 115-136 us through the modules, README "Speed"). The actor's tensors are referenced,
-    not copied: the optimiser updates them in place, so a policy made before more training acts
-    with the new weights. Any other architecture (a custom extractor, extractor network, layer
+    against 115-136 us through the modules, README "Speed"; ``agents.mlp_layers``). The actor's
+    tensors are referenced, not copied, so a policy made before more training acts with the new
+    weights. Any other architecture (a custom extractor, extractor network, layer
     or policy method), other models, and stochastic actions go through ``model.predict``."""
 
     def __init__(self, model: BaseAlgorithm, normalizer: VecNormalize | None = None):
@@ -128,7 +125,8 @@ class LearnedPolicy:
             and not policy.squash_output
         ):
             policy.set_training_mode(False)  # as predict() does at every call
-            self._layers = _standard_actor_layers(policy)
+            layers = standard_mlp_layers(policy)
+            self._layers = None if layers is None else layers.actor
             self._low = model.action_space.low
             self._high = model.action_space.high
 
@@ -148,53 +146,11 @@ class LearnedPolicy:
             )
         with torch.inference_mode():
             hidden = torch.as_tensor(observation, dtype=torch.float32).reshape(-1, *shape)
-            for layer in self._layers:
-                hidden = layer(hidden)
+            hidden = run(self._layers, flatten(hidden))
         # np.clip's NaN and bounds behaviour without its wrapper's per-call cost
         action = np.minimum(np.maximum(hidden.numpy(), self._low), self._high)
         action = action.reshape(-1, *self.model.action_space.shape)
         return action if observation.ndim > len(shape) else action[0]
-
-
-_PLAIN_ACTIVATIONS = {torch.nn.Tanh: torch.tanh, torch.nn.ReLU: torch.relu}
-
-
-def _standard_actor_layers(policy: ActorCriticPolicy) -> list | None:
-    """The actor of SB3's standard MLP policy as plain functions on its own tensors: flatten, the
-    policy net's ``Linear`` layers and activations (Tanh, ReLU), the action layer. ``None``
-    wherever the policy is not exactly that (a subclass overriding how features, latents or the
-    distribution are computed, another extractor or extractor network, another layer type,
-    image observations, which SB3 rescales), so that ``predict`` falls back to SB3's own path."""
-    standard_methods = all(
-        getattr(type(policy), name) is getattr(ActorCriticPolicy, name)
-        for name in (
-            "extract_features",
-            "get_distribution",
-            "_get_action_dist_from_latent",
-            "_predict",
-        )
-    )
-    extractor, networks = policy.pi_features_extractor, policy.mlp_extractor
-    if not (
-        standard_methods
-        and type(extractor) is FlattenExtractor
-        and type(networks) is MlpExtractor
-        and isinstance(policy.observation_space, spaces.Box)
-        and not is_image_space(policy.observation_space, check_channels=False)
-        and type(policy.action_net) is torch.nn.Linear
-    ):
-        return None
-    layers = [functools.partial(torch.flatten, start_dim=1)]  # FlattenExtractor's forward
-    for module in [*networks.policy_net, policy.action_net]:
-        if type(module) is torch.nn.Linear:
-            layers.append(
-                functools.partial(functional.linear, weight=module.weight, bias=module.bias)
-            )
-        elif type(module) in _PLAIN_ACTIVATIONS:
-            layers.append(_PLAIN_ACTIVATIONS[type(module)])
-        else:
-            return None
-    return layers
 
 
 SWITCH_STIFF = np.diag([8000.0, 8000.0, 3000.0])  # N/m: holds the peg against the cable

@@ -15,8 +15,10 @@ The learner's own cost is half of a run on 2 cores, so the set-up cuts it: a rol
 is 16 envs x 128 steps (one policy call per 16 frames, not per 4; the rollout's size is the same,
 its shape is not: 16 shorter segments, each bootstrapped at its end), the per-step infos are not
 deep-copied (:class:`FreshInfoDummyVecEnv`), the Gaussian's arguments are not re-validated at
-every call (``torch.distributions``' checks only raise), and Adam is torch's fused kernel (the same
-update in one call instead of a dozen per parameter; its rounding differs in the last bits).
+every call (``torch.distributions``' checks only raise), the policy's rollout and minibatch calls
+skip the modules' call machinery (:class:`agents.training_policy.TrainingPolicy`, bit for bit
+SB3's ``MlpPolicy``), and Adam is torch's fused kernel (the same update in one call instead of a
+dozen per parameter; its rounding differs in the last bits).
 ``benchmarks/ppo_speed.py`` and ``benchmarks/study_speed.py`` measure what each buys.
 """
 
@@ -35,6 +37,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import envs  # noqa: F401  (registers the ids)
+from agents.training_policy import TrainingPolicy
 
 # The policy's Gaussians are checked at every policy call (a few torch calls each) for arguments
 # that only a diverged network gives; the env refuses a non-finite action with a ValueError, so
@@ -166,7 +169,7 @@ def make_ppo(
     policy_kwargs = {key: settings.pop(key) for key in ("log_std_init", "net_arch")}
     policy_kwargs["optimizer_kwargs"] = dict(OPTIMIZER_KWARGS)
     model = PPO(
-        "MlpPolicy",
+        TrainingPolicy,
         venv,
         seed=seed,
         device="cpu",

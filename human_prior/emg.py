@@ -8,7 +8,6 @@ and triceps) to ``A_cc``; :func:`co_contraction` averages the normalised envelop
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, sosfilt, sosfiltfilt
 
 from human_prior._validation import as_finite, positive_scalar
 
@@ -37,6 +36,10 @@ def emg_envelope(
     min_length = 3 * (2 * order + 1)
     if raw.ndim == 0 or raw.shape[-1] < min_length:
         raise ValueError(f"raw must have at least {min_length} samples along its last axis")
+    # scipy.signal is imported here, not with the module: it takes about a second, and every
+    # process that imports the env (a study's worker, a test) would pay it without filtering EMG.
+    from scipy.signal import butter, sosfilt, sosfiltfilt
+
     sos = butter(order, cutoff_hz, btype="low", fs=sampling_rate, output="sos")
     rectified = np.abs(raw - raw.mean(axis=-1, keepdims=True))
     envelope = sosfilt(sos, rectified) if causal else sosfiltfilt(sos, rectified)

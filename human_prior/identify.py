@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares, minimize
 
 from human_prior._validation import as_activation
 from human_prior.metrics import StiffnessComparison, compare_stiffness, spd_log
@@ -159,6 +158,10 @@ def identify(
 
     def jacobian(x):
         return (objective.least_squares_jacobian(full(x)) * _SCALE)[:, free]
+
+    # scipy.optimize is imported here, not with the module: it takes most of a second, and every
+    # process that imports the env would pay it without identifying a model.
+    from scipy.optimize import least_squares, minimize
 
     candidates = []
     for start in starts:

@@ -262,6 +262,106 @@ def test_a_learned_policy_takes_its_fast_path_only_for_the_standard_mlp():
     )
 
 
+def _with_sb3_policy(model):
+    """``model`` with SB3's own ``MlpPolicy`` in place of its ``TrainingPolicy``: the same
+    parameters and optimiser settings."""
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    random_state = torch.get_rng_state()  # building a policy draws its initial weights
+    policy = ActorCriticPolicy(
+        model.observation_space, model.action_space, model.lr_schedule, **model.policy_kwargs
+    )
+    torch.set_rng_state(random_state)
+    policy.load_state_dict(model.policy.state_dict())
+    assert type(policy) is not type(model.policy)
+    model.policy = policy
+    return model, torch
+
+
+def test_the_training_policys_calls_are_sb3s_bit_for_bit():
+    """``TrainingPolicy.forward`` (sampled and deterministic) and ``evaluate_actions`` return
+    SB3's ``MlpPolicy`` tensors exactly, their gradients included, from the same random state."""
+    model, twin = (
+        make_ppo(make_training_env({"mode": "residual"}, n_envs=2, seed=0), 0, n_steps=64)
+        for _ in range(2)
+    )
+    twin, torch = _with_sb3_policy(twin)
+    for policy in (model.policy, twin.policy):
+        with torch.no_grad():
+            torch.manual_seed(3)
+            for parameter in policy.parameters():
+                parameter.normal_(0.0, 0.5)
+    observations = torch.as_tensor(
+        np.random.default_rng(4).normal(0, 3, (16, 37)), dtype=torch.float32
+    )
+    actions = torch.as_tensor(np.random.default_rng(5).normal(0, 1, (16, 6)), dtype=torch.float32)
+    for deterministic in (False, True):
+        with torch.no_grad():
+            torch.manual_seed(6)
+            ours = model.policy(observations, deterministic=deterministic)
+            torch.manual_seed(6)
+            theirs = twin.policy(observations, deterministic=deterministic)
+        for a, b in zip(ours, theirs, strict=True):
+            assert torch.equal(a, b)
+    ours = model.policy.evaluate_actions(observations, actions)
+    theirs = twin.policy.evaluate_actions(observations, actions)
+    for a, b in zip(ours, theirs, strict=True):
+        assert torch.equal(a, b)
+    grads = [
+        torch.autograd.grad(sum(t.sum() for t in out), list(p.parameters()))
+        for out, p in ((ours, model.policy), (theirs, twin.policy))
+    ]
+    for a, b in zip(*grads, strict=True):
+        assert torch.equal(a, b)
+
+
+def test_training_with_the_training_policy_is_sb3s_training_bit_for_bit():
+    """Two rollouts and their updates: the same parameters, to the last bit, as SB3's policy
+    (each run made and trained in turn: they share torch's and NumPy's global random state)."""
+    runs = []
+    for sb3s in (False, True):
+        run = make_ppo(
+            make_training_env({"mode": "residual"}, n_envs=2, seed=0),
+            0,
+            n_steps=64,
+            batch_size=64,
+            n_epochs=2,
+        )
+        if sb3s:
+            run, torch = _with_sb3_policy(run)
+        runs.append(run.learn(256))
+    model, twin = runs
+    assert model.num_timesteps == twin.num_timesteps == 256
+    for a, b in zip(model.policy.parameters(), twin.policy.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_the_training_policy_falls_back_to_sb3_for_other_networks():
+    """A replaced module is seen at the next call: a layer type of its own goes through SB3's
+    methods (and gives what they give), a plain activation keeps the plain path."""
+    import torch
+
+    venv = make_training_env({"mode": "residual"}, n_envs=1, seed=0)
+    model = make_ppo(venv, seed=0, n_steps=64, batch_size=64)
+    observations = torch.zeros(4, 37)
+    model.policy(observations)
+    assert model.policy._plain_layers() is not None
+
+    class Scaled(torch.nn.Linear):
+        def forward(self, x):
+            return 2.0 * super().forward(x)
+
+    model.policy.value_net = Scaled(64, 1)
+    assert model.policy._plain_layers() is None
+    values, _, _ = model.policy.evaluate_actions(observations, torch.zeros(4, 6))
+    latent = model.policy.mlp_extractor.forward_critic(observations)
+    assert torch.equal(values, model.policy.value_net(latent))
+    model.policy.value_net = torch.nn.Linear(64, 1)
+    model.policy.mlp_extractor.policy_net[1] = torch.nn.ReLU()
+    assert model.policy._plain_layers() is not None
+
+
 def test_evaluation_is_on_fixed_episodes_and_reports_everything():
     seeds = evaluation_seeds(5)
     assert seeds == evaluation_seeds(5) and min(seeds) >= 1_000_000
