@@ -128,18 +128,23 @@ def main(argv: list[str] | None = None) -> int:
         "| envs per run |"
     )
     print("|---|---|---|---|---|---|")
-    wall = {}
+    wall, own_time = {}, {}
     for (name, count), results in measured.items():
         wall[name, count] = statistics.median(r["wall_s"] for r in results)
         rate = count * args.budget / wall[name, count]
         own = statistics.median(run["run_s"] for r in results for run in r["runs"])
+        own_time[name, count] = own
         n_envs = results[0]["runs"][0]["n_envs"]
         print(
             f"| {name} | {count} | {wall[name, count]:.0f} | {rate:,.0f} | {own:.0f} | {n_envs} |"
         )
     if "old" in trees:
         for count in args.at_once:
-            print(f"speed-up, {count} at once: {wall['old', count] / wall['new', count]:.2f}x")
+            own = own_time["old", count] / own_time["new", count]
+            print(
+                f"speed-up, {count} at once: {wall['old', count] / wall['new', count]:.2f}x "
+                f"(wall time); a run's own time {own:.2f}x (a study's workers start once)"
+            )
     return 0
 
 
