@@ -291,12 +291,12 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     @property
     def expert_stiffness(self) -> np.ndarray:
         """``K_star`` at the current control step from the schedule in use (privileged)."""
-        return self._expert[self._k()]
+        return self._expert.matrix(self._k())
 
     @property
     def own_expert_stiffness(self) -> np.ndarray:
         """The episode's own ``K_star`` now, whatever ``stiffness_source`` (for E_K)."""
-        return self.episode.expert[self._k()]
+        return self.episode.expert.matrix(self._k())
 
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:

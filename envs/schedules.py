@@ -26,7 +26,7 @@ class EpisodeSchedules:
     """One episode's schedules, row ``k`` for control step ``k`` (``0..n_steps``)."""
 
     prior: Schedule  # K_hat in use: what a = 0 commands in residual mode
-    expert: np.ndarray  # (n_steps + 1, 3, 3) K_star in use, N/m (privileged)
+    expert: Schedule  # K_star in use, N/m (privileged)
     observed: np.ndarray  # (n_steps + 1, 12) the observation's prior fields, or (n_steps + 1, 0)
 
 
@@ -51,7 +51,7 @@ class ScheduleChoice:
         constant = prior.constant_stiffness
         self.constant = None if constant is None else constant_schedule(constant, n_steps)
 
-    def schedules(self, episode: Episode, source: str) -> tuple[Schedule, np.ndarray]:
+    def schedules(self, episode: Episode, source: str) -> tuple[Schedule, Schedule]:
         """``(prior, expert)`` of ``episode`` from ``source``."""
         return stiffness_schedules(
             episode, source, self.task, self.control_dt, self.n_steps, self.constant

@@ -48,7 +48,6 @@ from envs.tasks.peg_in_hole import (  # noqa: E402
     stiffness_schedules,
 )
 from human_prior.metrics import spd_log  # noqa: E402
-from human_prior.model import compose_spd  # noqa: E402
 from train.learners import BEST_CONSTANT, BEST_CONSTANTS  # noqa: E402
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
@@ -84,7 +83,7 @@ def corrections(n_episodes: int, frame: str, first: int = 0) -> tuple[np.ndarray
         env.reset(seed=seed)
         prior, expert = env.episode.prior, env.episode.expert
         rows += [
-            mode.correction(expert[k], prior.eigenvalues[k], prior.axes[k])
+            mode.correction(expert.matrix(k), prior.eigenvalues[k], prior.axes[k])
             for k in range(len(expert))
         ]
     rows = np.abs(np.array(rows))
@@ -114,7 +113,7 @@ def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
     for seed in evaluation_seeds(n_episodes, "calibration"):
         env.reset(seed=seed)
         prior = env.prior_schedule
-        gap = spd_log(env.episode.expert) - prior.log_matrices()
+        gap = spd_log(env.episode.expert.matrices) - prior.log_matrices()
         task.append(gap)
         prior_axes.append(np.swapaxes(prior.axes, -1, -2) @ gap @ prior.axes)
     return {"task frame": np.array(task), "prior's axes": np.array(prior_axes)}
@@ -152,7 +151,7 @@ def human_schedule(source: str, level=None, flatten: bool = False):
             prior = recentred_schedule(prior, flattened_schedule(prior_of(level)))
         elif level is not None:
             prior = recentred_schedule(prior, constant_schedule(level, env.n_steps))
-        return compose_spd(prior.eigenvalues, prior.axes)
+        return prior.matrices
 
     return schedule
 

@@ -163,7 +163,7 @@ def test_the_schedules_follow_the_prior_config():
     episode, steps = own.episode, own.n_steps + 1
     schedules = _choice(own).for_episode(episode)
     np.testing.assert_array_equal(schedules.prior.eigenvalues, episode.prior.eigenvalues)
-    np.testing.assert_array_equal(schedules.expert, episode.expert)
+    np.testing.assert_array_equal(schedules.expert.matrices, episode.expert.matrices)
     assert schedules.observed.shape == (steps, 12)
     np.testing.assert_array_equal(schedules.observed[:, :3], np.log(episode.prior.eigenvalues))
 
@@ -183,4 +183,4 @@ def test_the_schedules_follow_the_prior_config():
     ).for_episode(episode)
     for k in (0, steps - 1):
         np.testing.assert_allclose(on_constant.prior.matrix(k), constant, rtol=1e-12)
-    np.testing.assert_array_equal(on_constant.expert, episode.expert)  # the own expert
+    np.testing.assert_array_equal(on_constant.expert.matrices, episode.expert.matrices)  # own

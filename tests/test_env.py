@@ -154,7 +154,7 @@ def _episode_values(episode) -> np.ndarray:
         episode.reference_velocity.ravel(),
         episode.prior.eigenvalues.ravel(),
         episode.prior.axes.ravel(),
-        episode.expert.ravel(),
+        episode.expert.matrices.ravel(),
     ]
 
 
@@ -208,7 +208,7 @@ def test_episodes_are_those_of_the_code_before_batched_draws():
             *numbers, subject, partner = pinned[i]
             measured = (
                 e.part_height, e.hole_position[0], e.strategy.touch_time,
-                e.prior.eigenvalues[10, 0], e.expert[20, 0, 1],
+                e.prior.eigenvalues[10, 0], e.expert.matrix(20)[0, 1],
             )  # fmt: skip
             np.testing.assert_allclose(measured, numbers, rtol=1e-12)
             assert (e.subject, e.partner_seed) == (subject, partner)
@@ -235,7 +235,7 @@ def _draws(env: PegInHoleEnv) -> np.ndarray:
         e.joint_friction,
         e.reference.ravel(),
         e.prior.eigenvalues.ravel(),
-        e.expert.ravel(),
+        e.expert.matrices.ravel(),
         env.data.qpos,
     ]
 
@@ -519,7 +519,9 @@ def test_each_robot_replays_the_human_stiffness_at_its_own_gain():
     default = PegInHoleEnv(mode="scratch")
     own.reset(seed=5)
     default.reset(seed=5)
-    np.testing.assert_allclose(own.episode.expert, 2.0 * default.episode.expert, rtol=1e-12)
+    np.testing.assert_allclose(
+        own.episode.expert.matrices, 2.0 * default.episode.expert.matrices, rtol=1e-12
+    )
     np.testing.assert_allclose(
         own.episode.prior.eigenvalues, 2.0 * default.episode.prior.eigenvalues, rtol=1e-12
     )

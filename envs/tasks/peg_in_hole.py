@@ -99,16 +99,54 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.clearance must lie in (0, 10 mm), got {self.clearance}")
 
 
-@dataclass(frozen=True)
 class Schedule:
-    """A prior stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m), in the
-    eigen form the residual mode and the observation use."""
+    """A stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m): the prior
+    ``K_hat`` (born in the eigen form the model gives, the form the residual mode and the
+    observation read) or the expert ``K_star`` (born as matrices, the sum the strategy makes).
+    Each keeps the form it was born in exactly; the other form is computed on first use."""
 
-    eigenvalues: np.ndarray  # (n+1, 3)
-    axes: np.ndarray  # (n+1, 3, 3)
+    def __init__(
+        self,
+        eigenvalues: np.ndarray | None = None,  # (n+1, 3), descending
+        axes: np.ndarray | None = None,  # (n+1, 3, 3), right-handed columns
+        *,
+        matrices: np.ndarray | None = None,  # (n+1, 3, 3) symmetric
+    ):
+        if (matrices is None) == (eigenvalues is None or axes is None):
+            raise ValueError("a Schedule takes either eigenvalues and axes, or matrices")
+        self._eigen = None if matrices is not None else (eigenvalues, axes)
+        self._matrices = matrices
+        self._born_as_matrices = matrices is not None
+
+    @classmethod
+    def of_matrices(cls, matrices: np.ndarray) -> Schedule:
+        return cls(matrices=matrices)
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return self._eigen_form()[0]
+
+    @property
+    def axes(self) -> np.ndarray:
+        return self._eigen_form()[1]
+
+    def _eigen_form(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._eigen is None:
+            self._eigen = sorted_eigh(self._matrices)
+        return self._eigen
+
+    @property
+    def matrices(self) -> np.ndarray:
+        """``K(k)`` at every control step, ``(n+1, 3, 3)``."""
+        if self._matrices is None:
+            self._matrices = compose_spd(*self._eigen)
+        return self._matrices
 
     def matrix(self, k: int) -> np.ndarray:
-        return compose_spd(self.eigenvalues[k], self.axes[k])
+        """``K(k)``, from the form the schedule was born in (so always the same bits)."""
+        if self._born_as_matrices:
+            return self._matrices[k]
+        return compose_spd(self._eigen[0][k], self._eigen[1][k])
 
     def log_matrices(self) -> np.ndarray:
         """``log K(k)`` at every control step, ``(n+1, 3, 3)`` (the log-Euclidean averages and
@@ -136,8 +174,8 @@ class Episode:
     reference: np.ndarray  # (n+1, 3) peg tip reference, task frame
     reference_velocity: np.ndarray  # (n+1, 3)
     reference_acceleration: np.ndarray  # (n+1, 3) the velocity's derivative at the control steps
-    prior: Schedule  # K_hat(t), robot units
-    expert: np.ndarray  # (n+1, 3, 3) K_star(t), robot units
+    prior: Schedule  # K_hat(t), robot units (born in the eigen form)
+    expert: Schedule  # K_star(t), robot units (born as matrices)
     partner_seed: int  # seeds the episode whose schedules a "shuffled" control uses
 
     @property
@@ -250,7 +288,7 @@ def sample_episodes(
             reference_velocity=reference_velocity[i],
             reference_acceleration=reference_acceleration[i],
             prior=priors[i],
-            expert=expert[i],
+            expert=Schedule.of_matrices(expert[i]),
             partner_seed=partner_seed,
         )
         for i, (hole, tilt, clearance, conditions, _, partner_seed) in enumerate(drawn)
@@ -265,14 +303,14 @@ def _log_mean(logs: list[np.ndarray]) -> Schedule:
 @lru_cache(maxsize=8)
 def population_mean(
     config: TaskConfig, control_dt: float, n_steps: int
-) -> tuple[Schedule, np.ndarray]:
+) -> tuple[Schedule, Schedule]:
     """The population's mean ``K_hat(t)`` and ``K_star(t)`` schedules (a fixed population of
     ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
     rng = np.random.default_rng(MEAN_POPULATION_SEED)
     episodes = sample_episodes(rng, config, control_dt, n_steps, MEAN_POPULATION)
     prior = _log_mean([e.prior.log_matrices() for e in episodes])
-    expert = _log_mean([spd_log(e.expert) for e in episodes])
-    return prior, compose_spd(expert.eigenvalues, expert.axes)
+    expert = _log_mean([spd_log(e.expert.matrices) for e in episodes])
+    return prior, Schedule.of_matrices(expert.matrices)
 
 
 def constant_schedule(stiffness: np.ndarray, n_steps: int) -> Schedule:
@@ -302,7 +340,7 @@ def stiffness_schedules(
     control_dt: float,
     n_steps: int,
     constant: Schedule | None = None,
-) -> tuple[Schedule, np.ndarray]:
+) -> tuple[Schedule, Schedule]:
     """The ``(prior, expert)`` schedules an episode runs with: its own (``"own"``), those of another
     episode (``"shuffled"``: same quality, no information about this one), the population's mean
     (``"mean"``), or as the prior one stiffness at every step (``"constant"``: ``constant``, a
