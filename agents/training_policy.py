@@ -1,7 +1,7 @@
 """The policy PPO trains: SB3's ``MlpPolicy`` with its two hot calls written out.
 
-A run calls the policy once per rollout step (``forward``, on 16 observations) and once per
-minibatch (``evaluate_actions``, on 256), about 22,000 times in 300k frames. Through SB3's
+A run calls the policy once per rollout step (``forward``, on 16 observations: about 19,000 calls
+in 300k frames) and once per minibatch (``evaluate_actions``, on 256: about 12,000). Through SB3's
 modules and distribution objects a call costs more Python than arithmetic; here both are the same
 torch operations on the same tensors in the same order as SB3's (``agents.mlp_layers``, the
 diagonal Gaussian's ``log_prob`` and ``entropy`` as ``torch.distributions.Normal`` computes them),
@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import torch
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 
@@ -89,3 +90,16 @@ def _log_prob(actions: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> t
     """``Normal(mean, std).log_prob(actions)`` summed over the action's components."""
     var = std**2
     return (-((actions - mean) ** 2) / (2 * var) - std.log() - _LOG_SQRT_2PI).sum(dim=1)
+
+
+def use_sb3_policy(model: BaseAlgorithm) -> None:
+    """Put SB3's own ``MlpPolicy`` with the same parameters (and a fresh optimiser of the same
+    settings) in place of ``model``'s policy, leaving torch's random state as it was: the
+    comparison the tests and ``benchmarks/ppo_speed.py --ablate`` make."""
+    random_state = torch.get_rng_state()  # building a policy draws its initial weights
+    policy = ActorCriticPolicy(
+        model.observation_space, model.action_space, model.lr_schedule, **model.policy_kwargs
+    )
+    torch.set_rng_state(random_state)
+    policy.load_state_dict(model.policy.state_dict())
+    model.policy = policy.to(model.device)

@@ -33,6 +33,7 @@ from agents.ppo import (  # noqa: E402
     make_training_env,
     normalise,
 )
+from agents.training_policy import use_sb3_policy  # noqa: E402
 
 
 class NullEnv(gym.Env):
@@ -61,6 +62,7 @@ LEARNER_CHANGES = {
     "infos deep-copied (SB3's DummyVecEnv)": "deep_copied_infos",
     "Gaussians' argument checks on (torch's default)": "validate_args",
     "Adam not fused (SB3's default)": "plain_adam",
+    "SB3's MlpPolicy (not agents.training_policy's)": "sb3_policy",
 }
 """``--ablate``: each learner change of ``agents.ppo`` undone on its own."""
 
@@ -74,6 +76,8 @@ def frames_per_second(venv, steps: int, undo: str | None = None) -> float:
     if undo == "plain_adam":
         policy = model.policy
         policy.optimizer = torch.optim.Adam(policy.parameters(), lr=model.learning_rate, eps=1e-5)
+    if undo == "sb3_policy":
+        use_sb3_policy(model)
     model.learn(2048)  # warm-up
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)

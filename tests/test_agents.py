@@ -263,19 +263,12 @@ def test_a_learned_policy_takes_its_fast_path_only_for_the_standard_mlp():
 
 
 def _with_sb3_policy(model):
-    """``model`` with SB3's own ``MlpPolicy`` in place of its ``TrainingPolicy``: the same
-    parameters and optimiser settings."""
     import torch
-    from stable_baselines3.common.policies import ActorCriticPolicy
 
-    random_state = torch.get_rng_state()  # building a policy draws its initial weights
-    policy = ActorCriticPolicy(
-        model.observation_space, model.action_space, model.lr_schedule, **model.policy_kwargs
-    )
-    torch.set_rng_state(random_state)
-    policy.load_state_dict(model.policy.state_dict())
-    assert type(policy) is not type(model.policy)
-    model.policy = policy
+    from agents.training_policy import TrainingPolicy, use_sb3_policy
+
+    use_sb3_policy(model)
+    assert not isinstance(model.policy, TrainingPolicy)
     return model, torch
 
 
