@@ -47,6 +47,16 @@ PAIRS = (
     ),
     ("residual", "residual-shuffled", "information: this episode's prior, or another's?"),
     ("residual", "residual-mean", "information: this episode's prior, or the population's mean?"),
+    (
+        "residual-observes-mean",
+        "residual",
+        "observation: on its own prior, seeing the population mean's instead of its own",
+    ),
+    (
+        "residual-observes-none",
+        "residual",
+        "observation: on its own prior, its prior fields held at zero",
+    ),
     ("residual", "scratch-best-constant", "the prior, or an engineer's best constant as start?"),
     (
         "residual",
