@@ -6,6 +6,7 @@ thread, as a study run has (two runs share the 2 cores).
 
     python benchmarks/ppo_speed.py
     python benchmarks/ppo_speed.py --ablate   # and each learner change undone on its own
+    python benchmarks/ppo_speed.py --ablate --changes sb3_policy --rounds 4   # one of them
 """
 
 from __future__ import annotations
@@ -106,13 +107,17 @@ def measure(steps: int, n_envs: int, undo: str | None = None) -> tuple[float, fl
     return frames_per_second(real, steps, undo), frames_per_second(null, steps, undo)
 
 
-def ablation(steps: int, n_envs: int, rounds: int = 2) -> dict[str, list[float]]:
+def ablation(
+    steps: int, n_envs: int, rounds: int = 2, changes: list[str] | None = None
+) -> dict[str, list[float]]:
     """Frames/s on the env and on the null env with each learner change undone and with this
     set-up, measured back to back in alternating order, ``rounds`` times (the machine drifts by
     tens of percent over minutes, so only neighbours are compared): ``{change: [env undone, env
     this set-up, null undone, null this set-up]}``, medians."""
     rows = {}
     for label, undo in LEARNER_CHANGES.items():
+        if changes is not None and undo not in changes:
+            continue
         rates: dict[str | None, list[tuple[float, float]]] = {undo: [], None: []}
         for round_ in range(rounds):
             for which in (undo, None) if round_ % 2 == 0 else (None, undo):
@@ -154,9 +159,18 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also undo each learner change on its own, and time a curve point both ways",
     )
+    parser.add_argument(
+        "--changes",
+        nargs="+",
+        choices=list(LEARNER_CHANGES.values()),
+        help="--ablate only these changes (default: all)",
+    )
+    parser.add_argument(
+        "--rounds", type=int, default=2, help="--ablate: alternating rounds per change"
+    )
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.n_envs < 1:
-        parser.error("--steps and --n-envs must be positive")
+    if args.steps < 1 or args.n_envs < 1 or args.rounds < 1:
+        parser.error("--steps, --n-envs and --rounds must be positive")
     torch.set_num_threads(1)
     fps_real, fps_null = measure(args.steps, args.n_envs)
     print(f"PPO on PegInHole-v3 ({args.n_envs} envs): {fps_real:,.0f} frames/s")
@@ -167,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
             "\n| learner change undone | env: undone / this set-up beside it (frames/s) "
             "| this set-up's gain | null env: undone / this set-up | gain |\n|---|---|---|---|---|"
         )
-        for label, (real, real_this, null, null_this) in ablation(args.steps, args.n_envs).items():
+        rows = ablation(args.steps, args.n_envs, args.rounds, args.changes)
+        for label, (real, real_this, null, null_this) in rows.items():
             print(
                 f"| {label} | {real:,.0f} / {real_this:,.0f} | {real_this / real:.2f} "
                 f"| {null:,.0f} / {null_this:,.0f} | {null_this / null:.2f} |"
