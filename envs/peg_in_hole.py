@@ -19,11 +19,11 @@ from envs.config import DEFAULT, FLAT_PATHS, XML_TIMESTEP, EnvConfig, action_mod
 from envs.impedance import CartesianImpedance
 from envs.observation import observation_size, observation_structure
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
+from envs.rewards import log_distance, reward_terms
 from envs.robots import ROBOTS
 from envs.schedules import ScheduleChoice
 from envs.tasks.episode_stream import EpisodeStream
 from envs.tasks.peg_in_hole import Episode, PegInHoleTask, TaskConfig, with_robot_gain
-from human_prior.model import compose_spd
 
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -186,13 +186,6 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         )  # the whole tree: a copy is this env
         self.mode = mode
         self.task_config = with_robot_gain(cfg.task, ROBOTS[robot].stiffness_gain)
-        self.weights = dict(
-            progress=cfg.reward.progress_weight,
-            success=cfg.reward.success_bonus,
-            force=cfg.reward.force_weight,
-            failure=cfg.reward.failure_penalty,
-            prior=cfg.reward.prior_weight,
-        )
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
         obs_size = observation_size(self.action_mode.observes_prior)
         observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
@@ -385,19 +378,20 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         return obs, reward, terminated, truncated, info
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):
-        w, config = self.weights, self.task_config
-        terms = {
-            "reward_progress": w["progress"] * (depth - self._depth) / config.success_depth,
-            "reward_success": w["success"] * float(success),
-            "reward_force": -w["force"] * min(force / config.force_limit, 2.0) ** 2,
-            "reward_failure": -w["failure"] * float(failure is not None),
-            "reward_prior": 0.0,
-        }
+        config, distance = self.task_config, None
         if self.action_mode.penalises_prior:
             k = self._k() - 1
-            log_K = compose_spd(np.log(eigenvalues), axes)
-            log_prior = compose_spd(np.log(self._prior.eigenvalues[k]), self._prior.axes[k])
-            terms["reward_prior"] = -w["prior"] * float(np.linalg.norm(log_K - log_prior))
+            prior = self._prior
+            distance = log_distance(eigenvalues, axes, prior.eigenvalues[k], prior.axes[k])
+        terms = reward_terms(
+            self.config.reward,
+            depth - self._depth,
+            config.success_depth,
+            force / config.force_limit,
+            success,
+            failure is not None,
+            distance,
+        )
         return float(sum(terms.values())), terms
 
     def _info(self, terms: dict) -> dict:

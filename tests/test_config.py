@@ -94,7 +94,7 @@ def test_precedence_config_then_flat_kwargs_not_at_their_default_then_overrides(
     base = override(EnvConfig(), {"mode.name": "scratch", "controller.damping_ratio": 0.8})
     env = PegInHoleEnv(config=base, prior_weight=0.3, overrides={"reward.prior_weight": 0.2})
     assert env.config.mode.name == "scratch" and env.mode == "scratch"  # mode at its default
-    assert env.config.controller.damping_ratio == 0.8 and env.weights["prior"] == 0.2
+    assert env.config.controller.damping_ratio == 0.8 and env.config.reward.prior_weight == 0.2
     assert PegInHoleEnv(config=base, mode="diagonal").config.mode.name == "diagonal"
     task = dataclasses.replace(TaskConfig(), force_limit=35.0)
     assert PegInHoleEnv(task=task).task_config.force_limit == 35.0
@@ -105,7 +105,7 @@ def test_precedence_config_then_flat_kwargs_not_at_their_default_then_overrides(
 def test_a_pickled_env_is_built_from_its_tree():
     env = PegInHoleEnv(overrides={"mode.name": "prior", "reward.force_weight": 0.25})
     copy = pickle.loads(pickle.dumps(env))
-    assert copy.config == env.config and copy.weights["force"] == 0.25
+    assert copy.config == env.config and copy.config.reward.force_weight == 0.25
     env.close()
     copy.close()
 

@@ -430,6 +430,31 @@ def test_reward_terms_add_up_and_are_reported():
             break
 
 
+def test_reward_terms_follow_the_docstrings_formulas():
+    """Each term with its weight: progress per success depth, the force ratio squared and capped
+    at 2, the success bonus, the failure penalty, the prior's log-distance (0 without one)."""
+    from envs.config import RewardConfig
+    from envs.rewards import log_distance, reward_terms
+
+    weights = RewardConfig(progress_weight=2.0, force_weight=0.5, prior_weight=0.1)
+    terms = reward_terms(weights, 0.004, 0.02, 3.0, True, False, 1.5)
+    assert terms == pytest.approx(
+        {
+            "reward_progress": 2.0 * 0.2,
+            "reward_success": 5.0,
+            "reward_force": -0.5 * 4.0,  # the ratio 3 capped at 2
+            "reward_failure": 0.0,
+            "reward_prior": -0.15,
+        }
+    )
+    calm = reward_terms(weights, -0.002, 0.02, 0.5, False, True)
+    assert calm["reward_force"] == pytest.approx(-0.125)
+    assert calm["reward_failure"] == -5.0 and calm["reward_prior"] == 0.0
+    assert calm["reward_progress"] == pytest.approx(-0.2)
+    axes = np.eye(3)
+    assert log_distance(np.full(3, np.e), axes, np.ones(3), axes) == pytest.approx(np.sqrt(3))
+
+
 def test_prior_penalty_vanishes_at_the_prior():
     env = PegInHoleEnv(mode="prior")
     env.reset(seed=4)
