@@ -4,14 +4,12 @@ For 64-unit networks the modules' call machinery and the distribution objects co
 arithmetic, so the policy calls a run makes most often (evaluation's deterministic action,
 :class:`agents.policies.LearnedPolicy`; the rollout's and the minibatch's calls,
 :class:`agents.training_policy.TrainingPolicy`) run these instead: the same torch calls on the same
-tensors, in the same order, so the same results bit for bit. The tensors are referenced, not
-copied: the optimiser updates them in place, so the layers always compute with the current
-weights.
+tensors, in the same order, so the same results bit for bit. Each layer reads its module's
+parameters at every call, so the layers always compute with the current weights.
 """
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -71,13 +69,23 @@ def standard_mlp_layers(policy: ActorCriticPolicy) -> MlpLayers | None:
     return None if actor is None or critic is None else MlpLayers(actor, critic)
 
 
+class _Linear:
+    """``Linear.forward`` without the module's call machinery; the parameters are read at every
+    call, so a re-assigned parameter (``load_state_dict(assign=True)``) is the one used."""
+
+    def __init__(self, module: torch.nn.Linear):
+        self.module = module
+
+    def __call__(self, hidden: torch.Tensor) -> torch.Tensor:
+        module = self.module
+        return functional.linear(hidden, module.weight, module.bias)
+
+
 def _plain(modules: list[torch.nn.Module]) -> list[Layer] | None:
     layers: list[Layer] = []
     for module in modules:
         if type(module) is torch.nn.Linear:
-            layers.append(
-                functools.partial(functional.linear, weight=module.weight, bias=module.bias)
-            )
+            layers.append(_Linear(module))
         elif type(module) in _PLAIN_ACTIVATIONS:
             layers.append(_PLAIN_ACTIVATIONS[type(module)])
         else:

@@ -110,7 +110,7 @@ class LearnedPolicy:
     distribution object, the modules' call machinery and the per-call set-up, which cost more
     than the network itself (evaluation calls it one observation at a time: 64-80 us a call here
     against 115-136 us through the modules, README "Speed"; ``agents.mlp_layers``). The actor's
-    tensors are referenced, not copied, so a policy made before more training acts with the new
+    parameters are read at every call, so a policy made before more training acts with the new
     weights. Any other architecture (a custom extractor, extractor network, layer
     or policy method), other models, and stochastic actions go through ``model.predict``."""
 

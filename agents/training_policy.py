@@ -27,9 +27,9 @@ _ENTROPY_CONSTANT = 0.5 + 0.5 * math.log(2 * math.pi)
 
 class TrainingPolicy(ActorCriticPolicy):
     """``MlpPolicy`` (the same networks, initialisation, optimiser and saved parameters) whose
-    ``forward`` and ``evaluate_actions`` skip the modules' call machinery. The plain layers use
-    the parameters in place (the optimiser and ``load_state_dict`` update them there) and are
-    re-made when a module is replaced."""
+    ``forward`` and ``evaluate_actions`` skip the modules' call machinery. The plain layers read
+    each layer's current parameters at every call (a replaced or re-assigned parameter is seen)
+    and are re-made when a module is replaced."""
 
     _plain_cache: tuple | None = None
 
@@ -37,11 +37,14 @@ class TrainingPolicy(ActorCriticPolicy):
         """The networks as plain functions, re-made whenever a module was replaced (a cheap
         identity check per call), ``None`` for anything but the standard MLP and Gaussian."""
         networks = self.mlp_extractor
+        nets = (networks.policy_net, networks.value_net)
+        if not all(type(net) is torch.nn.Sequential for net in nets):
+            return None  # SB3 runs any module there; the plain path only Sequential's layers
         structure = (
             self.pi_features_extractor,
             networks,
-            *networks.policy_net,
-            *networks.value_net,
+            *nets[0],
+            *nets[1],
             self.action_net,
             self.value_net,
             self.action_dist,
@@ -71,9 +74,8 @@ class TrainingPolicy(ActorCriticPolicy):
         mean, std, value = self._mean_std_value(layers, obs)
         if deterministic:
             actions = mean
-        else:
-            with torch.no_grad():  # Normal.sample
-                actions = torch.normal(mean, std)
+        else:  # Normal.rsample, as SB3's DiagGaussianDistribution.sample
+            actions = mean + torch.empty_like(mean).normal_() * std
         log_prob = _log_prob(actions, mean, std)
         return actions.reshape((-1, *self.action_space.shape)), value, log_prob
 

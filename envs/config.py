@@ -170,7 +170,8 @@ class PriorConfig:
 
     def check_combination(self) -> None:
         """The constant is given exactly when a source in use needs it (``"constant"``,
-        ``"recentred"``; checked on the whole tree, as dotted overrides set one value at a time)."""
+        ``"recentred"``, ``"recentred-mean"``; checked on the whole tree, as dotted overrides set
+        one value at a time)."""
         uses_constant = bool({self.stiffness_source, self.observed_prior} & set(CONSTANT_SOURCES))
         if uses_constant != (self.constant_stiffness is not None):
             raise ValueError(

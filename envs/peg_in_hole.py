@@ -125,8 +125,8 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``max_rotation`` | ``0.6`` | ``eigen`` residual: rad, axis rotation bound per component |
     | ``stiffness_range`` | ``(30, 8000)`` | N/m, eigenvalue range of ``scratch``/``prior``/``diagonal`` |
     | ``origin_stiffness`` | ``None`` | N/m (3x3), what ``a = 0`` commands in ``scratch``/``prior`` |
-    | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``), the population mean (``"mean"``), ``constant_stiffness`` at every step (``"constant"``), the own ``K_hat``'s time-average (``"flattened"``: its level, no shape) or its time course on ``constant_stiffness``'s level (``"recentred"``: its shape, not its level) as the prior, the last three with the episode's own expert: the controls |
-    | ``constant_stiffness`` | ``None`` | N/m (3x3 SPD), the prior (``"constant"``) or the prior's level (``"recentred"``) of ``stiffness_source`` (a base that is not the human's) |
+    | ``stiffness_source`` | ``"own"`` | the episode's own ``K_hat``/``K_star`` schedules, another episode's (``"shuffled"``), the population mean (``"mean"``), ``constant_stiffness`` at every step (``"constant"``), the own ``K_hat``'s time-average (``"flattened"``: its level, no shape) its time course on ``constant_stiffness``'s level (``"recentred"``: its shape, not its level) or the population mean's time course there (``"recentred-mean"``) as the prior, the last four with the episode's own expert: the controls |
+    | ``constant_stiffness`` | ``None`` | N/m (3x3 SPD), the prior (``"constant"``) or the prior's level (``"recentred"``, ``"recentred-mean"``) of ``stiffness_source`` (a base that is not the human's) |
     | ``observed_prior`` | ``None`` | the source whose ``K_hat`` the observation shows (``None``: ``stiffness_source``'s); ``"mean"`` with the own prior in use separates observing the prior from being corrected from it, ``"none"`` holds the prior's fields at zero (controls) |
     | ``damping_ratio`` | ``1.0`` | ``zeta`` of the impedance |
     | ``control_dt`` | ``0.05`` | s per control step (20 Hz) |

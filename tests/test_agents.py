@@ -297,6 +297,16 @@ def test_the_training_policys_calls_are_sb3s_bit_for_bit():
             theirs = twin.policy(observations, deterministic=deterministic)
         for a, b in zip(ours, theirs, strict=True):
             assert torch.equal(a, b)
+    # Sampled with the gradient on: the actions carry it (Normal.rsample), as SB3's do.
+    sampled = []
+    for policy in (model.policy, twin.policy):
+        torch.manual_seed(8)
+        drawn, value, log_prob = policy(observations)
+        assert drawn.requires_grad
+        total = drawn.sum() + value.sum() + log_prob.sum()
+        sampled.append(torch.autograd.grad(total, list(policy.parameters())))
+    for a, b in zip(*sampled, strict=True):
+        assert torch.equal(a, b)
     ours = model.policy.evaluate_actions(observations, actions)
     theirs = twin.policy.evaluate_actions(observations, actions)
     for a, b in zip(ours, theirs, strict=True):
@@ -353,6 +363,14 @@ def test_the_training_policy_falls_back_to_sb3_for_other_networks():
     model.policy.value_net = torch.nn.Linear(64, 1)
     model.policy.mlp_extractor.policy_net[1] = torch.nn.ReLU()
     assert model.policy._plain_layers() is not None
+    # A re-assigned parameter is the one used (the layers read them at every call).
+    model.policy.action_net.weight = torch.nn.Parameter(torch.zeros(6, 64))
+    mean, _, _ = model.policy(observations, deterministic=True)
+    assert torch.equal(mean, model.policy.action_net.bias.expand(4, 6))
+    # A network that is not a Sequential goes through SB3's methods, as SB3 runs it.
+    model.policy.mlp_extractor.policy_net = torch.nn.Linear(37, 64)
+    assert model.policy._plain_layers() is None
+    assert model.policy(observations)[0].shape == (4, 6)
 
 
 def test_evaluation_is_on_fixed_episodes_and_reports_everything():
@@ -469,6 +487,8 @@ def test_each_action_space_commands_the_expert_through_its_inverse(capsys):
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]
     assert len(rows) == 1 + len(residual_reach.ACTION_SPACES)
     assert residual_reach.main(["--episodes", "0"]) == 2
+    assert residual_reach.main(["--episodes", "1", "--bounds", "--sources"]) == 0
+    assert "percentile" in capsys.readouterr().out
 
 
 def test_the_reach_scripts_replayed_bases_are_the_envs_bases(capsys):

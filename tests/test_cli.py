@@ -70,7 +70,7 @@ PPO_CASES = {
     "unknown stiffness source": lambda run, tmp: (
         ["--stiffness-source", "other"],
         "--stiffness-source must be one of own, shuffled, mean, constant, flattened, recentred, "
-        "got 'other'",
+        "recentred-mean, got 'other'",
     ),
     "checkpoint of another robot": lambda run, tmp: (
         ["--robot", "arm", "--n-envs", "2", "--resume", str(run / "model.zip"), "--out", str(run)],

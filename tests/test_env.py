@@ -336,6 +336,34 @@ def test_flattened_and_recentred_priors_split_the_human_schedule_into_level_and_
         PegInHoleEnv(stiffness_source="flattened", constant_stiffness=constant)
 
 
+def test_the_mean_time_course_on_a_constant_is_the_same_for_every_episode():
+    """``"recentred-mean"``: the population mean's ``K_hat`` time course on the constant's level
+    (the information control of ``"recentred"``): its log-mean is the constant's, its deviations
+    the mean prior's, and it is the same schedule in every episode, with each episode's own
+    expert."""
+    from envs.tasks.peg_in_hole import population_mean
+
+    constant = np.array([[900.0, 150.0, 0.0], [150.0, 700.0, 40.0], [0.0, 40.0, 2500.0]])
+    env = PegInHoleEnv(
+        mode="residual", stiffness_source="recentred-mean", constant_stiffness=constant
+    )
+    own = PegInHoleEnv(mode="residual")
+    schedules = []
+    for seed in (3, 4):
+        env.reset(seed=seed)
+        own.reset(seed=seed)
+        schedules.append(env.prior_schedule.log_matrices())
+        np.testing.assert_array_equal(env.expert_stiffness, own.expert_stiffness)
+    np.testing.assert_array_equal(*schedules)
+    mean_logs = population_mean(env.task_config, env.dt, env.n_steps)[0].log_matrices()
+    np.testing.assert_allclose(schedules[0].mean(axis=0), spd_log(constant), atol=1e-9)
+    np.testing.assert_allclose(
+        schedules[0] - schedules[0].mean(axis=0), mean_logs - mean_logs.mean(axis=0), atol=1e-9
+    )
+    with pytest.raises(ValueError, match="prior.constant_stiffness must be given exactly when"):
+        PegInHoleEnv(stiffness_source="recentred-mean")
+
+
 def test_zero_residual_is_exactly_the_prior():
     env = PegInHoleEnv(mode="residual")
     env.reset(seed=3)

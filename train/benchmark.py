@@ -55,6 +55,7 @@ EXTRA = (
     "residual-best-constant-observes-own",
     "residual-recentred-constant-setting",
     "residual-recentred-task-frame",
+    "residual-recentred-task-frame-mean",
     "scratch-low-lr",
     "residual-mean",
     "residual-observes-mean",

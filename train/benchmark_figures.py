@@ -37,6 +37,7 @@ MODE_COLOURS = {
     "residual-recentred-constant-setting": "seagreen",
     "residual-recentred": "darkseagreen",
     "residual-recentred-task-frame": "darkcyan",
+    "residual-recentred-task-frame-mean": "cadetblue",
     "scratch-low-lr": "crimson",
 }
 

@@ -167,6 +167,18 @@ LEARNERS = {
             "(the human time course's axes turn over the episode; the task frame does not)",
         ),
         Learner(
+            "residual-recentred-task-frame-mean",
+            "residual",
+            env=(
+                ("stiffness_source", "recentred-mean"),
+                ("constant_stiffness", BEST_CONSTANT),
+                ("residual_frame", "task"),
+            ),
+            role="control: residual-recentred-task-frame on the population mean's K_hat time "
+            "course instead of the episode's own (information on the best constant's level)",
+            tuned_as="residual-recentred-task-frame",
+        ),
+        Learner(
             "residual-recentred-constant-setting",
             "residual",
             env=RECENTRED_ON_BEST_CONSTANT,

@@ -100,6 +100,12 @@ PAIRS = (
         "prior's turning axes?",
     ),
     (
+        "residual-recentred-task-frame",
+        "residual-recentred-task-frame-mean",
+        "information on the best constant's level: this episode's time course, or the "
+        "population mean's?",
+    ),
+    (
         "residual-best-constant",
         "residual-flattened",
         "a constant base: the best constant, or the human prior's time-average?",

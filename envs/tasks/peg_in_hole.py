@@ -51,8 +51,17 @@ _WALL_SIZE = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")
 NOMINAL_HALF_GAP = mjcf.length(_WALL_POS[0] - _WALL_SIZE[0])  # m, 10.25 (clearance 0.25 mm)
 HOLE_DEPTH = mjcf.length(-(_WALL_POS[2] - _WALL_SIZE[2]))  # m, 35 mm
 SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
-STIFFNESS_SOURCES = ("own", "shuffled", "mean", "constant", "flattened", "recentred")
-CONSTANT_SOURCES = ("constant", "recentred")  # the sources that need ``constant_stiffness``
+STIFFNESS_SOURCES = (
+    "own",
+    "shuffled",
+    "mean",
+    "constant",
+    "flattened",
+    "recentred",
+    "recentred-mean",
+)
+# The sources that need ``constant_stiffness``.
+CONSTANT_SOURCES = ("constant", "recentred", "recentred-mean")
 MEAN_POPULATION = 256  # episodes behind the population-mean schedules
 MEAN_POPULATION_SEED = 20_260_101
 
@@ -112,7 +121,13 @@ class Schedule:
         *,
         matrices: np.ndarray | None = None,  # (n+1, 3, 3) symmetric
     ):
-        if (matrices is None) == (eigenvalues is None or axes is None):
+        eigen_given = (eigenvalues is not None, axes is not None)
+        if (
+            matrices is None
+            and eigen_given != (True, True)
+            or matrices is not None
+            and any(eigen_given)
+        ):
             raise ValueError("a Schedule takes either eigenvalues and axes, or matrices")
         self._eigen = None if matrices is not None else (eigenvalues, axes)
         self._matrices = matrices
@@ -147,6 +162,10 @@ class Schedule:
         if self._born_as_matrices:
             return self._matrices[k]
         return compose_spd(self._eigen[0][k], self._eigen[1][k])
+
+    def __len__(self) -> int:
+        """The number of control steps it covers (``n + 1``)."""
+        return len(self._matrices if self._born_as_matrices else self._eigen[0])
 
     def log_matrices(self) -> np.ndarray:
         """``log K(k)`` at every control step, ``(n+1, 3, 3)`` (the log-Euclidean averages and
@@ -345,9 +364,10 @@ def stiffness_schedules(
     episode (``"shuffled"``: same quality, no information about this one), the population's mean
     (``"mean"``), or as the prior one stiffness at every step (``"constant"``: ``constant``, a
     base that is not the human's), the own prior's time-average (``"flattened"``: its level
-    without its shape) or its time course on ``constant``'s level (``"recentred"``: its shape
-    without its level). The expert and the reference path are always the episode's own, except
-    for ``"shuffled"`` and ``"mean"``'s expert."""
+    without its shape), its time course on ``constant``'s level (``"recentred"``: its shape
+    without its level) or the population mean's time course there (``"recentred-mean"``: a shape
+    that knows the task, not the episode). The expert and the reference path are always the
+    episode's own, except for ``"shuffled"`` and ``"mean"``'s expert."""
     if source == "own":
         return episode.prior, episode.expert
     if source == "shuffled":
@@ -364,6 +384,9 @@ def stiffness_schedules(
             raise ValueError(f"stiffness_source {source!r} needs the constant's schedule")
         if source == "constant":
             return constant, episode.expert
+        if source == "recentred-mean":
+            mean_prior, _ = population_mean(config, control_dt, n_steps)
+            return recentred_schedule(mean_prior, constant), episode.expert
         return recentred_schedule(episode.prior, constant), episode.expert
     raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
 
