@@ -17,7 +17,7 @@ its shape is not: 16 shorter segments, each bootstrapped at its end), the per-st
 deep-copied (:class:`FreshInfoDummyVecEnv`), the Gaussian's arguments are not re-validated at
 every call (``torch.distributions``' checks only raise), the policy's rollout and minibatch calls
 skip the modules' call machinery (:class:`agents.training_policy.TrainingPolicy`, bit for bit
-SB3's ``MlpPolicy``; a third off the rollout's policy call, 1-2% of a run at most), and Adam is
+SB3's ``MlpPolicy``; a quarter off the rollout's policy call, 1-2% of a run at most), and Adam is
 torch's fused kernel (the same update in one call instead of a dozen per parameter; its rounding
 differs in the last bits).
 ``benchmarks/ppo_speed.py`` and ``benchmarks/study_speed.py`` measure what each buys.
