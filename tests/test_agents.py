@@ -340,6 +340,28 @@ def test_training_with_the_training_policy_is_sb3s_training_bit_for_bit():
         assert torch.equal(a, b)
 
 
+def test_a_saved_model_loads_as_itself_and_into_sb3s_own_policy(tmp_path):
+    """``model.zip`` loads with its ``TrainingPolicy``, and into SB3's ``ActorCriticPolicy``
+    (the README's recipe without this package) with the same actions."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agents.training_policy import TrainingPolicy
+
+    model = make_ppo(make_training_env({"mode": "residual"}, 1, seed=0), 0, n_steps=64)
+    model.learn(64)
+    model.save(tmp_path / "model.zip")
+    observations = np.random.default_rng(9).normal(0, 2, (8, 37)).astype(np.float32)
+    expected, _ = model.predict(observations, deterministic=True)
+    ours = PPO.load(tmp_path / "model.zip", device="cpu")
+    theirs = PPO.load(
+        tmp_path / "model.zip", device="cpu", custom_objects={"policy_class": ActorCriticPolicy}
+    )
+    assert type(ours.policy) is TrainingPolicy and type(theirs.policy) is ActorCriticPolicy
+    for loaded in (ours, theirs):
+        np.testing.assert_array_equal(loaded.predict(observations, deterministic=True)[0], expected)
+
+
 def test_the_training_policy_falls_back_to_sb3_for_other_networks():
     """A replaced module is seen at the next call: a layer type of its own goes through SB3's
     methods (and gives what they give), a plain activation keeps the plain path."""
