@@ -32,7 +32,8 @@ def reward_terms(
 def log_distance(
     eigenvalues: np.ndarray, axes: np.ndarray, prior_eigenvalues: np.ndarray, prior_axes: np.ndarray
 ) -> float:
-    """``||log K - log K_hat||_F`` of two stiffnesses in eigen form."""
+    """``||log K - log K_hat||_F`` of two stiffnesses in eigen form (``human_prior.metrics.
+    log_frobenius`` takes matrices and decomposes them; here the eigen form is at hand)."""
     log_K = compose_spd(np.log(eigenvalues), axes)
     log_prior = compose_spd(np.log(prior_eigenvalues), prior_axes)
     return float(np.linalg.norm(log_K - log_prior))

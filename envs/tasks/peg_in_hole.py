@@ -122,16 +122,13 @@ class Schedule:
         matrices: np.ndarray | None = None,  # (n+1, 3, 3) symmetric
     ):
         eigen_given = (eigenvalues is not None, axes is not None)
-        if (
-            matrices is None
-            and eigen_given != (True, True)
-            or matrices is not None
-            and any(eigen_given)
-        ):
+        born_as_eigen = all(eigen_given) and matrices is None
+        born_as_matrices = not any(eigen_given) and matrices is not None
+        if not (born_as_eigen or born_as_matrices):
             raise ValueError("a Schedule takes either eigenvalues and axes, or matrices")
         self._eigen = None if matrices is not None else (eigenvalues, axes)
         self._matrices = matrices
-        self._born_as_matrices = matrices is not None
+        self._born_as_matrices = born_as_matrices
 
     @classmethod
     def of_matrices(cls, matrices: np.ndarray) -> Schedule:
@@ -332,6 +329,17 @@ def population_mean(
     return prior, Schedule.of_matrices(expert.matrices)
 
 
+@lru_cache(maxsize=8)
+def recentred_mean(
+    config: TaskConfig, control_dt: float, n_steps: int, constant: Schedule
+) -> Schedule:
+    """The population mean's ``K_hat(t)`` time course on ``constant``'s level: the same schedule
+    for every episode, so made once per constant (keyed by the object: an env's
+    ``ScheduleChoice`` holds one), not at every reset."""
+    mean_prior, _ = population_mean(config, control_dt, n_steps)
+    return recentred_schedule(mean_prior, constant)
+
+
 def constant_schedule(stiffness: np.ndarray, n_steps: int) -> Schedule:
     """One SPD stiffness (N/m) at every control step ``k = 0..n_steps``, in the eigen form."""
     eigenvalues, axes = sorted_eigh(np.asarray(stiffness, dtype=float))
@@ -385,8 +393,7 @@ def stiffness_schedules(
         if source == "constant":
             return constant, episode.expert
         if source == "recentred-mean":
-            mean_prior, _ = population_mean(config, control_dt, n_steps)
-            return recentred_schedule(mean_prior, constant), episode.expert
+            return recentred_mean(config, control_dt, n_steps, constant), episode.expert
         return recentred_schedule(episode.prior, constant), episode.expert
     raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
 
