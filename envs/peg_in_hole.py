@@ -1,38 +1,25 @@
-"""Peg-in-hole under Cartesian impedance control with a human stiffness prior: the env class, a thin
-composition of a robot (``envs.robots``), the impedance controller (``envs.impedance``), the task
-(``envs.tasks``) and an action mode (``envs.modes``)."""
+"""Peg-in-hole under Cartesian impedance control with a human stiffness prior: the task's env. What
+is not the task (the robot, the impedance, the action mode, the schedules) is ``ImpedanceEnv``'s
+(``envs.impedance_env``); the task's episodes and rules are ``envs.tasks.peg_in_hole``'s."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
-from gymnasium.envs.mujoco import MujocoEnv
-from gymnasium.utils import EzPickle
 
-from envs import kernels, mjcf
-from envs.config import DEFAULT, FLAT_PATHS, XML_TIMESTEP, EnvConfig, action_mode, resolve
-from envs.impedance import CartesianImpedance
+from envs import kernels
+from envs.config import DEFAULT, FLAT_PATHS, EnvConfig, resolve
+from envs.impedance_env import ImpedanceEnv
 from envs.observation import observation_size, observation_structure
-from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.rewards import log_distance, reward_terms
-from envs.robots import ROBOTS
-from envs.schedules import ScheduleChoice
 from envs.tasks.episode_stream import EpisodeStream
-from envs.tasks.peg_in_hole import Episode, PegInHoleTask, TaskConfig, with_robot_gain
-
-_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-)
+from envs.tasks.peg_in_hole import PegInHoleTask, TaskConfig
 
 
-class PegInHoleEnv(MujocoEnv, EzPickle):
+class PegInHoleEnv(ImpedanceEnv):
     r"""
     ## Description
     A square peg (20 x 20 mm, bottom edges rounded 1.5 mm) held by a Cartesian impedance
@@ -138,7 +125,7 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
     | ``overrides`` | ``None`` | dotted paths over both (``{"mode.residual_frame": "task", "task.strategy.push_lean": (0.08, 0.12)}``); ``env.config`` is the result |
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    task_name = "peg_in_hole"
 
     def __init__(
         self,
@@ -173,142 +160,22 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         if task is not None and not isinstance(task, TaskConfig):
             raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
         flat = {name: value for name, value in locals().items() if name in FLAT_PATHS}
-        self.config = resolve(config, overrides, **flat)
-        cfg = self.config
-        mode, robot = cfg.mode.name, cfg.robot
-        control_dt, physics_timestep = cfg.controller.control_dt, cfg.controller.physics_timestep
-        self.action_mode = action_mode(cfg.mode)
-        frame_skip = cfg.controller.frame_skip  # resolve checked how the values combine
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        EzPickle.__init__(
-            self, config=cfg, render_mode=render_mode, width=width, height=height
-        )  # the whole tree: a copy is this env
-        self.mode = mode
-        self.task_config = with_robot_gain(cfg.task, ROBOTS[robot].stiffness_gain)
+        super().__init__(resolve(config, overrides, **flat), render_mode, width, height)
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
-        obs_size = observation_size(self.action_mode.observes_prior)
-        observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
-        # MujocoEnv checks render_fps against the MJCF's own timestep; the physics timestep is set
-        # after loading.
-        fps = int(round(1.0 / (frame_skip * XML_TIMESTEP)))
-        self.metadata = {**self.metadata, "render_fps": fps}
-        MujocoEnv.__init__(
-            self,
-            str(mjcf.ASSETS / f"peg_in_hole_{robot}.xml"),
-            frame_skip,
-            observation_space=observation_space,
-            render_mode=render_mode,
-            width=width,
-            height=height,
-        )
-        self.model.opt.timestep = physics_timestep
-        self.metadata["render_fps"] = int(round(1.0 / control_dt))
-        self.robot = ROBOTS[robot](self.model, self.data)
+        size = self._observation_size()
         self.task = PegInHoleTask(self.model, self.data, self.task_config)
-        self.controller = CartesianImpedance(
-            self.model,
-            self.data,
-            self.robot.inverse_inertia,
-            cfg.controller.damping_ratio,
-            compensates_inertia=self.robot.compensates_inertia,
-            interpolates_reference=self.robot.interpolates_reference,
-        )
-        self.n_steps = int(round(self.task_config.episode_seconds / control_dt))
-        self._schedules = ScheduleChoice(
-            cfg.prior, self.task_config, self.dt, self.n_steps, self.action_mode.observes_prior
-        )
-        self._renderer: mujoco.Renderer | None = None
-        self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
-        self.episode: Episode | None = None
         self._episodes = EpisodeStream(self.task_config, self.dt, self.n_steps)
-        self._step = 0
-        self._obs = np.zeros(obs_size)
-        self._last_obs = np.zeros(obs_size)
+        self._obs = np.zeros(size)
+        self._last_obs = np.zeros(size)
 
-    def _set_action_space(self) -> spaces.Box:
-        size = self.action_mode.action_size
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
-        return self.action_space
+    def _observation_size(self) -> int:
+        return observation_size(self.action_mode.observes_prior)
 
-    # -- the stiffness in use -------------------------------------------------------------------
-    def _k(self) -> int:
-        return min(self._step, self.n_steps)
-
-    def action_to_stiffness(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
-        """Eigenvalues and task-frame axes that ``action`` commands at control step ``step``."""
-        prior = self._prior
-        return self.action_mode.stiffness(action, prior.eigenvalues[step], prior.axes[step])
-
-    def stiffness_to_action(self, K: np.ndarray) -> np.ndarray:
-        """The action that commands ``K`` now: each mode's inverse, exact within its bounds
-        (``residual`` turns the prior's axes too; without rotation it projects on them), clipped
-        outside them; for ``diagonal``, ``K``'s diagonal."""
-        k = self._k()
-        action = self.action_mode.action_for(
-            np.asarray(K, dtype=float), self._prior.eigenvalues[k], self._prior.axes[k]
-        )
-        return action.astype(np.float32)
-
-    def reference_action(self, kind: str, stiffness: np.ndarray | None = None) -> np.ndarray:
-        """The action that commands a reference stiffness now: ``"prior"`` (``K_hat``; zero in
-        residual mode), ``"expert"`` (``K_star``) or ``"constant"`` (``stiffness``), from the
-        schedules in use (``stiffness_source``). Used by the non-learned baselines in ``agents``."""
-        if kind == "prior":
-            k = self._k()
-            prior = self.action_mode.prior_action(self._prior.eigenvalues[k], self._prior.axes[k])
-            return prior.astype(np.float32)
-        if kind == "expert":
-            return self.stiffness_to_action(self.expert_stiffness)
-        if kind == "constant":
-            if stiffness is None:
-                raise ValueError("stiffness is required for kind='constant'")
-            return self.stiffness_to_action(stiffness)
-        raise ValueError(f"kind must be 'prior', 'expert' or 'constant', got {kind!r}")
-
-    @property
-    def control_step(self) -> int:
-        """The control step ``k`` the schedules are read at now (``0..n_steps``)."""
-        return self._k()
-
-    @property
-    def prior_schedule(self):
-        """The episode's ``K_hat`` schedule in use (``stiffness_source``'s), every control step."""
-        return self._prior
-
-    @property
-    def prior_stiffness(self) -> np.ndarray:
-        """``K_hat`` at the current control step (N/m, task frame) from the schedule in use."""
-        return self._prior.matrix(self._k())
-
-    @property
-    def expert_stiffness(self) -> np.ndarray:
-        """``K_star`` at the current control step from the schedule in use (privileged)."""
-        return self._expert.matrix(self._k())
-
-    @property
-    def own_expert_stiffness(self) -> np.ndarray:
-        """The episode's own ``K_star`` now, whatever ``stiffness_source`` (for E_K)."""
-        return self.episode.expert.matrix(self._k())
-
-    # -- Gymnasium API --------------------------------------------------------------------------
     def reset_model(self) -> np.ndarray:
-        self.episode = episode = self._episodes.next(self.np_random)
-        schedules = self._schedules.for_episode(episode)
-        self._prior, self._expert, self._prior_obs = (
-            schedules.prior,
-            schedules.expert,
-            schedules.observed,
-        )
+        episode = self._start_episode()
         self.task.apply(episode)
-        self.robot.set_joint_friction(episode.joint_friction)
-        self._reference, self._reference_velocity = episode.reference, episode.reference_velocity
-        self._reference_acceleration = (
-            episode.reference_acceleration if self.robot.compensates_inertia else None
-        )
         self._nominal_hole = episode.nominal_hole
         qpos, qvel = self.robot.place(episode.reference[0], self.np_random)
-        self._step = 0
         # The state first (an arm's damping needs its inertia there), then the step-0 impedance,
         # then the sensors: the tare depends on this episode only; the cable pulls from the first
         # step on (after the tare).
@@ -322,27 +189,11 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
         self._last_obs = self._get_obs()
         return self._last_obs
 
-    def _apply(self, action: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
-        eigenvalues, axes = self.action_to_stiffness(action, step)
-        self.controller.apply(
-            eigenvalues,
-            axes,
-            self._reference[step],
-            self._reference_velocity[step],
-            None if self._reference_acceleration is None else self._reference_acceleration[step],
-        )
-        return eigenvalues, axes
-
     def _get_reset_info(self) -> dict:
         return self._info({})
 
     def step(self, action):
-        action = np.asarray(action, dtype=float).reshape(self.action_space.shape)
-        if not math.isfinite(action.sum()):  # NaN, +-inf or both
-            raise ValueError(f"action must be finite, got {action}")
-        eigenvalues, axes = self._apply(action, self._k())  # the mode clips it
-        self._step += 1
-        self.robot.before_physics()
+        eigenvalues, axes = self._command(action)
         robot = self.robot
         physics = self.task.advance(
             self.frame_skip,
@@ -420,29 +271,3 @@ class PegInHoleEnv(MujocoEnv, EzPickle):
             self._obs,
         )
         return self._obs.copy()
-
-    def _unstable(self) -> bool:
-        """A MuJoCo divergence warning: MuJoCo checks every physics step for a non-finite or huge
-        state and resets it, so the warning counters are the whole test."""
-        for warning in self._warnings:
-            if warning.number:
-                return True
-        return False
-
-    # -- rendering ------------------------------------------------------------------------------
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            self._renderer = make_renderer(self.model, self.height, self.width)
-        self._renderer.update_scene(self.data, camera=self.robot.camera)
-        add_stiffness_ellipsoid(
-            self._renderer.scene, self.robot.tip, self.controller.eigenvalues, self.controller.axes
-        )
-        return self._renderer.render()
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        super().close()

@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_choices import evaluate_entries  # noqa: E402
-from envs.peg_in_hole import XML_TIMESTEP  # noqa: E402
+from envs.config import XML_TIMESTEP  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
 from envs.tasks.peg_in_hole import TaskConfig, with_robot_gain  # noqa: E402
 from train.learners import non_learned_entries  # noqa: E402
