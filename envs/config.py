@@ -81,7 +81,7 @@ class ModeConfig:
     origin_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: scratch's a = 0
 
     def __post_init__(self) -> None:  # each value alone; make_mode checks how they combine
-        _check_choice(self, "name", MODES)
+        _check_choice(self, "name", tuple(MODES))
         _check_choice(self, "residual_parameterization", RESIDUAL_PARAMETERIZATIONS)
         _check_choice(self, "residual_frame", RESIDUAL_FRAMES)
         _check_choice(self, "residual_rotation", (True, False))

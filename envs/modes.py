@@ -11,7 +11,9 @@ exploration noise in physical units.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -20,7 +22,6 @@ from envs.stiffness import LogEigenRange, eigen_assignments, smallest_rotation
 from human_prior.metrics import spd_log
 from human_prior.model import compose_spd
 
-MODES = ("residual", "prior", "scratch", "diagonal")
 RESIDUAL_PARAMETERIZATIONS = ("eigen", "log_euclidean")
 RESIDUAL_FRAMES = ("prior", "task")
 EIGEN_OPTIONS = {"residual_rotation": True, "beta": 1.0, "max_rotation": 0.6}
@@ -268,6 +269,25 @@ class DiagonalMode(ActionMode):
         return np.full(3, self.range.half_span)
 
 
+def _residual(options: SimpleNamespace) -> ActionMode:
+    if options.residual_parameterization == "log_euclidean":
+        bounds = tuple(options.residual_bounds)
+        if len(bounds) != 2:
+            raise ValueError(f"residual_bounds must be (diagonal, off_diagonal), got {bounds}")
+        return LogEuclideanResidualMode(*bounds, frame=options.residual_frame)
+    return ResidualMode(options.beta, options.max_rotation, options.residual_rotation)
+
+
+MODES: dict[str, Callable[[SimpleNamespace], ActionMode]] = {
+    "residual": _residual,
+    "prior": lambda o: FullMode(o.stiffness_range, o.origin_stiffness, True, True, "prior"),
+    "scratch": lambda o: FullMode(o.stiffness_range, o.origin_stiffness),
+    "diagonal": lambda o: DiagonalMode(o.stiffness_range),
+}
+"""The action modes by name, each built from the options ``make_mode`` checked (adding a mode: its
+class above and one line here)."""
+
+
 def make_mode(
     name: str,
     *,
@@ -285,6 +305,8 @@ def make_mode(
     ``max_rotation``, ``residual_rotation``) or ``"log_euclidean"`` (a bounded correction of
     ``log K_hat`` in ``residual_frame``, with the diagonal and off-diagonal bounds
     ``residual_bounds``)."""
+    if name not in MODES:
+        raise ValueError(f"mode must be one of {tuple(MODES)}, got {name!r}")
     if residual_parameterization not in RESIDUAL_PARAMETERIZATIONS:
         raise ValueError(
             f"residual_parameterization must be one of {RESIDUAL_PARAMETERIZATIONS}, "
@@ -300,17 +322,14 @@ def make_mode(
                     f"{option}={value!r} is the eigen residual's option; it needs "
                     "residual_parameterization='eigen' (the default is 'log_euclidean')"
                 )
-    if name == "residual" and residual_parameterization == "log_euclidean":
-        bounds = tuple(residual_bounds)
-        if len(bounds) != 2:
-            raise ValueError(f"residual_bounds must be (diagonal, off_diagonal), got {bounds}")
-        return LogEuclideanResidualMode(*bounds, frame=residual_frame)
-    if name == "residual":
-        return ResidualMode(beta, max_rotation, residual_rotation)
-    if name == "prior":
-        return FullMode(stiffness_range, origin_stiffness, True, True, "prior")
-    if name == "scratch":
-        return FullMode(stiffness_range, origin_stiffness)
-    if name == "diagonal":
-        return DiagonalMode(stiffness_range)
-    raise ValueError(f"mode must be one of {MODES}, got {name!r}")
+    options = SimpleNamespace(
+        residual_rotation=residual_rotation,
+        beta=beta,
+        max_rotation=max_rotation,
+        stiffness_range=stiffness_range,
+        origin_stiffness=origin_stiffness,
+        residual_parameterization=residual_parameterization,
+        residual_frame=residual_frame,
+        residual_bounds=residual_bounds,
+    )
+    return MODES[name](options)
