@@ -78,9 +78,10 @@ class PegInHoleEnv(ImpedanceEnv):
     The peg at rest at the start of the demonstrated path, 45 mm above the nominal top face. Per
     episode (``reset(seed=...)`` makes it reproducible, and the draws do not depend on the mode):
     the part's height, registration error and tilt, clearance, the cable's pull, the robot's joint
-    friction, and the operator with their demonstration. The env draws up to ``EPISODES_PER_DRAW``
-    (16) episodes at a time from ``np_random`` and computes their demonstrations together; the
-    episodes and the generator's state after each reset are those of one draw per reset.
+    friction, and the operator with their demonstration. Episode ``k`` after ``reset(seed=s)`` is
+    the ``k``-th drawn from ``default_rng(s)``, from a copy of ``np_random`` (which the episodes do
+    not draw from), up to ``EPISODES_PER_DRAW`` (16) at a time with their demonstrations computed
+    together (``envs.tasks.episode_stream``).
 
     ## Episode End
     Decided by the physics state alone, at every physics step, identically in every mode:

@@ -158,10 +158,11 @@ def _episode_values(episode) -> np.ndarray:
     ]
 
 
-def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
-    """The env draws up to EPISODES_PER_DRAW episodes at a time, yet every episode and the
-    generator's state after every reset equal those of one draw per reset, whatever happens to
-    ``np_random`` in between: a draw, a state restored, a reseed."""
+def test_episode_k_is_the_kth_single_draw_from_the_seed_whatever_draws_from_np_random():
+    """The env draws up to EPISODES_PER_DRAW episodes at a time from a copy of its generator, yet
+    episode k after ``reset(seed=s)`` is the k-th of single draws from ``default_rng(s)``: a draw
+    from ``np_random`` or a state restored in between moves nothing (the env's generator is not
+    drawn from), and a reseed starts the stream again."""
     env = PegInHoleEnv()
     config = env.task_config
     single = np.random.default_rng(4)  # what reset(seed=4) seeds, drawn one episode at a time
@@ -170,18 +171,18 @@ def test_episodes_drawn_ahead_are_the_ones_drawn_one_at_a_time():
         one = sample_episode(single, config, env.dt, env.n_steps)
         np.testing.assert_allclose(_episode_values(env.episode), _episode_values(one), rtol=1e-12)
         assert env.episode.subject == one.subject
-        assert env.np_random.bit_generator.state == single.bit_generator.state
 
     env.reset(seed=4)
+    fresh = np.random.default_rng(4).bit_generator.state
+    assert env.np_random.bit_generator.state == fresh  # the episodes did not draw from it
     check()
     for i in range(40):  # crosses batch boundaries
         if i == 5:  # someone draws from the env's generator between resets
-            assert env.np_random.uniform() == single.uniform()
+            env.np_random.uniform()
         if i == 8:
             saved = env.np_random.bit_generator.state
         if i == 12:  # and restores an earlier state in place
             env.np_random.bit_generator.state = saved
-            single.bit_generator.state = saved
         if i == 30:
             env.reset(seed=9)
             single = np.random.default_rng(9)

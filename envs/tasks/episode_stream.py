@@ -1,7 +1,9 @@
-"""A stream of a task's episodes from the env's generator, drawn several at a time yet exactly as
-one draw per reset would give them (the episodes and the generator's state after each)."""
+"""An env's stream of a task's episodes: episode ``k`` after ``reset(seed=s)`` is the ``k``-th episode
+drawn from a generator seeded with ``s``, a function of the seed and ``k`` alone."""
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 
@@ -11,29 +13,29 @@ EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 
 
 class EpisodeStream:
-    """The next episode from a generator, as one draw per reset would give it. Episodes are drawn
-    ``EPISODES_PER_DRAW`` at a time (their demonstrations computed together, about a third of the
-    cost each), and after each one the generator is set back to where a single draw would have
-    left it; the ones drawn ahead are used only while the generator is the same object in that
-    state (anything else: a new generator from ``reset(seed=...)``, a draw or a state restored in
-    between, discards them). A new generator gets one episode first (evaluation reseeds every
-    episode), then batches."""
+    """The env's episodes, from a generator of the stream's own: a copy of the env's ``np_random``
+    taken when that generator is new (``reset(seed=...)`` makes a new one; so does setting
+    ``np_random``). The env's generator itself is never drawn from, so nothing else drawing from
+    it moves an episode, and the stream can draw ahead without rewinding anything: episode ``k``
+    is the ``k``-th of ``sample_episode`` calls on ``numpy.random.default_rng(seed)``. Episodes are
+    drawn ``EPISODES_PER_DRAW`` at a time (their demonstrations computed together, about a third
+    of the cost each), but a new stream draws one first (evaluation reseeds every episode)."""
 
     def __init__(self, config: TaskConfig, dt: float, n_steps: int):
         self.config, self.dt, self.n_steps = config, dt, n_steps
-        self._ahead: list[tuple[Episode, dict]] = []  # drawn ahead, the next one last
-        self._from: np.random.Generator | None = None  # the generator they came from
-        self._state: dict | None = None  # its state after the last one handed out
+        self._source: np.random.Generator | None = None  # the env's generator it was copied from
+        self._rng: np.random.Generator | None = None  # the stream's own
+        self._ahead: list[Episode] = []  # drawn ahead, the next one last
 
-    def next(self, rng: np.random.Generator) -> Episode:
-        if not (self._ahead and rng is self._from and rng.bit_generator.state == self._state):
-            states: list = []
-            count = EPISODES_PER_DRAW if rng is self._from else 1
-            episodes = sample_episodes(
-                rng, self.config, self.dt, self.n_steps, count, generator_states=states
-            )
-            self._ahead = list(zip(episodes, states, strict=True))[::-1]
-            self._from = rng
-        episode, self._state = self._ahead.pop()
-        rng.bit_generator.state = self._state
-        return episode
+    def next(self, env_rng: np.random.Generator) -> Episode:
+        """The stream's next episode; a new stream when ``env_rng`` is another generator."""
+        if env_rng is not self._source:
+            self._source, self._rng = env_rng, copy.deepcopy(env_rng)
+            self._ahead = self._draw(1)
+        elif not self._ahead:
+            self._ahead = self._draw(EPISODES_PER_DRAW)
+        return self._ahead.pop()
+
+    def _draw(self, count: int) -> list[Episode]:
+        episodes = sample_episodes(self._rng, self.config, self.dt, self.n_steps, count)
+        return episodes[::-1]

@@ -251,12 +251,10 @@ def sample_episodes(
     control_dt: float,
     n_steps: int,
     count: int,
-    generator_states: list | None = None,
 ) -> list[Episode]:
     """``count`` episodes, drawn from ``rng`` exactly as ``count`` calls of ``sample_episode``
-    would (the same draws in the same order), their demonstrations computed at once.
-    ``generator_states``, when given, receives ``rng.bit_generator.state`` after each episode's
-    draws: where single draws would have left the generator."""
+    would (the same draws in the same order, ``rng`` left where they leave it), their
+    demonstrations computed at once."""
 
     if config.stiffness_gain is None:
         raise ValueError(
@@ -279,8 +277,6 @@ def sample_episodes(
         joint_friction = draw("joint_friction")
         operator = sample_operator(rng, config.strategy)
         partner_seed = int(rng.integers(2**62))
-        if generator_states is not None:
-            generator_states.append(rng.bit_generator.state)
         hole = np.array([offset * np.cos(angle), offset * np.sin(angle), part_height])
         conditions = TaskConditions(part_height, tether, joint_friction)
         drawn.append((hole, tilt, clearance, conditions, operator, partner_seed))
