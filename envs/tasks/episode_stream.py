@@ -1,5 +1,5 @@
-"""An env's stream of a task's episodes: episode ``k`` after ``reset(seed=s)`` is the ``k``-th episode
-drawn from a generator seeded with ``s``, a function of the seed and ``k`` alone."""
+"""An env's stream of a task's episodes: episode ``k`` after ``reset(seed=s)`` is the ``k``-th
+episode drawn from a generator seeded with ``s``, a function of the seed and ``k`` alone."""
 
 from __future__ import annotations
 
