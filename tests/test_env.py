@@ -192,6 +192,26 @@ def test_episode_k_is_the_kth_single_draw_from_the_seed_whatever_draws_from_np_r
     assert EPISODES_PER_DRAW < 18
 
 
+def test_a_new_stream_draws_one_episode_then_a_batch(monkeypatch):
+    """Evaluation reseeds every episode, so a new stream draws one episode (no unused
+    demonstrations); training's unseeded resets then take them EPISODES_PER_DRAW at a time."""
+    from envs.tasks import episode_stream
+
+    counts = []
+
+    def counting(rng, config, dt, n_steps, count):
+        counts.append(count)
+        return sample_episodes(rng, config, dt, n_steps, count)
+
+    monkeypatch.setattr(episode_stream, "sample_episodes", counting)
+    env = PegInHoleEnv()
+    env.reset(seed=1)
+    env.reset(seed=2)
+    for _ in range(EPISODES_PER_DRAW + 1):
+        env.reset()
+    assert counts == [1, 1, EPISODES_PER_DRAW, EPISODES_PER_DRAW]
+
+
 def test_episodes_are_those_of_the_code_before_batched_draws():
     """Values pinned from the code that drew one episode per reset (commit 4ccea04), with that
     code's push lean (``v2`` maps the same uniform draw to a larger lean)."""
