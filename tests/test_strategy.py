@@ -160,3 +160,19 @@ def test_operators_within_ranges_and_conditions_validated():
         dataclasses.replace(config, dwell=(0.3, 0.1))
     with pytest.raises(ValueError, match="subjects"):
         dataclasses.replace(config, subjects=("Z",))
+
+
+def test_model_error_reach_moves_only_k_star_and_the_offsets_grow_e_k(capsys):
+    """``scripts/model_error_reach.py``: at c = 0 every pattern is the task's own gap, and
+    scaling the person's stiffness down (K_star below K_hat) grows E_K and the X-Y area error."""
+    from scripts import model_error_reach
+
+    assert model_error_reach.main(["--episodes", "10", "--offsets", "0", "1"]) == 0
+    rows = [line.split("|")[1:-1] for line in capsys.readouterr().out.splitlines()]
+    rows = {(r[0].strip(), float(r[1])): [float(v.strip(" %")) for v in r[2:]] for r in rows[4:]}
+    assert len(rows) == 2 * len(model_error_reach.PATTERNS)
+    unshifted = {tuple(v) for (name, c), v in rows.items() if c == 0.0}
+    assert len(unshifted) == 1
+    (e_k, _, _, area_xy, _), down = unshifted.pop(), rows[("all down", 1.0)]
+    assert down[0] > e_k + 3 and down[3] > area_xy + 1
+    assert model_error_reach.main(["--episodes", "3"]) == 2
