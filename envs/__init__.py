@@ -11,15 +11,13 @@ choose_gl_backend()  # before anything imports mujoco: EGL when there is no disp
 
 from gymnasium.envs.registration import register, registry  # noqa: E402
 
+from envs.modes import MODES  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.tasks import TaskConfig  # noqa: E402
 
 ENV_IDS = {
     "PegInHole-v3": {},
-    "PegInHoleResidual-v3": {"mode": "residual"},
-    "PegInHolePrior-v3": {"mode": "prior"},
-    "PegInHoleScratch-v3": {"mode": "scratch"},
-    "PegInHoleDiagonal-v3": {"mode": "diagonal"},
+    **{f"PegInHole{name.title()}-v3": {"mode": name} for name in MODES},  # PegInHoleResidual-v3 ..
     "PegInHoleArm-v3": {"robot": "arm"},
 }
 DEFAULT_ID = "PegInHole-v3"

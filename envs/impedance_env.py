@@ -35,8 +35,9 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
     human prior. A subclass names its task (``task_name``: the MJCF is
     ``envs/assets/<task_name>_<robot>.xml``), builds its task and its episode stream after this
     ``__init__`` (``self._episodes``, whose ``next(rng)`` gives an ``Episode``), says how long its
-    observation is for this action mode (``_observation_size``) and writes ``reset_model``
-    (starting with ``_start_episode``) and ``step`` (starting with ``_command``)."""
+    observation is for this action mode (``_observation_size``), writes ``reset_model`` (starting
+    with ``_start_episode``) and ``step`` (starting with ``_command``), and calls
+    ``EzPickle.__init__`` with its own constructor's arguments (what a pickle rebuilds it from)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     task_name: str = ""
@@ -51,9 +52,6 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
         cfg = self.config = config
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        EzPickle.__init__(
-            self, config=cfg, render_mode=render_mode, width=width, height=height
-        )  # the whole tree: a copy is this env
         self.action_mode = action_mode(cfg.mode)
         self.mode = cfg.mode.name
         robot, controller = cfg.robot, cfg.controller

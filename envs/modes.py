@@ -305,7 +305,7 @@ def make_mode(
     ``max_rotation``, ``residual_rotation``) or ``"log_euclidean"`` (a bounded correction of
     ``log K_hat`` in ``residual_frame``, with the diagonal and off-diagonal bounds
     ``residual_bounds``)."""
-    if name not in MODES:
+    if name not in tuple(MODES):  # a tuple: an unhashable name is refused like any other
         raise ValueError(f"mode must be one of {tuple(MODES)}, got {name!r}")
     if residual_parameterization not in RESIDUAL_PARAMETERIZATIONS:
         raise ValueError(

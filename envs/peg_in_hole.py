@@ -9,6 +9,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from gymnasium.utils import EzPickle
 
 from envs import kernels
 from envs.config import DEFAULT, FLAT_PATHS, EnvConfig, resolve
@@ -79,9 +80,11 @@ class PegInHoleEnv(ImpedanceEnv):
     episode (``reset(seed=...)`` makes it reproducible, and the draws do not depend on the mode):
     the part's height, registration error and tilt, clearance, the cable's pull, the robot's joint
     friction, and the operator with their demonstration. Episode ``k`` after ``reset(seed=s)`` is
-    the ``k``-th drawn from ``default_rng(s)``, from a copy of ``np_random`` (which the episodes do
-    not draw from), up to ``EPISODES_PER_DRAW`` (16) at a time with their demonstrations computed
-    together (``envs.tasks.episode_stream``).
+    the ``k``-th drawn from ``default_rng(s)``, from the stream's copy of ``np_random`` (the env's
+    generator then moves to an independent stream: its draws are not the episodes'), up to
+    ``EPISODES_PER_DRAW`` (16) at a time with their demonstrations computed together
+    (``envs.tasks.episode_stream``). Only ``reset(seed=...)`` or assigning ``np_random`` starts a
+    new stream; restoring ``np_random``'s state in place does not replay episodes.
 
     ## Episode End
     Decided by the physics state alone, at every physics step, identically in every mode:
@@ -162,6 +165,10 @@ class PegInHoleEnv(ImpedanceEnv):
             raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
         flat = {name: value for name, value in locals().items() if name in FLAT_PATHS}
         super().__init__(resolve(config, overrides, **flat), render_mode, width, height)
+        # A pickle rebuilds the env from its whole config tree (the flat kwargs are in it).
+        EzPickle.__init__(
+            self, config=self.config, render_mode=render_mode, width=width, height=height
+        )
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
         size = self._observation_size()
         self.task = PegInHoleTask(self.model, self.data, self.task_config)

@@ -161,8 +161,8 @@ def _episode_values(episode) -> np.ndarray:
 def test_episode_k_is_the_kth_single_draw_from_the_seed_whatever_draws_from_np_random():
     """The env draws up to EPISODES_PER_DRAW episodes at a time from a copy of its generator, yet
     episode k after ``reset(seed=s)`` is the k-th of single draws from ``default_rng(s)``: a draw
-    from ``np_random`` or a state restored in between moves nothing (the env's generator is not
-    drawn from), and a reseed starts the stream again."""
+    from ``np_random`` or a state restored in between moves nothing (the episodes come from the
+    copy), and a reseed starts the stream again."""
     env = PegInHoleEnv()
     config = env.task_config
     single = np.random.default_rng(4)  # what reset(seed=4) seeds, drawn one episode at a time
@@ -173,8 +173,8 @@ def test_episode_k_is_the_kth_single_draw_from_the_seed_whatever_draws_from_np_r
         assert env.episode.subject == one.subject
 
     env.reset(seed=4)
-    fresh = np.random.default_rng(4).bit_generator.state
-    assert env.np_random.bit_generator.state == fresh  # the episodes did not draw from it
+    # The env's generator moved to a stream of its own: its draws are not the episode's draws.
+    assert env.np_random.uniform() != np.random.default_rng(4).uniform()
     check()
     for i in range(40):  # crosses batch boundaries
         if i == 5:  # someone draws from the env's generator between resets

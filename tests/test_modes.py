@@ -186,3 +186,9 @@ def test_the_eigen_residual_inverts_on_the_population_mean_prior():
     action = np.array([0.3, -0.2, 0.1, 0.2, -0.1, 0.15])
     K = compose_spd(*env.action_to_stiffness(action, 0))
     np.testing.assert_allclose(env.stiffness_to_action(K), action, atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["bogus", ["residual"], None])
+def test_an_unknown_mode_is_a_value_error_naming_the_choices(name):
+    with pytest.raises(ValueError, match="mode must be one of .*'residual'"):
+        make_mode(name)

@@ -162,7 +162,7 @@ def test_operators_within_ranges_and_conditions_validated():
         dataclasses.replace(config, subjects=("Z",))
 
 
-def test_model_error_reach_moves_only_k_star_and_the_offsets_grow_e_k(capsys):
+def test_model_error_reach_starts_from_the_task_gap_and_its_offsets_grow_e_k(capsys):
     """``scripts/model_error_reach.py``: at c = 0 every pattern is the task's own gap, and
     scaling the person's stiffness down (K_star below K_hat) grows E_K and the X-Y area error."""
     from scripts import model_error_reach

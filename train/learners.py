@@ -258,8 +258,6 @@ LEARNERS = {
         ),
     )
 }
-LEARNED_MODES = ("residual", "prior", "scratch", "diagonal")
-
 TUNED_DIR = Path(__file__).parent / "tuned"
 """Each robot's tuning choices, ``<robot>.json`` (entries copied from ``train/tune.py``'s
 ``tuned.json``)."""

@@ -14,12 +14,15 @@ EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 
 class EpisodeStream:
     """The env's episodes, from a generator of the stream's own: a copy of the env's ``np_random``
-    taken when that generator is new (``reset(seed=...)`` makes a new one; so does setting
-    ``np_random``). The env's generator itself is never drawn from, so nothing else drawing from
-    it moves an episode, and the stream can draw ahead without rewinding anything: episode ``k``
-    is the ``k``-th of ``sample_episode`` calls on ``numpy.random.default_rng(seed)``. Episodes are
-    drawn ``EPISODES_PER_DRAW`` at a time (their demonstrations computed together, about a third
-    of the cost each), but a new stream draws one first (evaluation reseeds every episode)."""
+    taken when that generator is new (``reset(seed=...)`` makes a new one; so does assigning
+    ``np_random``), after which the env's generator moves to an independent stream of its own
+    (a spawned child of its seed sequence), so that what else draws from it neither moves an
+    episode nor repeats its draws. So the stream draws ahead without rewinding anything: episode
+    ``k`` is the ``k``-th of ``sample_episode`` calls on ``numpy.random.default_rng(seed)``. Only
+    a new generator starts a new stream: changing ``np_random``'s state in place (restoring a saved
+    state) does not replay episodes. Episodes are drawn ``EPISODES_PER_DRAW`` at a time (their
+    demonstrations computed together, about a third of the cost each), but a new stream draws
+    one first (evaluation reseeds every episode)."""
 
     def __init__(self, config: TaskConfig, dt: float, n_steps: int):
         self.config, self.dt, self.n_steps = config, dt, n_steps
@@ -31,6 +34,7 @@ class EpisodeStream:
         """The stream's next episode; a new stream when ``env_rng`` is another generator."""
         if env_rng is not self._source:
             self._source, self._rng = env_rng, copy.deepcopy(env_rng)
+            _move_to_a_child_stream(env_rng)
             self._ahead = self._draw(1)
         elif not self._ahead:
             self._ahead = self._draw(EPISODES_PER_DRAW)
@@ -39,3 +43,11 @@ class EpisodeStream:
     def _draw(self, count: int) -> list[Episode]:
         episodes = sample_episodes(self._rng, self.config, self.dt, self.n_steps, count)
         return episodes[::-1]
+
+
+def _move_to_a_child_stream(rng: np.random.Generator) -> None:
+    """Set ``rng`` (in place: the env keeps its generator object) to a spawned child of its seed
+    sequence, a stream independent of the one its copy draws the episodes from."""
+    bit_generator = rng.bit_generator
+    child = bit_generator.seed_seq.spawn(1)[0]
+    bit_generator.state = type(bit_generator)(child).state
