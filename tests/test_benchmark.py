@@ -276,3 +276,29 @@ def test_clipped_samples_count_the_components_outside_the_action_bounds():
     callback.on_step()  # the step count, as SB3 updates it
     callback.on_rollout_end()
     assert callback.history == [(2, 0.5)] and recorded == {"rollout/clipped_fraction": 0.5}
+
+
+def test_compare_runs_tells_reproduced_runs_from_moved_ones(tmp_path, capsys):
+    """``scripts/compare_runs.py``: a run equal to an earlier recording but for its process id and
+    wall time is reproduced; another curve, or the same name with another spec, is not a match."""
+    import json
+
+    from scripts import compare_runs
+
+    def write(folder, name, spec, success):
+        run = tmp_path / folder / "runs" / name
+        run.mkdir(parents=True)
+        record = {"spec": spec, "success_rate": success, "pid": hash(folder), "wall_time_s": 1}
+        (run / "curve.json").write_text(json.dumps(record))
+
+    for folder, success in (("new", [0.5, 0.9]), ("same", [0.5, 0.9]), ("moved", [0.5, 0.8])):
+        write(folder, "residual-s0", {"budget": 300}, success)
+    write("other_spec", "residual-s0", {"budget": 1000}, [0.1])
+    write("new", "scratch-s0", {"budget": 300}, [0.2])
+    found = compare_runs.compare(
+        tmp_path / "new", [tmp_path / f for f in ("same", "moved", "other_spec")]
+    )
+    assert found == {"residual-s0": [("same", True), ("moved", False)], "scratch-s0": []}
+    assert compare_runs.main([str(tmp_path / "new"), str(tmp_path / "same")]) == 0
+    assert "2 runs: 1 equal" in capsys.readouterr().out
+    assert compare_runs.main([str(tmp_path / "new"), str(tmp_path / "nothing")]) == 2
