@@ -32,12 +32,13 @@ _WARNINGS = (
 
 class ImpedanceEnv(MujocoEnv, EzPickle):
     """A robot under Cartesian impedance control whose stiffness an action mode commands, with a
-    human prior. A subclass names its task (``task_name``: the MJCF is
-    ``envs/assets/<task_name>_<robot>.xml``), builds its task and its episode stream after this
-    ``__init__`` (``self._episodes``, whose ``next(rng)`` gives an ``Episode``), says how long its
-    observation is for this action mode (``_observation_size``), writes ``reset_model`` (starting
-    with ``_start_episode``) and ``step`` (starting with ``_command``), and calls
-    ``EzPickle.__init__`` with its own constructor's arguments (what a pickle rebuilds it from)."""
+    human prior. A subclass names its task (``task_name``: its MJCF
+    ``envs/assets/tasks/<task_name>.xml`` is composed with the robot's, ``mjcf.compose``), builds
+    its task and its episode stream after this ``__init__`` (``self._episodes``, whose
+    ``next(rng)`` gives an ``Episode``), says how long its observation is for this action mode
+    (``_observation_size``), writes ``reset_model`` (starting with ``_start_episode``) and
+    ``step`` (starting with ``_command``), and calls ``EzPickle.__init__`` with its own
+    constructor's arguments (what a pickle rebuilds it from)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     task_name: str = ""
@@ -65,7 +66,7 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
         self.metadata = {**self.metadata, "render_fps": fps}
         MujocoEnv.__init__(
             self,
-            str(mjcf.ASSETS / f"{self.task_name}_{robot}.xml"),
+            str(mjcf.ASSETS / "tasks" / f"{self.task_name}.xml"),  # composed with the robot below
             frame_skip,
             observation_space=observation_space,
             render_mode=render_mode,
@@ -91,6 +92,14 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
         self._step = 0
+
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The scene, the robot and the task composed into one model (``mjcf.compose``), with
+        MujocoEnv's offscreen buffer grown to the render size."""
+        model = mjcf.compose(self.task_name, self.config.robot)
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
 
     def _observation_size(self) -> int:
         raise NotImplementedError("a task's env says how long its observation is")

@@ -1,5 +1,6 @@
-"""Values the MJCF files hold, read from them (so that Python never restates a geometry or a
-timestep the model defines), without compiling a model."""
+"""The MJCF files: an env's model composed from them (``compose``: the scene, a robot and a task),
+and the values they hold, read without compiling a model (so that Python never restates a
+geometry or a timestep the model defines)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import xml.etree.ElementTree as ElementTree
 from functools import cache
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 ASSETS = Path(__file__).parent / "assets"
@@ -37,3 +39,22 @@ def numbers(relative_path: str, tag: str, name: str | None, attribute: str) -> n
 def length(value: float) -> float:
     """A length derived from MJCF values, rounded to ``PRECISION`` decimals."""
     return round(float(value), PRECISION)
+
+
+def compose(task: str, robot: str, assets: Path = ASSETS) -> mujoco.MjModel:
+    """The model of ``task`` (``tasks/<task>.xml``) with ``robot`` (``robots/<robot>.xml``) in the
+    shared scene (``scene.xml``), included in that order: no file per robot and task."""
+    for part in (f"robots/{robot}.xml", f"tasks/{task}.xml"):
+        if not (assets / part).is_file():
+            raise ValueError(f"no MJCF {part} in {assets}")
+    xml = (
+        f'<mujoco model="{task}_{robot}">'
+        '<include file="scene.xml"/>'
+        f'<include file="robots/{robot}.xml"/>'
+        f'<include file="tasks/{task}.xml"/>'
+        "</mujoco>"
+    )
+    files = {
+        path.relative_to(assets).as_posix(): path.read_bytes() for path in assets.rglob("*.xml")
+    }
+    return mujoco.MjModel.from_xml_string(xml, files)

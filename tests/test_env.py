@@ -734,7 +734,7 @@ def test_calibrate_undo_peg_restores_the_square_edged_box(robot, tmp_path):
     reads) of a model compiled with one 20 x 20 x 60 mm box, and no rounded edge collides."""
     import shutil
 
-    from envs.mjcf import ASSETS
+    from envs.mjcf import ASSETS, compose
     from scripts.calibrate import square_peg
 
     assets = tmp_path / "assets"
@@ -748,8 +748,8 @@ def test_calibrate_undo_peg_restores_the_square_edged_box(robot, tmp_path):
         text,
     )
     robot_xml.write_text(text)
-    square = mujoco.MjModel.from_xml_path(str(assets / f"peg_in_hole_{robot}.xml"))
-    patched = mujoco.MjModel.from_xml_path(str(ASSETS / f"peg_in_hole_{robot}.xml"))
+    square = compose("peg_in_hole", robot, assets)
+    patched = compose("peg_in_hole", robot, ASSETS)
     square_peg(patched)
     box = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "peg") for m in (square, patched)]
     for field in ("geom_size", "geom_pos", "geom_aabb", "geom_rbound"):
@@ -808,3 +808,18 @@ def test_observed_prior_shows_another_source_while_the_own_prior_is_corrected():
         PegInHoleEnv(observed_prior="bogus")
     with pytest.raises(ValueError, match="observed_prior needs a mode that observes the prior"):
         PegInHoleEnv(mode="scratch", observed_prior="mean")
+
+
+def test_the_model_is_composed_from_the_scene_a_robot_and_a_task():
+    """``mjcf.compose``: one model per robot and task from their own MJCF files (no file per
+    pair); a robot or a task without its file is a ValueError naming it."""
+    from envs.mjcf import compose
+
+    for robot in ("floating_peg", "arm"):
+        model = compose("peg_in_hole", robot)
+        for name in ("peg", "wall_px", "floor"):  # the robot's, the task's, the scene's
+            assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name) >= 0
+    with pytest.raises(ValueError, match="robots/hexapod.xml"):
+        compose("peg_in_hole", "hexapod")
+    with pytest.raises(ValueError, match="tasks/gear.xml"):
+        compose("gear", "arm")
