@@ -7,7 +7,7 @@ log-stiffness units, eigenvalue factors of ``e^{+-0.3}``, and 0.18 rad of axis r
 standard deviation), so that the comparison between modes changes what ``a = 0`` means and what
 the action can reach, not how far the learner explores; ``noise_units="action"`` uses
 ``log_std_init`` in every action dimension instead (SB3's usual set-up). These are the *equal*
-defaults; the study's tuned settings (``train.learners.TUNED``, ``train/tune.py``) override the
+defaults; the study's tuned settings (``train/tuned/<robot>.json``, ``train/tune.py``) override the
 noise and learning rate per learner. (For the log-Euclidean residual the "rotation" components
 are its couplings, in log-units.)
 

@@ -67,6 +67,10 @@ PPO_CASES = {
         ["--robot", "ur5"],
         "--robot must be one of floating_peg, arm, got 'ur5'",
     ),
+    "unknown tuning robot": lambda run, tmp: (
+        ["--tuned-on", "ur5"],
+        "--tuned-on must be one of floating_peg, arm, got 'ur5'",
+    ),
     "unknown stiffness source": lambda run, tmp: (
         ["--stiffness-source", "other"],
         "--stiffness-source must be one of own, shuffled, mean, constant, flattened, recentred, "
@@ -247,6 +251,8 @@ def test_stiffness_map_bad_inputs_fail_in_one_line(argv, fragment, tmp_path, cap
         (["--reps", "x"], "invalid int value: 'x'"),
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--out", "FILE"], "is a file, not a folder"),
+        (["--tuned-on", "floating_peg"], "--tuned-on floating_peg needs --tuned"),
+        (["--tuned", "--tuned-on", "moon"], "invalid choice: 'moon'"),
     ],
 )
 def test_benchmark_bad_inputs_fail_in_one_line(argv, fragment, tmp_path, capsys):

@@ -26,9 +26,10 @@ from train import evaluate_runs as evaluate_script
 from train import ppo
 from train.callbacks import next_multiple
 from train.cli import RunError
-from train.learners import TUNED, tuned_settings
+from train.learners import tuned_on, tuned_settings
 from train.provenance import PACKAGES
 
+TUNED = tuned_on("floating_peg")  # the stored tuning the default runs take
 EVERY = 1024  # TINY_RUN's --eval-freq and --checkpoint-freq
 
 
@@ -154,7 +155,7 @@ def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_pa
 
 
 def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
-    from train.learners import LEARNERS, TUNED, action_space_of, tuned_learner_of
+    from train.learners import LEARNERS, action_space_of, tuned_learner_of
 
     for name in TUNED:  # every tuned learner is its own
         assert tuned_learner_of(LEARNERS[name].env_kwargs()) == name
@@ -179,7 +180,9 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     another = on_the_constant | {"constant_stiffness": np.diag([900.0, 700.0, 2500.0])}
     assert tuned_learner_of(another) is None  # another constant: another a = 0, no tuning
     assert tuned_learner_of({"mode": "scratch", "stiffness_source": "mean"}) == "scratch"
-    assert tuned_learner_of({"mode": "residual", "robot": "arm"}) == "residual-prior-axes"
+    on_the_arm = {"mode": "residual", "robot": "arm"}
+    assert tuned_learner_of(on_the_arm) is None  # the arm has no tuning of its own
+    assert tuned_learner_of(on_the_arm, "floating_peg") == "residual-prior-axes"
     shuffled = ppo.parse_args(["--stiffness-source", "shuffled"])[1]
     assert shuffled == ppo_settings(**dict(tuned_settings("residual")))
     other_task = ppo.parse_args(["--env-set", "task.stiffness_gain=2.2"])[1]
@@ -188,8 +191,14 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     assert beta == ppo_settings(**dict(tuned_settings("residual-eigen")))
     other_start = {"mode": "scratch", "origin_stiffness": [[900.0, 0, 0], [0, 900, 0], [0, 0, 900]]}
     assert tuned_learner_of(other_start) is None  # scratch from another a = 0: not tuned
-    assert ppo.settings_origin(ppo.parse_args([])[0]).startswith("tuned for residual-prior-axes")
-    assert "no tuned learner" in ppo.settings_origin(
+    origin = ppo.settings_origin(ppo.parse_args([])[0])
+    assert origin == "tuned for residual-prior-axes on floating_peg (train/tuned/floating_peg.json)"
+    arm, settings = ppo.parse_args(["--robot", "arm"])
+    assert settings == ppo_settings() and "arm has no stored tuning" in ppo.settings_origin(arm)
+    arm, settings = ppo.parse_args(["--robot", "arm", "--tuned-on", "floating_peg"])
+    assert settings == ppo_settings(**dict(tuned_settings("residual")))
+    assert ppo.settings_origin(arm).startswith("tuned for residual-prior-axes on floating_peg")
+    assert "no learner tuned on floating_peg has this action" in ppo.settings_origin(
         ppo.Args(mode="scratch", env_set=("mode.origin_stiffness=[[900,0,0],[0,900,0],[0,0,900]]",))
     )
 

@@ -91,6 +91,27 @@ def test_controls_run_at_their_partners_tuned_setting():
     assert benchmark.parse_args(["--learners", "residual", "scratch", "--tuned"]).tuned
 
 
+def test_a_robot_takes_its_own_tuning_or_names_whose_it_takes(monkeypatch):
+    """The stored tuning is per robot: a robot without one is refused, not silently given the
+    floating peg's, and a study that takes another robot's choices says so in its runs' keys."""
+    from train import learners
+
+    stored = {"floating_peg": learners.TUNED_BY_ROBOT["floating_peg"]}
+    monkeypatch.setattr(learners, "TUNED_BY_ROBOT", stored)  # the arm not tuned
+    with pytest.raises(RunError, match="robot 'arm' has no stored tuning"):
+        tuned_settings("residual", "arm")
+    with pytest.raises(RunError, match="robot 'arm' has no stored tuning"):
+        benchmark.parse_args(["--robot", "arm", "--tuned"])
+    assert learners.tuned_learner_of({"robot": "arm"}) is None
+    pair = ["--learners", "residual", "scratch", "--tuned"]
+    args = benchmark.parse_args([*pair, "--robot", "arm", "--tuned-on", "floating_peg"])
+    assert args.tuned_on == "floating_peg"
+    assert benchmark.parse_args(pair).tuned_on == "floating_peg"  # --robot's own
+    assert benchmark.tuning_tag(True, "floating_peg", "floating_peg") == "tuned"
+    assert benchmark.tuning_tag(True, "floating_peg", "arm") == "tuned-floating_peg"
+    assert benchmark.tuning_tag(False, "arm", "arm") == ""
+
+
 def test_a_control_changes_its_partners_tuned_setting_only_where_it_says():
     partner, control = dict(tuned_settings("scratch")), dict(tuned_settings("scratch-low-lr"))
     assert control["learning_rate"] == 3e-4 != partner["learning_rate"]

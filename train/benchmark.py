@@ -32,6 +32,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from envs.robots import ROBOTS  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
     RunError,
@@ -115,8 +116,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--tuned",
         action="store_true",
-        help="run each learner at its tuned PPO setting (train.learners.TUNED, from train/tune.py) "
-        "instead of the equal default noise and learning rate",
+        help="run each learner at its tuned PPO setting (train/tuned/<robot>.json, from "
+        "train/tune.py) instead of the equal default noise and learning rate",
+    )
+    parser.add_argument(
+        "--tuned-on",
+        default=None,
+        choices=sorted(ROBOTS),
+        help="with --tuned: the robot whose tuning the learners take (default: --robot's own; "
+        "another robot's choices tag the runs tuned-<robot>)",
     )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
     parser.add_argument("--out", default="results/benchmark", help="results folder")
@@ -141,14 +149,25 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             f"--seeds and --seeds-extra must be at most {TUNING_SEED0}: the tuning seeds start "
             f"there, got {max(args.seeds, args.seeds_extra)}"
         )
+    if args.tuned_on is not None and not args.tuned:
+        raise RunError(f"--tuned-on {args.tuned_on} needs --tuned")
+    args.tuned_on = args.tuned_on or args.robot
     if args.tuned:
         for learner in args.learners:
-            tuned_settings(learner)  # refuses a learner that was not tuned
+            tuned_settings(learner, args.tuned_on)  # refuses a learner or robot not tuned
     if args.eval_interval > args.budget:
         raise RunError(
             f"--eval-interval ({args.eval_interval}) must not exceed --budget ({args.budget})"
         )
     return args
+
+
+def tuning_tag(tuned: bool, tuned_on: str, robot: str) -> str:
+    """A run's key names its PPO settings: ``tuned`` for the robot's own tuning,
+    ``tuned-<robot>`` for another robot's choices, nothing at the equal defaults."""
+    if not tuned:
+        return ""
+    return "tuned" if tuned_on == robot else f"tuned-{tuned_on}"
 
 
 def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict[str, float]:
@@ -174,7 +193,10 @@ def references(episodes: int, workers: int, robot: str = "floating_peg") -> dict
 def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     out = output_folder(args.out)
-    tuned = {learner: tuned_settings(learner) for learner in args.learners} if args.tuned else {}
+    tuned = {}
+    if args.tuned:
+        tuned = {learner: tuned_settings(learner, args.tuned_on) for learner in args.learners}
+    tag = tuning_tag(args.tuned, args.tuned_on, args.robot)
     specs = [
         RunSpec(
             learner,
@@ -185,7 +207,7 @@ def run(argv: list[str] | None) -> int:
             args.final_episodes,
             robot=args.robot,
             ppo=tuned.get(learner, ()),
-            tag="tuned" if args.tuned else "",
+            tag=tag,
         )
         for learner in args.learners
         for seed in range(args.seeds_extra if learner in EXTRA else args.seeds)

@@ -280,26 +280,39 @@ def read_tuned(folder: Path = TUNED_DIR) -> dict[str, dict[str, dict[str, float]
     return tuned
 
 
-TUNED: dict[str, dict[str, float]] = read_tuned().get("floating_peg", {})
-"""The tuned learners' PPO settings (the floating peg's tuning; the study's ``--tuned``)."""
+TUNED_BY_ROBOT: dict[str, dict[str, dict[str, float]]] = read_tuned()
+"""Each robot's tuned learners and their PPO settings (``train/tuned/<robot>.json``)."""
 
 
-def tuned_settings(learner: str) -> tuple:
-    """The PPO settings ``learner`` runs at in a tuned study: its own tuning's choice, or that of
-    the learner it is a control of (``Learner.tuned_as``) with the control's own PPO settings
-    over it (what the control changes)."""
+def tuned_on(robot: str = "floating_peg") -> dict[str, dict[str, float]]:
+    """The tuned learners' PPO settings as the tuning on ``robot`` chose them. A robot without
+    a stored tuning is refused: its study either tunes first or says whose choices it takes."""
+    if robot not in TUNED_BY_ROBOT:
+        raise RunError(
+            f"robot {robot!r} has no stored tuning (train/tuned/ holds "
+            f"{sorted(TUNED_BY_ROBOT) or 'none'}); tune it with train/tune.py --robot {robot}, "
+            "or run at another robot's choices (--tuned-on ROBOT)"
+        )
+    return TUNED_BY_ROBOT[robot]
+
+
+def tuned_settings(learner: str, robot: str = "floating_peg") -> tuple:
+    """The PPO settings ``learner`` runs at in a study tuned on ``robot``: its own tuning's
+    choice, or that of the learner it is a control of (``Learner.tuned_as``) with the control's
+    own PPO settings over it (what the control changes)."""
     if learner not in LEARNERS:
         raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {learner!r}")
+    tuned = tuned_on(robot)
     name = learner
-    while name not in TUNED and LEARNERS[name].tuned_as:
+    while name not in tuned and LEARNERS[name].tuned_as:
         name = LEARNERS[name].tuned_as
-    if name not in TUNED:
+    if name not in tuned:
         raise RunError(
-            f"learner {learner!r} has no tuned setting (tuned: {sorted(TUNED)}); tune it with "
-            "train/tune.py or run the study at equal settings (without --tuned)"
+            f"learner {learner!r} has no tuned setting on {robot} (tuned: {sorted(tuned)}); tune "
+            "it with train/tune.py or run the study at equal settings (without --tuned)"
         )
     own = {} if name == learner else dict(LEARNERS[learner].ppo)
-    return tuple((TUNED[name] | own).items())
+    return tuple((tuned[name] | own).items())
 
 
 def action_space_of(env_kwargs: dict[str, Any]) -> tuple:
@@ -318,11 +331,13 @@ def action_space_of(env_kwargs: dict[str, Any]) -> tuple:
     return (mode.name, mode.residual_parameterization, frame, base)
 
 
-def tuned_learner_of(env_kwargs: dict[str, Any]) -> str | None:
-    """The tuned learner (``TUNED``) whose action space an env of ``env_kwargs`` has
-    (``train/ppo.py`` starts from its setting); ``None`` when no tuned learner has it."""
+def tuned_learner_of(env_kwargs: dict[str, Any], robot: str | None = None) -> str | None:
+    """The learner tuned on ``robot`` (by default the env's own robot) whose action space an
+    env of ``env_kwargs`` has (``train/ppo.py`` starts from its setting); ``None`` when no
+    learner tuned there has it, or when that robot has no stored tuning."""
+    robot = resolve(**env_kwargs).robot if robot is None else robot
     wanted = action_space_of(env_kwargs)
-    for name in TUNED:
+    for name in TUNED_BY_ROBOT.get(robot, {}):
         if action_space_of(LEARNERS[name].env_kwargs()) == wanted:
             return name
     return None

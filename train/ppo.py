@@ -130,10 +130,14 @@ class Args:
     )
     tuned: bool = option(
         True,
-        "start from the tuned PPO setting (initial noise and learning rate, train.learners.TUNED, "
-        "chosen by train/tune.py) of the study's learner that trains on this run's env, where "
-        "it has one; "
-        "--no-tuned for the equal defaults of agents.ppo",
+        "start from the tuned PPO setting (initial noise and learning rate, chosen by "
+        "train/tune.py, train/tuned/<robot>.json) of the study's learner that trains on this "
+        "run's env, where it has one; --no-tuned for the equal defaults of agents.ppo",
+    )
+    tuned_on: str = option(
+        "",
+        "the robot whose tuning --tuned takes (default: the run's own --robot; a robot "
+        "without a stored tuning runs at the equal defaults)",
     )
     progress_bar: bool = option(True, "show a progress bar")
 
@@ -233,17 +237,23 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     return args, ppo_settings(**(tuned_overrides(args) | ppo))  # a config's settings win
 
 
+def tuning_robot(args: Args) -> str:
+    """The robot whose tuning the run takes: ``--tuned-on``, or the run's own robot."""
+    return args.tuned_on or args.robot
+
+
 def tuned_learner(args: Args) -> str | None:
-    """The tuned learner with the run's action space (``train.learners.tuned_learner_of``), whose
-    PPO setting the run starts from; ``None`` with ``--no-tuned``, for an action space that no
-    tuned learner has, or for a bad ``--env-set`` (``validate`` says why)."""
+    """The learner tuned on the run's tuning robot with the run's action space
+    (``train.learners.tuned_learner_of``), whose PPO setting the run starts from; ``None`` with
+    ``--no-tuned``, for an action space that no learner tuned there has, for a robot without a
+    stored tuning, or for a bad ``--env-set`` (``validate`` says why)."""
     from train.learners import tuned_learner_of
     from train.run import env_kwargs_of
 
     if not args.tuned:
         return None
     try:
-        return tuned_learner_of(env_kwargs_of(args))
+        return tuned_learner_of(env_kwargs_of(args), tuning_robot(args))
     except (ValueError, RunError):
         return None
 
@@ -253,15 +263,23 @@ def tuned_overrides(args: Args) -> dict[str, Any]:
     from train.learners import tuned_settings
 
     learner = tuned_learner(args)
-    return {} if learner is None else dict(tuned_settings(learner))
+    return {} if learner is None else dict(tuned_settings(learner, tuning_robot(args)))
 
 
 def settings_origin(args: Args) -> str:
     """Where the run's PPO settings start (a ``--config``'s ``ppo`` section goes over them)."""
+    from train.learners import TUNED_BY_ROBOT
+
+    robot = tuning_robot(args)
     learner = tuned_learner(args)
     if learner is not None:
-        return f"tuned for {learner} (train/tuned/floating_peg.json)"
-    why = "--no-tuned" if not args.tuned else "no tuned learner has this action space"
+        return f"tuned for {learner} on {robot} (train/tuned/{robot}.json)"
+    if not args.tuned:
+        why = "--no-tuned"
+    elif robot not in TUNED_BY_ROBOT:
+        why = f"{robot} has no stored tuning: train/tune.py --robot {robot}, or --tuned-on"
+    else:
+        why = f"no learner tuned on {robot} has this action space"
     return f"the equal defaults of agents.ppo ({why})"
 
 
@@ -283,6 +301,8 @@ def validate(args: Args) -> None:
             raise RunError(
                 f"{flag(name)} must be one of {', '.join(choices)}, got {getattr(args, name)!r}"
             )
+    if args.tuned_on and args.tuned_on not in ROBOTS:
+        raise RunError(f"--tuned-on must be one of {', '.join(ROBOTS)}, got {args.tuned_on!r}")
     from agents.evaluation import EVAL_SEED_OFFSET
 
     positive_integers(
