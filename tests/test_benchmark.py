@@ -8,11 +8,13 @@ import signal
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.conftest import start_script
 from train import benchmark
 from train.cli import RunError
-from train.statistics import analyse, late_gain, steps_to_target
+from train.statistics import analyse, late_gain, probability_of_improvement, steps_to_target
 from train.study import RunSpec, curve_path, execute, is_complete
 
 TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, final_episodes=4, n_envs=2)
@@ -29,6 +31,45 @@ def test_late_gain_is_the_rise_over_the_last_window():
     assert late_gain(curve, 100) == pytest.approx(0.06)  # 301 vs 200
     assert late_gain(curve, 200) == pytest.approx(0.26)  # 301 vs 100
     assert np.isnan(late_gain(curve, 1000))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 7),
+    st.integers(1, 7),
+    st.integers(1, 3),
+    st.lists(st.sampled_from([0.0, 0.25, 0.5, 0.75, 1.0]), min_size=63, max_size=63),
+)
+def test_probability_of_improvement_counts_what_rliable_computes(n_x, n_y, tasks, values):
+    """The direct count equals rliable's Mann-Whitney U (ties, equal samples and all) exactly."""
+    from rliable import metrics
+
+    x = np.reshape(values[: n_x * tasks], (n_x, tasks))
+    y = np.reshape(values[n_x * tasks : (n_x + n_y) * tasks], (n_y, tasks))
+    assert probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
+    assert probability_of_improvement(x, x) == 0.5
+
+
+def test_the_same_records_give_the_same_cis_and_the_global_rng_is_left_alone():
+    """rliable resamples from NumPy's global generator: ``analyse`` seeds it and restores it."""
+    rng = np.random.default_rng(3)
+    records = {
+        f"{learner}-s{seed}": {
+            "spec": {"learner": learner},
+            "timesteps": [0, 100_000, 200_000],
+            "success_rate": rng.uniform(0, 1, 3).round(2).tolist(),
+            "final": {"success_rate": round(float(rng.uniform(0, 1)), 2)},
+        }
+        for learner in ("residual", "scratch")
+        for seed in range(6)
+    }
+    np.random.seed(11)  # noqa: NPY002
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
+    first = analyse(records, {}, ("residual", "scratch"), reps=300)
+    assert np.array_equal(np.random.get_state()[1], before)  # noqa: NPY002
+    np.random.uniform()  # noqa: NPY002 (another global state before the second)
+    assert analyse(records, {}, ("residual", "scratch"), reps=300) == first
+    assert analyse(records, {}, ("residual", "scratch"), reps=300, seed=1) != first
 
 
 def test_statistics_on_known_scores():

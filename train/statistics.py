@@ -10,7 +10,9 @@ beats a random run of ``b`` (ties count one half).
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -140,6 +142,23 @@ def iqm(scores: np.ndarray) -> np.ndarray:
     return np.array([metrics.aggregate_iqm(scores)])
 
 
+def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """rliable's ``metrics.probability_of_improvement``, counted directly: per task (column) the
+    share of run pairs in which X beats Y, a tie counting one half (the Mann-Whitney U over
+    ``n_x n_y``), averaged over the tasks. The same numbers (U is a sum of halves, exact either
+    way) without ``scipy.stats.mannwhitneyu``'s per-call overhead, which made a study's
+    bootstrap of its pairs take most of a quarter of an hour."""
+    per_task = []
+    for x, y in zip(scores_x.T, scores_y.T, strict=True):
+        if np.array_equal(x, y):
+            per_task.append(0.5)
+            continue
+        greater = np.count_nonzero(x[:, None] > y[None, :])
+        ties = np.count_nonzero(x[:, None] == y[None, :])
+        per_task.append((greater + 0.5 * ties) / (len(x) * len(y)))
+    return np.mean(per_task)
+
+
 def runs_of(records: dict[str, dict], learner: str) -> list[dict]:
     """One learner's run records."""
     return [r for r in records.values() if r["spec"]["learner"] == learner]
@@ -166,6 +185,19 @@ def steps_to_target(steps: np.ndarray, curve: np.ndarray, target: float = TARGET
     return int(steps[reached[0]]) if reached.size else None
 
 
+@contextlib.contextmanager
+def seeded_global_numpy(seed: int) -> Iterator[None]:
+    """rliable's stratified bootstrap draws its resamples from NumPy's global generator
+    (``np.random.choice``), whatever ``random_state`` it is given: seeded here, and restored
+    after, so that the same records give the same CIs."""
+    saved = np.random.get_state()  # noqa: NPY002 (the global one is what rliable draws from)
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        yield
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+
+
 def analyse(
     records: dict[str, dict],
     references: dict[str, float],
@@ -174,8 +206,20 @@ def analyse(
     seed: int = 0,
 ) -> dict[str, Any]:
     """Final-score IQMs with 95% stratified-bootstrap CIs, probabilities of improvement for the
-    pairs whose two learners ran, IQM learning curves with CIs, steps to the targets."""
-    rly, metrics = _rliable()
+    pairs whose two learners ran, IQM learning curves with CIs, steps to the targets; the same
+    records and seed give the same report, CIs included."""
+    with seeded_global_numpy(seed):
+        return _analyse(records, references, learners, reps, seed)
+
+
+def _analyse(
+    records: dict[str, dict],
+    references: dict[str, float],
+    learners: tuple[str, ...],
+    reps: int,
+    seed: int,
+) -> dict[str, Any]:
+    rly, _ = _rliable()
     state = np.random.RandomState(seed)
     scores = {name: final_scores(records, name) for name in learners}
     point, interval = rly.get_interval_estimates(scores, iqm, reps=reps, random_state=state)
@@ -217,7 +261,7 @@ def analyse(
     questions["residual > pure model"] = "does fine-tuning improve on the model as it is?"
     if pairs:
         poi, poi_ci = rly.get_interval_estimates(
-            pairs, metrics.probability_of_improvement, reps=reps, random_state=state
+            pairs, probability_of_improvement, reps=reps, random_state=state
         )
         for name in pairs:
             report["probability_of_improvement"][name] = {
@@ -227,7 +271,11 @@ def analyse(
             }
 
     def iqm_per_step(x: np.ndarray) -> np.ndarray:
-        return np.array([metrics.aggregate_iqm(x[..., j]) for j in range(x.shape[-1])])
+        """``metrics.aggregate_iqm`` of each step's runs, in one call over the steps (the same
+        numbers: the per-step calls' overhead was most of a study's statistics)."""
+        from scipy import stats
+
+        return stats.trim_mean(x.reshape(-1, x.shape[-1]), proportiontocut=0.25, axis=0)
 
     for name in learners:
         steps, curve = curves(records, name)
