@@ -101,11 +101,13 @@ def test_help_explains_every_flag(capsys):
 
 def test_flags_come_from_the_args_fields():
     args, settings = ppo.parse_args([])
-    assert args == ppo.Args() and settings == ppo_settings(**dict(tuned_settings("residual")))
+    assert args == ppo.Args() and settings == ppo_settings(
+        **dict(tuned_settings("residual", "floating_peg"))
+    )
     assert ppo.parse_args(["--no-tuned"])[1] == ppo_settings()  # the equal defaults
     assert ppo.parse_args(["--mode", "diagonal"])[1] == ppo_settings(**TUNED.get("diagonal", {}))
     eigen = ppo.parse_args(["--residual-parameterization", "eigen"])[1]
-    assert eigen == ppo_settings(**dict(tuned_settings("residual-eigen")))
+    assert eigen == ppo_settings(**dict(tuned_settings("residual-eigen", "floating_peg")))
     args, _ = ppo.parse_args(["--no-residual-rotation", "--beta", "0.5", "--n-envs", "3"])
     assert args == ppo.Args(residual_rotation=False, beta=0.5, n_envs=3)
 
@@ -184,11 +186,11 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     assert tuned_learner_of(on_the_arm) is None  # the arm has no tuning of its own
     assert tuned_learner_of(on_the_arm, "floating_peg") == "residual-prior-axes"
     shuffled = ppo.parse_args(["--stiffness-source", "shuffled"])[1]
-    assert shuffled == ppo_settings(**dict(tuned_settings("residual")))
+    assert shuffled == ppo_settings(**dict(tuned_settings("residual", "floating_peg")))
     other_task = ppo.parse_args(["--env-set", "task.stiffness_gain=2.2"])[1]
     assert other_task == shuffled  # the task's values do not change the action space
     beta = ppo.parse_args(["--residual-parameterization", "eigen", "--beta", "1.5"])[1]
-    assert beta == ppo_settings(**dict(tuned_settings("residual-eigen")))
+    assert beta == ppo_settings(**dict(tuned_settings("residual-eigen", "floating_peg")))
     other_start = {"mode": "scratch", "origin_stiffness": [[900.0, 0, 0], [0, 900, 0], [0, 0, 900]]}
     assert tuned_learner_of(other_start) is None  # scratch from another a = 0: not tuned
     origin = ppo.settings_origin(ppo.parse_args([])[0])
@@ -196,7 +198,7 @@ def test_a_run_takes_the_tuned_setting_of_the_learner_with_its_action_space():
     arm, settings = ppo.parse_args(["--robot", "arm"])
     assert settings == ppo_settings() and "arm has no stored tuning" in ppo.settings_origin(arm)
     arm, settings = ppo.parse_args(["--robot", "arm", "--tuned-on", "floating_peg"])
-    assert settings == ppo_settings(**dict(tuned_settings("residual")))
+    assert settings == ppo_settings(**dict(tuned_settings("residual", "floating_peg")))
     assert ppo.settings_origin(arm).startswith("tuned for residual-prior-axes on floating_peg")
     assert "no learner tuned on floating_peg has this action" in ppo.settings_origin(
         ppo.Args(mode="scratch", env_set=("mode.origin_stiffness=[[900,0,0],[0,900,0],[0,0,900]]",))
@@ -268,7 +270,9 @@ def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
         "residual_parameterization": "log_euclidean",
         "residual_frame": "prior",
     }
-    assert config["ppo"] == json.loads(json.dumps(ppo_settings(**dict(tuned_settings("residual")))))
+    assert config["ppo"] == json.loads(
+        json.dumps(ppo_settings(**dict(tuned_settings("residual", "floating_peg"))))
+    )
     assert {"learning_rate", "n_steps", "gamma", "log_std_init", "net_arch"} <= set(config["ppo"])
     assert set(config["versions"]) == {"python", *PACKAGES}
     assert config["versions"]["torch"] == importlib.metadata.version("torch")

@@ -83,9 +83,11 @@ def test_tuning_refuses_learners_with_action_unit_noise_and_too_short_budgets():
 
 def test_controls_run_at_their_partners_tuned_setting():
     assert LEARNERS["residual-shuffled"].tuned_as == "residual"
-    assert tuned_settings("residual-shuffled") == tuned_settings("residual")
+    assert tuned_settings("residual-shuffled", "floating_peg") == tuned_settings(
+        "residual", "floating_peg"
+    )
     with pytest.raises(RunError, match="no tuned setting"):
-        tuned_settings("scratch-action-noise")
+        tuned_settings("scratch-action-noise", "floating_peg")
     with pytest.raises(RunError, match="scratch-action-noise"):
         benchmark.parse_args(["--learners", "residual", "scratch-action-noise", "--tuned"])
     assert benchmark.parse_args(["--learners", "residual", "scratch", "--tuned"]).tuned
@@ -113,7 +115,10 @@ def test_a_robot_takes_its_own_tuning_or_names_whose_it_takes(monkeypatch):
 
 
 def test_a_control_changes_its_partners_tuned_setting_only_where_it_says():
-    partner, control = dict(tuned_settings("scratch")), dict(tuned_settings("scratch-low-lr"))
+    partner, control = (
+        dict(tuned_settings("scratch", "floating_peg")),
+        dict(tuned_settings("scratch-low-lr", "floating_peg")),
+    )
     assert control["learning_rate"] == 3e-4 != partner["learning_rate"]
     assert {k: v for k, v in control.items() if k != "learning_rate"} == {
         k: v for k, v in partner.items() if k != "learning_rate"

@@ -284,7 +284,7 @@ TUNED_BY_ROBOT: dict[str, dict[str, dict[str, float]]] = read_tuned()
 """Each robot's tuned learners and their PPO settings (``train/tuned/<robot>.json``)."""
 
 
-def tuned_on(robot: str = "floating_peg") -> dict[str, dict[str, float]]:
+def tuned_on(robot: str) -> dict[str, dict[str, float]]:
     """The tuned learners' PPO settings as the tuning on ``robot`` chose them. A robot without
     a stored tuning is refused: its study either tunes first or says whose choices it takes."""
     if robot not in TUNED_BY_ROBOT:
@@ -296,7 +296,7 @@ def tuned_on(robot: str = "floating_peg") -> dict[str, dict[str, float]]:
     return TUNED_BY_ROBOT[robot]
 
 
-def tuned_settings(learner: str, robot: str = "floating_peg") -> tuple:
+def tuned_settings(learner: str, robot: str) -> tuple:
     """The PPO settings ``learner`` runs at in a study tuned on ``robot``: its own tuning's
     choice, or that of the learner it is a control of (``Learner.tuned_as``) with the control's
     own PPO settings over it (what the control changes)."""
