@@ -219,6 +219,8 @@ def _analyse(
     reps: int,
     seed: int,
 ) -> dict[str, Any]:
+    from scipy import stats  # the IQM curve's trim_mean, called once per resample below
+
     rly, _ = _rliable()
     state = np.random.RandomState(seed)
     scores = {name: final_scores(records, name) for name in learners}
@@ -273,8 +275,6 @@ def _analyse(
     def iqm_per_step(x: np.ndarray) -> np.ndarray:
         """``metrics.aggregate_iqm`` of each step's runs, in one call over the steps (the same
         numbers: the per-step calls' overhead was most of a study's statistics)."""
-        from scipy import stats
-
         return stats.trim_mean(x.reshape(-1, x.shape[-1]), proportiontocut=0.25, axis=0)
 
     for name in learners:
