@@ -169,9 +169,12 @@ def resumed_history(out: Path, done: int) -> list[dict[str, Any]]:
 def learn_until_stopped(
     model: PPO, callbacks: list[BaseCallback], steps: int, progress_bar: bool, fresh: bool
 ) -> int | None:
-    """``model.learn(steps)``, ended early by Ctrl-C or, at the next env step, by SIGTERM (what a
-    scheduler sends before pre-empting a job); returns that signal, or ``None``."""
-    with StopRequest() as request:
+    """``model.learn(steps)``, ended at the next env step by Ctrl-C (SIGINT) or SIGTERM (what a
+    scheduler sends before pre-empting a job); returns that signal, or ``None``. Ctrl-C is polled
+    too, not raised: a ``KeyboardInterrupt`` inside ``SubprocVecEnv.step_wait``, after one
+    worker's result was read and before the next, left ``close()`` waiting for a result already
+    read, and the run hung (seen once in a fresh clone's signal test)."""
+    with StopRequest((signal.SIGTERM, signal.SIGINT)) as request:
         try:
             learn(model, callbacks, steps, lambda: request.requested, progress_bar, fresh)
         except KeyboardInterrupt:
