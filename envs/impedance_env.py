@@ -17,11 +17,12 @@ from gymnasium.utils import EzPickle
 
 from envs import mjcf
 from envs.config import XML_TIMESTEP, EnvConfig, action_mode
+from envs.episode_stream import EpisodeStream
 from envs.impedance import CartesianImpedance
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
 from envs.robots import ROBOTS
 from envs.schedules import ScheduleChoice
-from envs.tasks.peg_in_hole import Episode, with_robot_gain
+from envs.tasks.base import Episode
 
 _WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -32,13 +33,14 @@ _WARNINGS = (
 
 class ImpedanceEnv(MujocoEnv, EzPickle):
     """A robot under Cartesian impedance control whose stiffness an action mode commands, with a
-    human prior. A subclass names its task (``task_name``: its MJCF
-    ``envs/assets/tasks/<task_name>.xml`` is composed with the robot's, ``mjcf.compose``), builds
-    its task and its episode stream after this ``__init__`` (``self._episodes``, whose
-    ``next(rng)`` gives an ``Episode``), says how long its observation is for this action mode
-    (``_observation_size``), writes ``reset_model`` (starting with ``_start_episode``) and
-    ``step`` (starting with ``_command``), and calls ``EzPickle.__init__`` with its own
-    constructor's arguments (what a pickle rebuilds it from)."""
+    human prior. The episodes are the config's task's (``config.task``, an
+    ``envs.tasks.base.Task``: the stream ``self._episodes`` draws them, ``next(rng)`` gives an
+    ``Episode``). A subclass names its task (``task_name``: its MJCF
+    ``envs/assets/tasks/<task_name>.xml`` is composed with the robot's, ``mjcf.compose``), binds
+    its task to the model after this ``__init__``, says how long its observation is for this
+    action mode (``_observation_size``), writes ``reset_model`` (starting with
+    ``_start_episode``) and ``step`` (starting with ``_command``), and calls ``EzPickle.__init__``
+    with its own constructor's arguments (what a pickle rebuilds it from)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     task_name: str = ""
@@ -57,7 +59,7 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
         self.mode = cfg.mode.name
         robot, controller = cfg.robot, cfg.controller
         frame_skip = controller.frame_skip  # resolve checked how the values combine
-        self.task_config = with_robot_gain(cfg.task, ROBOTS[robot].stiffness_gain)
+        self.task_config = cfg.task.with_robot_gain(ROBOTS[robot].stiffness_gain)
         size = self._observation_size()
         observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
         # MujocoEnv checks render_fps against the MJCF's own timestep; the physics timestep is set
@@ -88,6 +90,7 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
         self._schedules = ScheduleChoice(
             cfg.prior, self.task_config, self.dt, self.n_steps, self.action_mode.observes_prior
         )
+        self._episodes = EpisodeStream(self.task_config, self.dt, self.n_steps)
         self._renderer: mujoco.Renderer | None = None
         self._warnings = [self.data.warning[int(w)] for w in _WARNINGS]
         self.episode: Episode | None = None
@@ -203,7 +206,12 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
     def _command(self, action) -> tuple[np.ndarray, np.ndarray]:
         """A step's start: check ``action``, set its impedance (the mode clips it), move to the
         next control step and let the robot prepare its physics steps."""
-        action = np.asarray(action, dtype=float).reshape(self.action_space.shape)
+        action = np.asarray(action, dtype=float)
+        if action.shape != self.action_space.shape:
+            raise ValueError(
+                f"action must have shape {self.action_space.shape} in mode {self.mode!r}, got "
+                f"shape {action.shape}"
+            )
         if not math.isfinite(action.sum()):  # NaN, +-inf or both
             raise ValueError(f"action must be finite, got {action}")
         eigenvalues, axes = self._apply(action, self._k())

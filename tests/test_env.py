@@ -541,6 +541,18 @@ def test_nan_action_raises_and_out_of_range_is_clipped():
 
 
 @pytest.mark.parametrize(
+    ("mode", "wrong"), [("residual", (3,)), ("diagonal", (6,)), ("scratch", (1, 6))]
+)
+def test_an_action_of_another_shape_raises_naming_the_shape_and_the_mode(mode, wrong):
+    env = PegInHoleEnv(mode=mode)
+    env.reset(seed=0)
+    expected = re.escape(f"shape {env.action_space.shape} in mode '{mode}', got shape {wrong}")
+    with pytest.raises(ValueError, match=expected):
+        env.step(np.zeros(wrong))
+    env.step(np.zeros(env.action_space.shape))  # the env is still usable
+
+
+@pytest.mark.parametrize(
     ("kwargs", "fragment"),
     [
         ({"mode": "bogus"}, "mode"),
