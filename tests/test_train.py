@@ -300,6 +300,19 @@ def test_resume_continues_the_schedule_exactly(tiny_run, tmp_path):
     assert "| PPO residual (run) |" in (figures / "results.md").read_text()
 
 
+def test_evaluate_runs_says_why_it_drew_no_learning_curve(tiny_run, tmp_path, capsys):
+    """A run with no curve (shorter than its --eval-freq) gets its table and figures, and a line
+    saying why ``learning_curve.png`` is missing, instead of silence."""
+    out = copy_run(tiny_run, tmp_path)
+    (out / "evaluations.json").unlink()
+    figures = tmp_path / "eval"
+    assert evaluate_script.main([str(out), "--episodes", "2", "--out", str(figures)]) == 0
+    assert not (figures / "learning_curve.png").exists()
+    said = capsys.readouterr().out
+    assert "learning_curve.png not drawn: no run has a learning curve" in said
+    assert "shorter than its --eval-freq" in said
+
+
 def test_resume_from_an_earlier_checkpoint_counts_no_point_twice(tiny_run, tmp_path):
     """Resumed from step 1024 of a run that went on to 2048: the old 2048 point belongs to the
     training being redone, so it is replaced, not kept beside the new one."""

@@ -72,6 +72,22 @@ def parse_args(argv: list[str] | None):
     return args
 
 
+def learning_curve_note(run_paths: list[str], curves: dict[str, list[dict]]) -> str:
+    """What became of ``learning_curve.png``, and why when it was not drawn or lacks a run."""
+    if not run_paths:
+        return "learning_curve.png not drawn: no run given (the table has the references only)"
+    missing = len(run_paths) - len(curves)
+    why = (
+        "no evaluations.json, or an empty one: a run shorter than its --eval-freq has no point "
+        "on its curve; its final evaluation is the table above"
+    )
+    if not curves:
+        return f"learning_curve.png not drawn: no run has a learning curve ({why})"
+    if missing:
+        return f"learning_curve.png drawn without {missing} of {len(run_paths)} runs ({why})"
+    return "learning_curve.png drawn"
+
+
 def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     runs = [load_run(run) for run in args.runs]
@@ -116,6 +132,7 @@ def run(argv: list[str] | None) -> int:
         references = {s.policy: s.success_rate for s in summaries[-2:]}
         plot_learning_curves(curves, references, out / "learning_curve.png")
     print(results_table(summaries))
+    print(f"\n{learning_curve_note(args.runs, curves)}")
     print(f"\nwritten to {out}")
     return 0
 
