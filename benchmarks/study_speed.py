@@ -73,13 +73,31 @@ def runs_at_once(python: str, root: Path, count: int, args: argparse.Namespace) 
     return {"wall_s": wall, "runs": results}
 
 
+def study_learners() -> list[str]:
+    """This checkout's study learners (``train.learners.LEARNERS``), read in a child process so
+    that this script imports neither checkout's code itself."""
+    names = subprocess.run(
+        [sys.executable, "-c", "from train.learners import LEARNERS; print(*sorted(LEARNERS))"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    return names
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--old", type=Path, help="another checkout to compare (a git worktree)")
     parser.add_argument("--old-python", default=sys.executable, help="the Python for --old")
-    parser.add_argument("--learner", default="residual", help="the study's learner to run")
+    parser.add_argument(
+        "--learner",
+        default="residual",
+        choices=study_learners(),
+        help="the study's learner to run (one both checkouts have)",
+    )
     parser.add_argument("--budget", type=int, default=300_000, help="env steps per run")
     parser.add_argument("--eval-interval", type=int, default=25_000)
     parser.add_argument("--eval-episodes", type=int, default=50)

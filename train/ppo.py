@@ -160,6 +160,7 @@ def build_parser() -> Parser:
     """The CLI from the :class:`Args` fields and their help texts. Flags default to "not given"
     so that only the flags on the command line override a ``--config``."""
     parser = Parser(__doc__)
+    choices = choice_sets()
     parser.add_argument(
         "--config",
         default=argparse.SUPPRESS,
@@ -175,8 +176,26 @@ def build_parser() -> Parser:
             kind = {"nargs": "+", "type": str, "action": "extend"}  # repeats add up
         else:
             kind = {"type": type(item.default)}
+        if item.name in choices:  # listed in --help; checked by validate, naming the flag
+            kind["metavar"] = "{" + ",".join(choices[item.name]) + "}"
         parser.add_argument(flag(item.name), default=argparse.SUPPRESS, help=help_text, **kind)
     return parser
+
+
+def choice_sets() -> dict[str, tuple[str, ...]]:
+    """The values each choice flag takes, from the registries that define them."""
+    from envs.modes import MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
+    from envs.robots import ROBOTS
+    from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
+
+    return {
+        "mode": tuple(MODES),
+        "robot": tuple(ROBOTS),
+        "stiffness_source": tuple(STIFFNESS_SOURCES),
+        "residual_parameterization": tuple(RESIDUAL_PARAMETERIZATIONS),
+        "residual_frame": tuple(RESIDUAL_FRAMES),
+        "tuned_on": tuple(ROBOTS),
+    }
 
 
 def check_section(path: Path, name: str, values: Any, defaults: dict[str, Any]) -> dict[str, Any]:
@@ -285,24 +304,14 @@ def settings_origin(args: Args) -> str:
 
 def validate(args: Args) -> None:
     from envs.config import FLAT_PATHS, action_mode, resolve
-    from envs.modes import EIGEN_OPTIONS, MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
-    from envs.robots import ROBOTS
-    from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES
+    from envs.modes import EIGEN_OPTIONS
+    from envs.tasks.peg_in_hole import CONSTANT_SOURCES
     from train.run import env_kwargs_of, env_overrides
 
-    for name, choices in (
-        ("mode", MODES),
-        ("robot", ROBOTS),
-        ("stiffness_source", STIFFNESS_SOURCES),
-        ("residual_parameterization", RESIDUAL_PARAMETERIZATIONS),
-        ("residual_frame", RESIDUAL_FRAMES),
-    ):
-        if getattr(args, name) not in choices:
-            raise RunError(
-                f"{flag(name)} must be one of {', '.join(choices)}, got {getattr(args, name)!r}"
-            )
-    if args.tuned_on and args.tuned_on not in ROBOTS:
-        raise RunError(f"--tuned-on must be one of {', '.join(ROBOTS)}, got {args.tuned_on!r}")
+    for name, choices in choice_sets().items():
+        value = getattr(args, name)
+        if value not in choices and not (name == "tuned_on" and value == ""):
+            raise RunError(f"{flag(name)} must be one of {', '.join(choices)}, got {value!r}")
     from agents.evaluation import EVAL_SEED_OFFSET
 
     positive_integers(
