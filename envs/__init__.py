@@ -13,7 +13,7 @@ from gymnasium.envs.registration import register, registry  # noqa: E402
 
 from envs.modes import MODES  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
-from envs.tasks import TaskConfig  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig  # noqa: E402
 
 ENV_IDS = {
     "PegInHole-v3": {},

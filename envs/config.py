@@ -30,7 +30,8 @@ from envs.modes import (
     make_mode,
 )
 from envs.robots import ROBOTS
-from envs.tasks.peg_in_hole import CONSTANT_SOURCES, STIFFNESS_SOURCES, TaskConfig
+from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
+from envs.tasks.peg_in_hole import TaskConfig
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 
@@ -157,7 +158,7 @@ class RewardConfig:
 class PriorConfig:
     """Whose ``K_hat`` / ``K_star`` schedules the episode uses, and whose ``K_hat`` it shows."""
 
-    stiffness_source: str = "own"  # one of STIFFNESS_SOURCES (envs.tasks.peg_in_hole)
+    stiffness_source: str = "own"  # one of STIFFNESS_SOURCES (envs.schedules)
     observed_prior: str | None = None  # None: stiffness_source's; "none": the fields at zero
     constant_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: "constant"'s
 

@@ -16,7 +16,6 @@ from envs.config import DEFAULT, FLAT_PATHS, EnvConfig, resolve
 from envs.impedance_env import ImpedanceEnv
 from envs.observation import observation_size, observation_structure
 from envs.rewards import log_distance, reward_terms
-from envs.tasks.episode_stream import EpisodeStream
 from envs.tasks.peg_in_hole import PegInHoleTask, TaskConfig
 
 
@@ -83,7 +82,7 @@ class PegInHoleEnv(ImpedanceEnv):
     the ``k``-th drawn from ``default_rng(s)``, from the stream's copy of ``np_random`` (the env's
     generator then moves to an independent stream: its draws are not the episodes'), up to
     ``EPISODES_PER_DRAW`` (16) at a time with their demonstrations computed together
-    (``envs.tasks.episode_stream``). Only ``reset(seed=...)`` or assigning ``np_random`` starts a
+    (``envs.episode_stream``). Only ``reset(seed=...)`` or assigning ``np_random`` starts a
     new stream; restoring ``np_random``'s state in place does not replay episodes.
 
     ## Episode End
@@ -172,7 +171,6 @@ class PegInHoleEnv(ImpedanceEnv):
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
         size = self._observation_size()
         self.task = PegInHoleTask(self.model, self.data, self.task_config)
-        self._episodes = EpisodeStream(self.task_config, self.dt, self.n_steps)
         self._obs = np.zeros(size)
         self._last_obs = np.zeros(size)
 

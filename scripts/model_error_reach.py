@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, sample_episode, with_robot_gain  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, sample_episode  # noqa: E402
 from human_prior.model import SUBJECTS  # noqa: E402
 from human_prior.strategy import demonstrate_many, prior_expert_gap  # noqa: E402
 
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 10:
         print(f"error: --episodes must be >= 10, got {args.episodes}", file=sys.stderr)
         return 2
-    config = with_robot_gain(TaskConfig(), ROBOTS["floating_peg"].stiffness_gain)
+    config = TaskConfig().with_robot_gain(ROBOTS["floating_peg"].stiffness_gain)
     config = dataclasses.replace(
         config, strategy=dataclasses.replace(config.strategy, subjects=(args.subject,))
     )

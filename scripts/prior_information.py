@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import envs  # noqa: E402, F401  (registers the ids)
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, sample_episode, with_robot_gain  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig, sample_episode  # noqa: E402
 from human_prior.strategy import (  # noqa: E402
     compare_by_subject,
     demonstrate,
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 10 or args.replayed_episodes < 1:
         print("error: --episodes must be >= 10, --replayed-episodes >= 1", file=sys.stderr)
         return 2
-    config = with_robot_gain(TaskConfig(), ROBOTS["floating_peg"].stiffness_gain)
+    config = TaskConfig().with_robot_gain(ROBOTS["floating_peg"].stiffness_gain)
     rng = np.random.default_rng(7)
     demonstrations, heights = [], []
     for _ in range(args.episodes):

@@ -39,7 +39,7 @@ from agents.policies import (  # noqa: E402
 )
 from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
 from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
-from envs.tasks.peg_in_hole import (  # noqa: E402
+from envs.schedules import (  # noqa: E402
     CONSTANT_SOURCES,
     STIFFNESS_SOURCES,
     constant_schedule,

@@ -18,7 +18,7 @@ from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.config import XML_TIMESTEP  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, with_robot_gain  # noqa: E402
+from envs.tasks.peg_in_hole import TaskConfig  # noqa: E402
 from train.learners import non_learned_entries  # noqa: E402
 
 
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     entries = non_learned_entries()
     seeds = evaluation_seeds(args.episodes)
-    default = with_robot_gain(TaskConfig(), ROBOTS["floating_peg"].stiffness_gain)
+    default = TaskConfig().with_robot_gain(ROBOTS["floating_peg"].stiffness_gain)
     settings = {
         f"gain {default.stiffness_gain} (default)": {},
         "gain 1.5": {"overrides": {"task.stiffness_gain": 1.5}},

@@ -9,10 +9,9 @@ import pickle
 import numpy as np
 import pytest
 
-from envs import PegInHoleEnv
+from envs import PegInHoleEnv, TaskConfig
 from envs.config import FLAT_PATHS, EnvConfig, from_flat, override, resolve, to_dict
 from envs.schedules import ScheduleChoice
-from envs.tasks import TaskConfig
 
 NOT_IN_THE_TREE = {"self", "config", "overrides", "render_mode", "width", "height"}
 

@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 import envs
 from envs import PegInHoleEnv, kernels, physics_loop
 from envs.config import PriorConfig, override
+from envs.episode_stream import EPISODES_PER_DRAW
 from envs.modes import MODES
 from envs.observation import (
     AXIAL_FORCE,
@@ -26,14 +27,8 @@ from envs.observation import (
     observation_size,
     observation_structure,
 )
-from envs.tasks.episode_stream import EPISODES_PER_DRAW
-from envs.tasks.peg_in_hole import (
-    CONSTANT_SOURCES,
-    STIFFNESS_SOURCES,
-    sample_episode,
-    sample_episodes,
-    with_robot_gain,
-)
+from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
+from envs.tasks.peg_in_hole import sample_episode, sample_episodes
 from human_prior.metrics import spd_log
 
 MODE_IDS = {
@@ -195,15 +190,13 @@ def test_episode_k_is_the_kth_single_draw_from_the_seed_whatever_draws_from_np_r
 def test_a_new_stream_draws_one_episode_then_a_batch(monkeypatch):
     """Evaluation reseeds every episode, so a new stream draws one episode (no unused
     demonstrations); training's unseeded resets then take them EPISODES_PER_DRAW at a time."""
-    from envs.tasks import episode_stream
-
     counts = []
 
-    def counting(rng, config, dt, n_steps, count):
+    def counting(config, rng, dt, n_steps, count):
         counts.append(count)
         return sample_episodes(rng, config, dt, n_steps, count)
 
-    monkeypatch.setattr(episode_stream, "sample_episodes", counting)
+    monkeypatch.setattr(envs.TaskConfig, "sample_episodes", counting)
     env = PegInHoleEnv()
     env.reset(seed=1)
     env.reset(seed=2)
@@ -237,7 +230,7 @@ def test_episodes_are_those_of_the_code_before_batched_draws():
 
 
 def test_a_batch_of_episodes_leaves_the_generator_where_single_draws_do():
-    config = with_robot_gain(envs.TaskConfig(), 1.9)
+    config = envs.TaskConfig().with_robot_gain(1.9)
     batch_rng, single_rng = np.random.default_rng(3), np.random.default_rng(3)
     batch = sample_episodes(batch_rng, config, 0.05, 50, 5)
     singles = [sample_episode(single_rng, config, 0.05, 50) for _ in range(5)]
@@ -362,7 +355,7 @@ def test_the_mean_time_course_on_a_constant_is_the_same_for_every_episode():
     (the information control of ``"recentred"``): its log-mean is the constant's, its deviations
     the mean prior's, and it is the same schedule in every episode, with each episode's own
     expert."""
-    from envs.tasks.peg_in_hole import population_mean
+    from envs.schedules import population_mean
 
     constant = np.array([[900.0, 150.0, 0.0], [150.0, 700.0, 40.0], [0.0, 40.0, 2500.0]])
     env = PegInHoleEnv(

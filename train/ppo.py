@@ -186,7 +186,7 @@ def choice_sets() -> dict[str, tuple[str, ...]]:
     """The values each choice flag takes, from the registries that define them."""
     from envs.modes import MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
     from envs.robots import ROBOTS
-    from envs.tasks.peg_in_hole import STIFFNESS_SOURCES
+    from envs.schedules import STIFFNESS_SOURCES
 
     return {
         "mode": tuple(MODES),
@@ -305,7 +305,7 @@ def settings_origin(args: Args) -> str:
 def validate(args: Args) -> None:
     from envs.config import FLAT_PATHS, action_mode, resolve
     from envs.modes import EIGEN_OPTIONS
-    from envs.tasks.peg_in_hole import CONSTANT_SOURCES
+    from envs.schedules import CONSTANT_SOURCES
     from train.run import env_kwargs_of, env_overrides
 
     for name, choices in choice_sets().items():

@@ -1,25 +1,3 @@
-"""Tasks: one module and one MJCF file each (``envs/assets/tasks/``)."""
-
-from envs.tasks.episode_stream import EpisodeStream
-from envs.tasks.peg_in_hole import (
-    STIFFNESS_SOURCES,
-    Episode,
-    PegInHoleTask,
-    Schedule,
-    TaskConfig,
-    sample_episode,
-    sample_episodes,
-    stiffness_schedules,
-)
-
-__all__ = [
-    "STIFFNESS_SOURCES",
-    "Episode",
-    "EpisodeStream",
-    "PegInHoleTask",
-    "Schedule",
-    "TaskConfig",
-    "sample_episode",
-    "sample_episodes",
-    "stiffness_schedules",
-]
+"""Tasks: a module (a folder, once split) and an MJCF file each (``envs/assets/tasks/``); ``base``
+is what the generic env asks of one. Nothing is imported here, so that the base can import
+``envs.tasks.base`` without importing a task."""

@@ -32,9 +32,9 @@ import mujoco
 import numpy as np
 
 from envs import mjcf, physics_loop
+from envs.schedules import Schedule
+from envs.tasks.base import Task
 from human_prior._validation import check_config_ranges
-from human_prior.metrics import spd_log
-from human_prior.model import compose_spd, sorted_eigh
 from human_prior.strategy import (
     StrategyConfig,
     StrategyDemonstration,
@@ -51,23 +51,10 @@ _WALL_SIZE = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")
 NOMINAL_HALF_GAP = mjcf.length(_WALL_POS[0] - _WALL_SIZE[0])  # m, 10.25 (clearance 0.25 mm)
 HOLE_DEPTH = mjcf.length(-(_WALL_POS[2] - _WALL_SIZE[2]))  # m, 35 mm
 SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
-STIFFNESS_SOURCES = (
-    "own",
-    "shuffled",
-    "mean",
-    "constant",
-    "flattened",
-    "recentred",
-    "recentred-mean",
-)
-# The sources that need ``constant_stiffness``.
-CONSTANT_SOURCES = ("constant", "recentred", "recentred-mean")
-MEAN_POPULATION = 256  # episodes behind the population-mean schedules
-MEAN_POPULATION_SEED = 20_260_101
 
 
 @dataclass(frozen=True)
-class TaskConfig:
+class TaskConfig(Task):
     """Task constants (SI units) and the per-episode randomisation ranges (uniform)."""
 
     success_depth: float = 0.020  # m: the peg tip this far inside the hole = inserted
@@ -107,73 +94,11 @@ class TaskConfig:
         if self.clearance[0] <= 0 or self.clearance[1] >= PEG_HALF_WIDTH:
             raise ValueError(f"TaskConfig.clearance must lie in (0, 10 mm), got {self.clearance}")
 
-
-class Schedule:
-    """A stiffness schedule at the control steps ``k = 0..n`` in robot units (N/m): the prior
-    ``K_hat`` (born in the eigen form the model gives, the form the residual mode and the
-    observation read) or the expert ``K_star`` (born as matrices, the sum the strategy makes).
-    Each keeps the form it was born in exactly; the other form is computed on first use."""
-
-    def __init__(
-        self,
-        eigenvalues: np.ndarray | None = None,  # (n+1, 3), descending
-        axes: np.ndarray | None = None,  # (n+1, 3, 3), right-handed columns
-        *,
-        matrices: np.ndarray | None = None,  # (n+1, 3, 3) symmetric
-    ):
-        eigen_given = (eigenvalues is not None, axes is not None)
-        born_as_eigen = all(eigen_given) and matrices is None
-        born_as_matrices = not any(eigen_given) and matrices is not None
-        if not (born_as_eigen or born_as_matrices):
-            raise ValueError("a Schedule takes either eigenvalues and axes, or matrices")
-        self._eigen = None if matrices is not None else (eigenvalues, axes)
-        self._matrices = matrices
-        self._born_as_matrices = born_as_matrices
-
-    @classmethod
-    def of_matrices(cls, matrices: np.ndarray) -> Schedule:
-        return cls(matrices=matrices)
-
-    @property
-    def eigenvalues(self) -> np.ndarray:
-        return self._eigen_form()[0]
-
-    @property
-    def axes(self) -> np.ndarray:
-        return self._eigen_form()[1]
-
-    def _eigen_form(self) -> tuple[np.ndarray, np.ndarray]:
-        if self._eigen is None:
-            self._eigen = sorted_eigh(self._matrices)
-        return self._eigen
-
-    @property
-    def matrices(self) -> np.ndarray:
-        """``K(k)`` at every control step, ``(n+1, 3, 3)``."""
-        if self._matrices is None:
-            self._matrices = compose_spd(*self._eigen)
-        return self._matrices
-
-    def matrix(self, k: int) -> np.ndarray:
-        """``K(k)``, from the form the schedule was born in (so always the same bits)."""
-        if self._born_as_matrices:
-            return self._matrices[k]
-        return compose_spd(self._eigen[0][k], self._eigen[1][k])
-
-    def __len__(self) -> int:
-        """The number of control steps it covers (``n + 1``)."""
-        return len(self._matrices if self._born_as_matrices else self._eigen[0])
-
-    def log_matrices(self) -> np.ndarray:
-        """``log K(k)`` at every control step, ``(n+1, 3, 3)`` (the log-Euclidean averages and
-        the controls' bases are taken there)."""
-        return compose_spd(np.log(self.eigenvalues), self.axes)
-
-    @classmethod
-    def from_log_matrices(cls, logs: np.ndarray) -> Schedule:
-        """The schedule whose ``log K(k)`` are ``logs``, ``(n+1, 3, 3)`` symmetric."""
-        eigenvalues, axes = sorted_eigh(logs)
-        return cls(np.exp(eigenvalues), axes)
+    def sample_episodes(
+        self, rng: np.random.Generator, control_dt: float, n_steps: int, count: int
+    ) -> list[Episode]:
+        """``sample_episodes`` of this config: what the base draws episodes with (``Task``)."""
+        return sample_episodes(rng, self, control_dt, n_steps, count)
 
 
 @dataclass(frozen=True)
@@ -307,93 +232,6 @@ def sample_episodes(
     ]
 
 
-def _log_mean(logs: list[np.ndarray]) -> Schedule:
-    """Log-Euclidean mean per control step of ``log K_i(k)``: ``exp(mean_i log K_i(k))``."""
-    return Schedule.from_log_matrices(np.mean(logs, axis=0))
-
-
-@lru_cache(maxsize=8)
-def population_mean(
-    config: TaskConfig, control_dt: float, n_steps: int
-) -> tuple[Schedule, Schedule]:
-    """The population's mean ``K_hat(t)`` and ``K_star(t)`` schedules (a fixed population of
-    ``MEAN_POPULATION`` episodes): a schedule that knows the task but not the episode."""
-    rng = np.random.default_rng(MEAN_POPULATION_SEED)
-    episodes = sample_episodes(rng, config, control_dt, n_steps, MEAN_POPULATION)
-    prior = _log_mean([e.prior.log_matrices() for e in episodes])
-    expert = _log_mean([spd_log(e.expert.matrices) for e in episodes])
-    return prior, Schedule.of_matrices(expert.matrices)
-
-
-@lru_cache(maxsize=8)
-def recentred_mean(
-    config: TaskConfig, control_dt: float, n_steps: int, constant: Schedule
-) -> Schedule:
-    """The population mean's ``K_hat(t)`` time course on ``constant``'s level: the same schedule
-    for every episode, so made once per constant (keyed by the object: an env's
-    ``ScheduleChoice`` holds one), not at every reset."""
-    mean_prior, _ = population_mean(config, control_dt, n_steps)
-    return recentred_schedule(mean_prior, constant)
-
-
-def constant_schedule(stiffness: np.ndarray, n_steps: int) -> Schedule:
-    """One SPD stiffness (N/m) at every control step ``k = 0..n_steps``, in the eigen form."""
-    eigenvalues, axes = sorted_eigh(np.asarray(stiffness, dtype=float))
-    return Schedule(np.tile(eigenvalues, (n_steps + 1, 1)), np.tile(axes, (n_steps + 1, 1, 1)))
-
-
-def flattened_schedule(prior: Schedule) -> Schedule:
-    """The prior's log-Euclidean time-average at every step, ``exp(mean_k log K_hat(k))``: the
-    human's level without the shape of its time course."""
-    logs = prior.log_matrices()
-    return Schedule.from_log_matrices(np.broadcast_to(logs.mean(axis=0), logs.shape))
-
-
-def recentred_schedule(prior: Schedule, constant: Schedule) -> Schedule:
-    """The prior's time course moved onto a constant's level, ``exp(log C + log K_hat(k) -
-    mean_k log K_hat(k))``: the human's shape without its level."""
-    logs = prior.log_matrices()
-    return Schedule.from_log_matrices(constant.log_matrices()[:1] + logs - logs.mean(axis=0))
-
-
-def stiffness_schedules(
-    episode: Episode,
-    source: str,
-    config: TaskConfig,
-    control_dt: float,
-    n_steps: int,
-    constant: Schedule | None = None,
-) -> tuple[Schedule, Schedule]:
-    """The ``(prior, expert)`` schedules an episode runs with: its own (``"own"``), those of another
-    episode (``"shuffled"``: same quality, no information about this one), the population's mean
-    (``"mean"``), or as the prior one stiffness at every step (``"constant"``: ``constant``, a
-    base that is not the human's), the own prior's time-average (``"flattened"``: its level
-    without its shape), its time course on ``constant``'s level (``"recentred"``: its shape
-    without its level) or the population mean's time course there (``"recentred-mean"``: a shape
-    that knows the task, not the episode). The expert and the reference path are always the
-    episode's own, except for ``"shuffled"`` and ``"mean"``'s expert."""
-    if source == "own":
-        return episode.prior, episode.expert
-    if source == "shuffled":
-        partner = sample_episode(
-            np.random.default_rng(episode.partner_seed), config, control_dt, n_steps
-        )
-        return partner.prior, partner.expert
-    if source == "mean":
-        return population_mean(config, control_dt, n_steps)
-    if source == "flattened":
-        return flattened_schedule(episode.prior), episode.expert
-    if source in CONSTANT_SOURCES:
-        if constant is None:
-            raise ValueError(f"stiffness_source {source!r} needs the constant's schedule")
-        if source == "constant":
-            return constant, episode.expert
-        if source == "recentred-mean":
-            return recentred_mean(config, control_dt, n_steps, constant), episode.expert
-        return recentred_schedule(episode.prior, constant), episode.expert
-    raise ValueError(f"stiffness_source must be one of {STIFFNESS_SOURCES}, got {source!r}")
-
-
 _FAILURES = {physics_loop.FORCE: "force", physics_loop.SIDE_LOAD: "side_load"}
 
 
@@ -505,10 +343,3 @@ class PegInHoleTask:
     def depth(self, tip: np.ndarray) -> float:
         """Depth of the tip below the hole's top face along its axis (m, >= 0)."""
         return max(-float(self.hole_frame_offset(tip)[2]), 0.0)
-
-
-def with_robot_gain(config: TaskConfig, robot_gain: float) -> TaskConfig:
-    """``config`` with its stiffness gain resolved: its own when set, else the robot's."""
-    if config.stiffness_gain is not None:
-        return config
-    return dataclasses.replace(config, stiffness_gain=float(robot_gain))

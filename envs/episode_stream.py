@@ -1,13 +1,16 @@
-"""An env's stream of a task's episodes: episode ``k`` after ``reset(seed=s)`` is the ``k``-th
-episode drawn from a generator seeded with ``s``, a function of the seed and ``k`` alone."""
+"""An env's stream of its task's episodes (any task's: they are drawn by ``Task.sample_episodes``):
+episode ``k`` after ``reset(seed=s)`` is the ``k``-th episode drawn from a generator seeded with
+``s``, a function of the seed and ``k`` alone."""
 
 from __future__ import annotations
 
 import copy
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from envs.tasks.peg_in_hole import Episode, TaskConfig, sample_episodes
+if TYPE_CHECKING:
+    from envs.tasks.base import Episode, Task
 
 EPISODES_PER_DRAW = 16  # episodes drawn (and demonstrated) at a time
 
@@ -18,13 +21,14 @@ class EpisodeStream:
     ``np_random``), after which the env's generator moves to an independent stream of its own
     (a spawned child of its seed sequence), so that what else draws from it neither moves an
     episode nor repeats its draws. So the stream draws ahead without rewinding anything: episode
-    ``k`` is the ``k``-th of ``sample_episode`` calls on ``numpy.random.default_rng(seed)``. Only
-    a new generator starts a new stream: changing ``np_random``'s state in place (restoring a saved
-    state) does not replay episodes. Episodes are drawn ``EPISODES_PER_DRAW`` at a time (their
-    demonstrations computed together, about a third of the cost each), but a new stream draws
-    one first (evaluation reseeds every episode)."""
+    ``k`` is the ``k``-th of single draws (``Task.sample_episodes`` of one episode) on
+    ``numpy.random.default_rng(seed)``. Only a new generator starts a new stream: changing
+    ``np_random``'s state in place (restoring a saved state) does not replay episodes. Episodes
+    are drawn ``EPISODES_PER_DRAW`` at a time (their demonstrations computed together, about a
+    third of the cost each), but a new stream draws one first (evaluation reseeds every
+    episode)."""
 
-    def __init__(self, config: TaskConfig, dt: float, n_steps: int):
+    def __init__(self, config: Task, dt: float, n_steps: int):
         self.config, self.dt, self.n_steps = config, dt, n_steps
         self._source: np.random.Generator | None = None  # the env's generator it was copied from
         self._rng: np.random.Generator | None = None  # the stream's own
@@ -41,7 +45,7 @@ class EpisodeStream:
         return self._ahead.pop()
 
     def _draw(self, count: int) -> list[Episode]:
-        episodes = sample_episodes(self._rng, self.config, self.dt, self.n_steps, count)
+        episodes = self.config.sample_episodes(self._rng, self.dt, self.n_steps, count)
         return episodes[::-1]
 
 

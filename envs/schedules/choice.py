@@ -6,19 +6,18 @@ each for every control step of the episode."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from envs import kernels
-from envs.config import PriorConfig
 from envs.observation import PRIOR_SIZE
-from envs.tasks.peg_in_hole import (
-    Episode,
-    Schedule,
-    TaskConfig,
-    constant_schedule,
-    stiffness_schedules,
-)
+from envs.schedules.schedule import Schedule
+from envs.schedules.sources import constant_schedule, stiffness_schedules
+
+if TYPE_CHECKING:  # annotations only: envs.config imports this package (the sources' names)
+    from envs.config import PriorConfig
+    from envs.tasks.base import Episode, Task
 
 
 @dataclass(frozen=True)
@@ -32,14 +31,14 @@ class EpisodeSchedules:
 
 class ScheduleChoice:
     """``PriorConfig``'s sources for the episodes of one env: ``stiffness_source`` gives the prior
-    and the expert (``envs.tasks.peg_in_hole.stiffness_schedules``), ``observed_prior`` what the
+    and the expert (``envs.schedules.sources.stiffness_schedules``), ``observed_prior`` what the
     observation shows of a prior (``None``: the prior in use; ``"none"``: zeros, so neither a
     prior nor a time basis), and only in a mode that observes one (``observes_prior``)."""
 
     def __init__(
         self,
         prior: PriorConfig,
-        task: TaskConfig,
+        task: Task,
         control_dt: float,
         n_steps: int,
         observes_prior: bool,
