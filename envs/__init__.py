@@ -12,8 +12,7 @@ choose_gl_backend()  # before anything imports mujoco: EGL when there is no disp
 from gymnasium.envs.registration import register, registry  # noqa: E402
 
 from envs.modes import MODES  # noqa: E402
-from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig  # noqa: E402
+from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig  # noqa: E402
 
 ENV_IDS = {
     "PegInHole-v3": {},
@@ -24,6 +23,6 @@ DEFAULT_ID = "PegInHole-v3"
 
 for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point="envs.peg_in_hole:PegInHoleEnv", kwargs=_kwargs)
+        register(id=_env_id, entry_point="envs.tasks.peg_in_hole.env:PegInHoleEnv", kwargs=_kwargs)
 
 __all__ = ["DEFAULT_ID", "ENV_IDS", "PegInHoleEnv", "TaskConfig"]

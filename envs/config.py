@@ -31,7 +31,7 @@ from envs.modes import (
 )
 from envs.robots import ROBOTS
 from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
-from envs.tasks.peg_in_hole import TaskConfig
+from envs.tasks.peg_in_hole.config import TaskConfig
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 

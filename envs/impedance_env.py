@@ -2,8 +2,8 @@
 impedance (``envs.impedance``) at the stiffness an action mode (``envs.modes``) commands against
 the episode's prior, the episode's ``K_hat`` / ``K_star`` schedules (``envs.schedules``), the
 stiffness a baseline asks for, the divergence check and the rendering. A task's env subclasses it
-(``envs/peg_in_hole.py``): its MJCF, its episodes and the rules that end them, its observation,
-reward and info, and the docstring a user reads."""
+(``envs/tasks/peg_in_hole/env.py``): its MJCF, its episodes and the rules that end them, its
+observation, reward and info, and the docstring a user reads."""
 
 from __future__ import annotations
 

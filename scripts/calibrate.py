@@ -33,9 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.config import override  # noqa: E402
-from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig  # noqa: E402
+from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig  # noqa: E402
 from train.learners import non_learned_entries  # noqa: E402
 
 V1_LEAN = (0.06, 0.14)  # rad

@@ -38,7 +38,6 @@ from agents.policies import (  # noqa: E402
     ScheduleReplayPolicy,
 )
 from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
-from envs.peg_in_hole import PegInHoleEnv  # noqa: E402
 from envs.schedules import (  # noqa: E402
     CONSTANT_SOURCES,
     STIFFNESS_SOURCES,
@@ -47,6 +46,7 @@ from envs.schedules import (  # noqa: E402
     recentred_schedule,
     stiffness_schedules,
 )
+from envs.tasks.peg_in_hole import PegInHoleEnv  # noqa: E402
 from human_prior.metrics import spd_log  # noqa: E402
 from train.learners import BEST_CONSTANT, BEST_CONSTANTS  # noqa: E402
 

@@ -47,7 +47,7 @@ CASES = {
 def rollout(seed: int = 7, **env_kwargs) -> dict[str, np.ndarray]:
     """``EPISODES`` episodes from ``reset(seed=seed)`` (then unseeded resets, so the episodes
     drawn ahead are used), actions from a fixed generator, as arrays of one row per step."""
-    from envs.peg_in_hole import PegInHoleEnv
+    from envs.tasks.peg_in_hole import PegInHoleEnv
 
     env = PegInHoleEnv(**env_kwargs)
     actions = np.random.default_rng(seed)

@@ -772,7 +772,7 @@ def test_the_geometry_python_uses_is_the_compiled_models(robot):
     """``PEG_HALF_WIDTH``, the hole's wall faces and depth and the timestep are read from the MJCF:
     they equal what MuJoCo compiled, for both robots."""
     from envs.config import XML_TIMESTEP
-    from envs.tasks.peg_in_hole import HOLE_DEPTH, NOMINAL_HALF_GAP, PEG_HALF_WIDTH
+    from envs.tasks.peg_in_hole.config import HOLE_DEPTH, NOMINAL_HALF_GAP, PEG_HALF_WIDTH
 
     env = PegInHoleEnv(robot=robot, physics_timestep=XML_TIMESTEP)
     model, data = env.model, env.data

@@ -177,7 +177,7 @@ def test_the_eigen_residual_inverts_on_the_population_mean_prior():
     """The mean prior's axes are right-handed (``sorted_eigh``; before, left-handed, and the eigen
     residual's inverse, which reads them as a rotation, missed ``K`` by 29% at the median): an
     action's stiffness maps back to the action."""
-    from envs.peg_in_hole import PegInHoleEnv
+    from envs.tasks.peg_in_hole import PegInHoleEnv
 
     env = PegInHoleEnv(mode="residual", residual_parameterization="eigen", stiffness_source="mean")
     env.reset(seed=5)

@@ -1,6 +1,7 @@
 """Peg-in-hole under Cartesian impedance control with a human stiffness prior: the task's env. What
 is not the task (the robot, the impedance, the action mode, the schedules) is ``ImpedanceEnv``'s
-(``envs.impedance_env``); the task's episodes and rules are ``envs.tasks.peg_in_hole``'s."""
+(``envs.impedance_env``); the task's config, episodes and rules are this folder's other modules
+(``config``, ``episodes``, ``task``)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from envs.config import DEFAULT, FLAT_PATHS, EnvConfig, resolve
 from envs.impedance_env import ImpedanceEnv
 from envs.observation import observation_size, observation_structure
 from envs.rewards import log_distance, reward_terms
-from envs.tasks.peg_in_hole import PegInHoleTask, TaskConfig
+from envs.tasks.peg_in_hole.config import TaskConfig
+from envs.tasks.peg_in_hole.task import PegInHoleTask
 
 
 class PegInHoleEnv(ImpedanceEnv):
