@@ -1,11 +1,19 @@
 """The env's configuration as one tree: a frozen dataclass per part (the action mode, the
-controller, the reward's scales, the prior's schedules, the task with its operator model), one
-default per value, and dotted overrides (``"mode.beta"``, ``"task.stiffness_gain"``,
-``"task.strategy.push_lean"``) that the env's ``overrides`` kwarg, ``train/ppo.py --env-set`` and a
-run's ``config.json`` all take. The env's flat kwargs (``residual_frame="task"``) are aliases of
-the tree's paths (``FLAT_PATHS``).
+controller, the reward's scales, the prior's schedules, and the task's own config, with its
+operator model), one default per value, and dotted overrides (``"mode.beta"``,
+``"task.stiffness_gain"``, ``"task.strategy.push_lean"``) that the env's ``overrides`` kwarg,
+``train/ppo.py --env-set`` and a run's ``config.json`` all take. The env's flat kwargs
+(``residual_frame="task"``) are aliases of the tree's paths (``FLAT_PATHS``).
 
-    config = override(EnvConfig(), {"mode.residual_bounds": (2.0, 1.5), "task.stiffness_gain": 2.2})
+The task is a parameter of the tree: ``EnvConfig.task`` holds a task's config (whose type the
+task's folder gives, an ``envs.tasks.base.Task``), so nothing here imports a task; a task's env
+holds its tree at every default (``PegInHoleEnv.default_config``) and resolves its kwargs against
+it (``resolve_config``).
+
+    config = override(
+        PegInHoleEnv.default_config,
+        {"mode.residual_bounds": (2.0, 1.5), "task.stiffness_gain": 2.2},
+    )
     gymnasium.make("envs:PegInHole-v3", config=config)  # or overrides={...}
 """
 
@@ -16,6 +24,7 @@ import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -31,7 +40,7 @@ from envs.modes import (
 )
 from envs.robots import ROBOTS
 from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
-from envs.tasks.peg_in_hole.config import TaskConfig
+from envs.tasks.base import Task
 
 XML_TIMESTEP = float(mjcf.numbers("scene.xml", "option", None, "timestep")[0])  # s (3.125 ms)
 
@@ -206,18 +215,25 @@ def _spd(part: Any, name: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """The whole env: ``robot`` and the parts' trees (``task.strategy`` is the operator model)."""
+    """The whole env: ``robot`` and the parts' trees; ``task``, given by keyword and without a
+    default here, is the task's config (peg-in-hole's ``TaskConfig``, whose ``strategy`` is the
+    operator model)."""
 
     robot: str = "floating_peg"
     mode: ModeConfig = field(default_factory=ModeConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     prior: PriorConfig = field(default_factory=PriorConfig)
-    task: TaskConfig = field(default_factory=TaskConfig)
+    task: Task = field(kw_only=True)
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, str):
             raise ValueError(f"EnvConfig.robot must be a robot's name, got {self.robot!r}")
+        if not isinstance(self.task, Task):
+            raise ValueError(
+                f"EnvConfig.task must be a task's config (an envs.tasks.base.Task), got "
+                f"{self.task!r}"
+            )
 
     def check_combination(self) -> None:
         """How the parts' values combine, once the whole tree is set: a known robot, a
@@ -312,8 +328,9 @@ def from_flat(base: EnvConfig, **kwargs: Any) -> EnvConfig:
 
 
 def to_dict(config: Any) -> dict[str, Any]:
-    """The tree as JSON types (tuples as lists): what a run's ``config.json`` records; ``override(
-    EnvConfig(), to_dict(config))`` gives ``config`` back."""
+    """The tree as JSON types (tuples as lists): what a run's ``config.json`` records;
+    ``override(default, to_dict(config))`` gives ``config`` back (``default``: its env's
+    ``default_config``, of the same task)."""
     return _jsonable(dataclasses.asdict(config))
 
 
@@ -326,20 +343,30 @@ def _jsonable(value: Any) -> Any:
 
 
 def resolve(
-    config: EnvConfig | None = None, overrides: Mapping[str, Any] | None = None, **flat: Any
+    config: EnvConfig, overrides: Mapping[str, Any] | None = None, **flat: Any
 ) -> EnvConfig:
-    """The tree an env of these kwargs runs (``env.config``): ``config`` (``None``: the
-    defaults), then the flat kwargs that differ from their defaults, then ``overrides``."""
-    if config is not None and not isinstance(config, EnvConfig):
+    """The tree an env of these kwargs runs (``env.config``): ``config`` (a task's env passes its
+    ``default_config`` where none is given), then the flat kwargs that differ from their defaults,
+    then ``overrides``; checked whole."""
+    if not isinstance(config, EnvConfig):
         raise ValueError(f"config must be an EnvConfig, got {type(config).__name__}")
     given = {name: value for name, value in flat.items() if _differs(name, value)}
-    resolved = override(from_flat(config or DEFAULT, **given), overrides or {})
+    resolved = override(from_flat(config, **given), overrides or {})
     resolved.check_combination()
     return resolved
 
 
-DEFAULT = EnvConfig()
-"""Every value's one default (the env's flat kwargs read theirs here)."""
+@cache
+def _flat_default(name: str) -> Any:
+    """A flat kwarg's one default: its path's field default in ``EnvConfig`` (not ``task``'s,
+    which has none here: a task's env gives its own)."""
+    head, *rest = FLAT_PATHS[name].split(".")
+    part = next(f for f in dataclasses.fields(EnvConfig) if f.name == head)
+    factory = part.default_factory
+    default = part.default if factory is dataclasses.MISSING else factory()
+    for key in rest:
+        default = getattr(default, key)
+    return default
 
 
 def _differs(name: str, value: Any) -> bool:
@@ -347,9 +374,7 @@ def _differs(name: str, value: Any) -> bool:
         raise ValueError(f"unknown env kwarg {name!r}; known: {sorted(FLAT_PATHS)}")
     if name == "task":  # the whole part; None: not given
         return value is not None
-    default = DEFAULT
-    for key in FLAT_PATHS[name].split("."):
-        default = getattr(default, key)
+    default = _flat_default(name)
     if value is None or default is None:
         return value is not default
     return not np.array_equal(np.asarray(value), np.asarray(default))

@@ -8,6 +8,8 @@ observation, reward and info, and the docstring a user reads."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -16,7 +18,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
 from envs import mjcf
-from envs.config import XML_TIMESTEP, EnvConfig, action_mode
+from envs.config import XML_TIMESTEP, EnvConfig, action_mode, resolve
 from envs.episode_stream import EpisodeStream
 from envs.impedance import CartesianImpedance
 from envs.rendering import add_stiffness_ellipsoid, make_renderer
@@ -35,15 +37,37 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
     """A robot under Cartesian impedance control whose stiffness an action mode commands, with a
     human prior. The episodes are the config's task's (``config.task``, an
     ``envs.tasks.base.Task``: the stream ``self._episodes`` draws them, ``next(rng)`` gives an
-    ``Episode``). A subclass names its task (``task_name``: its MJCF
-    ``envs/assets/tasks/<task_name>.xml`` is composed with the robot's, ``mjcf.compose``), binds
-    its task to the model after this ``__init__``, says how long its observation is for this
-    action mode (``_observation_size``), writes ``reset_model`` (starting with
-    ``_start_episode``) and ``step`` (starting with ``_command``), and calls ``EzPickle.__init__``
-    with its own constructor's arguments (what a pickle rebuilds it from)."""
+    ``Episode``). A subclass gives its tree at every default (``default_config``, its task's
+    config in it: ``resolve_config`` reads the kwargs against it), names its task (``task_name``:
+    its MJCF ``envs/assets/tasks/<task_name>.xml`` is composed with the robot's,
+    ``mjcf.compose``), binds its task to the model after this ``__init__``, says how long its
+    observation is for this action mode (``_observation_size``), writes ``reset_model``
+    (starting with ``_start_episode``) and ``step`` (starting with ``_command``), and calls
+    ``EzPickle.__init__`` with its own constructor's arguments (what a pickle rebuilds it
+    from)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     task_name: str = ""
+    default_config: EnvConfig  # a task's env: its tree at every default, its task's config in it
+
+    @classmethod
+    def resolve_config(
+        cls,
+        config: EnvConfig | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        **flat: Any,
+    ) -> EnvConfig:
+        """The tree an env of these kwargs runs (``env.config``), checked whole without building
+        one: ``config`` (``None``: ``default_config``), then the flat kwargs that differ from
+        their defaults, then ``overrides`` (``envs.config.resolve``); its task this env's."""
+        resolved = resolve(cls.default_config if config is None else config, overrides, **flat)
+        task_type = type(cls.default_config.task)
+        if not isinstance(resolved.task, task_type):
+            raise ValueError(
+                f"{cls.__name__}'s task must be a {task_type.__name__}, got "
+                f"{type(resolved.task).__name__}"
+            )
+        return resolved
 
     def __init__(
         self,

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from envs import PegInHoleEnv, TaskConfig
-from envs.config import FLAT_PATHS, EnvConfig, from_flat, override, resolve, to_dict
+from envs.config import FLAT_PATHS, EnvConfig, from_flat, override, to_dict
 from envs.schedules import ScheduleChoice
+from envs.tasks.base import Task
+from envs.tasks.peg_in_hole.env import DEFAULT
 
 NOT_IN_THE_TREE = {"self", "config", "overrides", "render_mode", "width", "height"}
 
@@ -27,19 +29,19 @@ def test_every_flat_kwarg_is_a_path_of_the_tree_with_the_trees_default():
     assert set(parameters) - NOT_IN_THE_TREE == set(FLAT_PATHS)
     for name, path in FLAT_PATHS.items():
         default = parameters[name].default
-        if name != "task":  # None there: the tree's TaskConfig()
-            assert default == value_at(EnvConfig(), path), name
+        if name != "task":  # None there: the default tree's TaskConfig()
+            assert default == value_at(DEFAULT, path), name
 
 
 def test_dotted_overrides_set_a_value_anywhere_in_the_tree():
     config = override(
-        EnvConfig(),
+        DEFAULT,
         {"mode.beta": 2, "task.strategy.push_lean": [0.08, 0.12], "task.stiffness_gain": 3.0},
     )
     assert config.mode.beta == 2.0 and isinstance(config.mode.beta, float)
     assert config.task.strategy.push_lean == (0.08, 0.12) and config.task.stiffness_gain == 3.0
-    assert EnvConfig().mode.beta == 1.0  # frozen: the default tree is unchanged
-    assert override(EnvConfig(), {"mode.stiffness_range": [50, 5000]}).mode.stiffness_range == (
+    assert DEFAULT.mode.beta == 1.0  # frozen: the default tree is unchanged
+    assert override(DEFAULT, {"mode.stiffness_range": [50, 5000]}).mode.stiffness_range == (
         50,
         5000,
     )  # JSON's lists as the tree's tuples
@@ -55,22 +57,22 @@ def test_dotted_overrides_set_a_value_anywhere_in_the_tree():
 )
 def test_an_unknown_path_is_refused_by_name(path, message):
     with pytest.raises(ValueError, match=message):
-        override(EnvConfig(), {path: 1.0})
+        override(DEFAULT, {path: 1.0})
 
 
 def test_the_parts_check_their_values():
     with pytest.raises(ValueError, match="stiffness_gain"):
-        override(EnvConfig(), {"task.stiffness_gain": -1.0})
+        override(DEFAULT, {"task.stiffness_gain": -1.0})
     with pytest.raises(ValueError, match="unknown env kwarg"):
-        from_flat(EnvConfig(), bta=2.0)
+        from_flat(DEFAULT, bta=2.0)
 
 
 def test_the_tree_round_trips_through_json_types():
     config = override(
-        EnvConfig(),
+        DEFAULT,
         {"mode.name": "scratch", "mode.origin_stiffness": np.diag([500.0, 600.0, 700.0])},
     )
-    assert override(EnvConfig(), to_dict(config)) == config
+    assert override(DEFAULT, to_dict(config)) == config
     assert to_dict(config)["mode"]["origin_stiffness"][1] == [0.0, 600.0, 0.0]
 
 
@@ -90,7 +92,7 @@ def test_flat_kwargs_overrides_and_a_config_build_the_same_env():
 
 
 def test_precedence_config_then_flat_kwargs_not_at_their_default_then_overrides():
-    base = override(EnvConfig(), {"mode.name": "scratch", "controller.damping_ratio": 0.8})
+    base = override(DEFAULT, {"mode.name": "scratch", "controller.damping_ratio": 0.8})
     env = PegInHoleEnv(config=base, prior_weight=0.3, overrides={"reward.prior_weight": 0.2})
     assert env.config.mode.name == "scratch" and env.mode == "scratch"  # mode at its default
     assert env.config.controller.damping_ratio == 0.8 and env.config.reward.prior_weight == 0.2
@@ -99,6 +101,27 @@ def test_precedence_config_then_flat_kwargs_not_at_their_default_then_overrides(
     assert PegInHoleEnv(task=task).task_config.force_limit == 35.0
     with pytest.raises(ValueError, match="config must be an EnvConfig"):
         PegInHoleEnv(config={"mode": {"beta": 2.0}})
+
+
+def test_the_task_is_a_parameter_of_the_tree():
+    """``EnvConfig`` holds a task's config (an ``envs.tasks.base.Task``) and has no task of its
+    own; the env's default tree holds peg-in-hole's, and the env refuses another task's tree."""
+
+    @dataclasses.dataclass(frozen=True)
+    class OtherTask(Task):
+        episode_seconds: float = 1.0
+        stiffness_gain: float | None = None
+
+        def sample_episodes(self, rng, control_dt, n_steps, count):
+            raise NotImplementedError
+
+    with pytest.raises(TypeError, match="task"):
+        EnvConfig()
+    with pytest.raises(ValueError, match="EnvConfig.task must be a task's config"):
+        EnvConfig(task={"force_limit": 35.0})
+    assert EnvConfig(task=TaskConfig()) == DEFAULT == PegInHoleEnv.default_config
+    with pytest.raises(ValueError, match="PegInHoleEnv's task must be a TaskConfig, got OtherTask"):
+        PegInHoleEnv(config=EnvConfig(task=OtherTask()))
 
 
 def test_a_pickled_env_is_built_from_its_tree():
@@ -122,7 +145,7 @@ def test_a_pickled_env_is_built_from_its_tree():
 )
 def test_a_value_of_the_wrong_shape_is_refused_by_name(changes, message):
     with pytest.raises(ValueError, match=message):
-        override(EnvConfig(), changes)
+        override(DEFAULT, changes)
 
 
 @pytest.mark.parametrize(
@@ -139,12 +162,12 @@ def test_resolve_refuses_values_that_do_not_combine(flat, message):
     """The whole tree is checked once it is set, without building an env (``train/ppo.py``
     validates a run's tree this way before any work)."""
     with pytest.raises(ValueError, match=message):
-        resolve(**flat)
+        PegInHoleEnv.resolve_config(**flat)
 
 
 def test_overrides_may_pass_through_a_combination_that_does_not_hold():
     """One dotted value at a time: 10 ms / 3.125 ms is no whole number, 10 ms / 2.5 ms is."""
-    config = resolve(
+    config = PegInHoleEnv.resolve_config(
         overrides={"controller.control_dt": 0.01, "controller.physics_timestep": 0.0025}
     )
     assert config.controller.frame_skip == 4

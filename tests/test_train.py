@@ -20,7 +20,8 @@ from stable_baselines3 import PPO
 from agents.evaluation import evaluate, evaluation_seeds
 from agents.policies import PureModelPolicy
 from agents.ppo import ppo_settings
-from envs.config import resolve, to_dict
+from envs import PegInHoleEnv
+from envs.config import to_dict
 from tests.conftest import TINY_RUN, start_script
 from train import evaluate_runs as evaluate_script
 from train import ppo
@@ -123,7 +124,7 @@ def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_pa
         "mode.residual_bounds": [2.0, 1.5],
         "reward.force_weight": 0.25,
     }
-    tree = resolve(**kwargs)
+    tree = PegInHoleEnv.resolve_config(**kwargs)
     assert tree.mode.residual_bounds == (2.0, 1.5) and tree.reward.force_weight == 0.25
     path = tmp_path / "config.json"
     path.write_text(json.dumps({"args": {"env_set": list(args.env_set)}}))
@@ -146,7 +147,8 @@ def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_pa
     constant = "prior.constant_stiffness=[[900,0,0],[0,700,0],[0,0,2500]]"
     on_a_constant = ppo.parse_args(["--stiffness-source", "constant", "--env-set", constant])[0]
     ppo.validate(on_a_constant)
-    assert resolve(**env_kwargs_of(on_a_constant)).prior.constant_stiffness[2][2] == 2500
+    on_a_constant_tree = PegInHoleEnv.resolve_config(**env_kwargs_of(on_a_constant))
+    assert on_a_constant_tree.prior.constant_stiffness[2][2] == 2500
     twice = ppo.parse_args(
         ["--env-set", "reward.force_weight=1", "--env-set", "task.force_limit=35"]
     )
@@ -263,7 +265,8 @@ def test_config_records_everything_needed_to_repeat_the_run(tiny_run):
     config = json.loads((tiny_run / "config.json").read_text())
     args, _ = ppo.parse_args([*TINY_RUN, "--out", str(tiny_run)])
     assert config["args"] == json.loads(json.dumps(asdict(args)))
-    assert config["env_config"] == to_dict(resolve(**config["env_kwargs"]))  # the whole tree
+    tree = PegInHoleEnv.resolve_config(**config["env_kwargs"])
+    assert config["env_config"] == to_dict(tree)  # the whole tree
     assert config["env_config"]["mode"]["residual_bounds"] == [1.7, 1.2]
     assert config["env_kwargs"] == {
         "mode": "residual",

@@ -13,7 +13,7 @@ import numpy as np
 
 from agents.ppo import ppo_settings
 from agents.stiffness_choices import constant_entry, reference_entries
-from envs.config import resolve
+from envs import PegInHoleEnv
 from train.cli import RunError, read_json
 
 # The best constant of each robot's stiffness map (N/m), as the map stored it: CMA-ES's best on its
@@ -321,7 +321,7 @@ def action_space_of(env_kwargs: dict[str, Any]) -> tuple:
     as drawn: constant, flattened, recentred): the part of a run that its tuned PPO setting
     belongs to. The human schedules' source (own, shuffled, mean), the bounds, the robot and the
     task do not change which learner's tuning a run takes."""
-    config = resolve(**env_kwargs)
+    config = PegInHoleEnv.resolve_config(**env_kwargs)
     mode, prior = config.mode, config.prior
     if mode.name != "residual":
         return (mode.name, mode.origin_stiffness)
@@ -335,7 +335,7 @@ def tuned_learner_of(env_kwargs: dict[str, Any], robot: str | None = None) -> st
     """The learner tuned on ``robot`` (by default the env's own robot) whose action space an
     env of ``env_kwargs`` has (``train/ppo.py`` starts from its setting); ``None`` when no
     learner tuned there has it, or when that robot has no stored tuning."""
-    robot = resolve(**env_kwargs).robot if robot is None else robot
+    robot = PegInHoleEnv.resolve_config(**env_kwargs).robot if robot is None else robot
     wanted = action_space_of(env_kwargs)
     for name in TUNED_BY_ROBOT.get(robot, {}):
         if action_space_of(LEARNERS[name].env_kwargs()) == wanted:

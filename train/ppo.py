@@ -28,8 +28,8 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents.ppo import N_ENVS  # noqa: E402
-from envs.config import DEFAULT  # noqa: E402
 from envs.modes import MODE_DEFAULTS  # noqa: E402
+from envs.tasks.peg_in_hole.env import DEFAULT  # noqa: E402
 from train.checkpoints import load_checkpoint  # noqa: E402
 from train.cli import (  # noqa: E402
     Parser,
@@ -303,7 +303,8 @@ def settings_origin(args: Args) -> str:
 
 
 def validate(args: Args) -> None:
-    from envs.config import FLAT_PATHS, action_mode, resolve
+    from envs import PegInHoleEnv
+    from envs.config import FLAT_PATHS, action_mode
     from envs.modes import EIGEN_OPTIONS
     from envs.schedules import CONSTANT_SOURCES
     from train.run import env_kwargs_of, env_overrides
@@ -341,7 +342,7 @@ def validate(args: Args) -> None:
             "'prior.constant_stiffness=[[kxx, kxy, kxz], [kxy, kyy, kyz], [kxz, kyz, kzz]]' (N/m)"
         )
     try:  # the env's own checks, before any work
-        action_mode(resolve(**env_kwargs_of(args)).mode)
+        action_mode(PegInHoleEnv.resolve_config(**env_kwargs_of(args)).mode)
     except ValueError as error:
         raise RunError(f"--env-set: {error}") from error
     if not 0 <= args.seed < EVAL_SEED_OFFSET // args.n_envs:

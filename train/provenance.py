@@ -11,7 +11,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from envs.config import resolve, to_dict
+from envs import PegInHoleEnv
+from envs.config import to_dict
 
 PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
 """The packages whose versions a run folder records (with Python's)."""
@@ -50,7 +51,7 @@ def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None
     return {
         "args": json.loads(json.dumps(asdict(args))),  # as JSON reads it back (lists)
         "env_kwargs": env_kwargs,
-        "env_config": to_dict(resolve(**env_kwargs)),  # the env's whole tree
+        "env_config": to_dict(PegInHoleEnv.resolve_config(**env_kwargs)),  # the env's whole tree
         "ppo": ppo,
         "versions": package_versions(),
         **git_state(),

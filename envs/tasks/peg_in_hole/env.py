@@ -13,12 +13,16 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from envs import kernels
-from envs.config import DEFAULT, FLAT_PATHS, EnvConfig, resolve
+from envs.config import FLAT_PATHS, EnvConfig
 from envs.impedance_env import ImpedanceEnv
 from envs.observation import observation_size, observation_structure
 from envs.rewards import log_distance, reward_terms
 from envs.tasks.peg_in_hole.config import TaskConfig
 from envs.tasks.peg_in_hole.task import PegInHoleTask
+
+DEFAULT = EnvConfig(task=TaskConfig())
+"""The env's tree at every default (``PegInHoleEnv.default_config``; its flat kwargs read theirs
+here)."""
 
 
 class PegInHoleEnv(ImpedanceEnv):
@@ -131,6 +135,7 @@ class PegInHoleEnv(ImpedanceEnv):
     """
 
     task_name = "peg_in_hole"
+    default_config = DEFAULT
 
     def __init__(
         self,
@@ -165,7 +170,7 @@ class PegInHoleEnv(ImpedanceEnv):
         if task is not None and not isinstance(task, TaskConfig):
             raise ValueError(f"task must be a TaskConfig, got {type(task).__name__}")
         flat = {name: value for name, value in locals().items() if name in FLAT_PATHS}
-        super().__init__(resolve(config, overrides, **flat), render_mode, width, height)
+        super().__init__(self.resolve_config(config, overrides, **flat), render_mode, width, height)
         # A pickle rebuilds the env from its whole config tree (the flat kwargs are in it).
         EzPickle.__init__(
             self, config=self.config, render_mode=render_mode, width=width, height=height
