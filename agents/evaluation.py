@@ -54,7 +54,8 @@ class Predictor(Protocol):
 class EpisodeRecord:
     seed: int
     success: bool
-    outcome: str  # "success", "force", "side_load", "timeout" or "unstable"
+    outcome: str  # "success", "timeout", "unstable" or a failure ("force", "side_load"; v4:
+    # "normal_force", "stall")
     time_to_insert: float | None  # s, successful episodes only
     peak_force: float  # N
     final_depth: float  # m
@@ -138,7 +139,7 @@ def run_episode(
     elif info["physics_unstable"]:
         outcome = "unstable"
     else:
-        outcome = info["failure"] or "timeout"  # "force" or "side_load"
+        outcome = info["failure"] or "timeout"
     record = EpisodeRecord(
         seed=seed,
         success=bool(info["is_success"]),

@@ -1,7 +1,8 @@
 """Peg-in-hole MuJoCo environments with a human arm stiffness prior.
 
-``import envs`` registers ``PegInHole-v3`` (``mode=`` selects the action mode, ``residual`` by
-default; ``robot=`` the robot) and one id per mode for tools that take only an id. The env owns its
+``import envs`` registers ``PegInHole-v3`` and ``PegInHole-v4`` (the part with Coulomb friction,
+``docs/friction.md``; ``mode=`` selects the action mode, ``residual`` by default; ``robot=`` the
+robot) and one id per mode for tools that take only an id. The env owns its
 time limit (``TaskConfig.episode_seconds``), so the ids add no ``TimeLimit`` wrapper.
 """
 
@@ -13,13 +14,20 @@ from gymnasium.envs.registration import register, registry  # noqa: E402
 
 from envs.modes import MODES  # noqa: E402
 from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig  # noqa: E402
+from envs.tasks.peg_in_hole.config import VERSIONS  # noqa: E402
 
-ENV_IDS = {
-    "PegInHole-v3": {},
-    **{f"PegInHole{name.title()}-v3": {"mode": name} for name in MODES},  # PegInHoleResidual-v3 ..
-    "PegInHoleArm-v3": {"robot": "arm"},
-}
-DEFAULT_ID = "PegInHole-v3"
+
+def _version_ids(version: str) -> dict[str, dict]:
+    task = {} if version == "v3" else {"task": VERSIONS[version]}  # v3: the env's own default
+    return {
+        f"PegInHole-{version}": {**task},
+        **{f"PegInHole{name.title()}-{version}": {"mode": name, **task} for name in MODES},
+        f"PegInHoleArm-{version}": {"robot": "arm", **task},
+    }
+
+
+ENV_IDS = {**_version_ids("v3"), **_version_ids("v4")}
+DEFAULT_ID = "PegInHole-v3"  # v4 becomes the default once the study has tuned it (docs/friction.md)
 
 for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:

@@ -123,7 +123,7 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         """The scene, the robot and the task composed into one model (``mjcf.compose``), with
         MujocoEnv's offscreen buffer grown to the render size."""
-        model = mjcf.compose(self.task_name, self.config.robot)
+        model = mjcf.compose(self.task_name, self.config.robot, edit=self.config.task.model_edit())
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)

@@ -5,6 +5,7 @@ geometry or a timestep the model defines)."""
 from __future__ import annotations
 
 import xml.etree.ElementTree as ElementTree
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
@@ -41,9 +42,16 @@ def length(value: float) -> float:
     return round(float(value), PRECISION)
 
 
-def compose(task: str, robot: str, assets: Path = ASSETS) -> mujoco.MjModel:
+def compose(
+    task: str,
+    robot: str,
+    assets: Path = ASSETS,
+    edit: Callable[[mujoco.MjSpec], None] | None = None,
+) -> mujoco.MjModel:
     """The model of ``task`` (``tasks/<task>.xml``) with ``robot`` (``robots/<robot>.xml``) in the
-    shared scene (``scene.xml``), included in that order: no file per robot and task."""
+    shared scene (``scene.xml``), included in that order: no file per robot and task. ``edit``
+    (a task version's change, ``Task.model_edit``) edits the composed ``MjSpec`` before it is
+    compiled; without one the MJCF is compiled as it is."""
     for part in (f"robots/{robot}.xml", f"tasks/{task}.xml"):
         if not (assets / part).is_file():
             raise ValueError(f"no MJCF {part} in {assets}")
@@ -57,4 +65,8 @@ def compose(task: str, robot: str, assets: Path = ASSETS) -> mujoco.MjModel:
     files = {
         path.relative_to(assets).as_posix(): path.read_bytes() for path in assets.rglob("*.xml")
     }
-    return mujoco.MjModel.from_xml_string(xml, files)
+    if edit is None:
+        return mujoco.MjModel.from_xml_string(xml, files)
+    spec = mujoco.MjSpec.from_string(xml, include=files)
+    edit(spec)
+    return spec.compile()

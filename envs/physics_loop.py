@@ -16,7 +16,7 @@ import os
 import mujoco
 import numpy as np
 
-NO_END, SUCCESS, FORCE, SIDE_LOAD = 0, 1, 2, 3
+NO_END, SUCCESS, FORCE, SIDE_LOAD, NORMAL_FORCE = 0, 1, 2, 3, 4
 
 # ``frame`` (``hole_frame``): the hole's position, then its rotation matrix row-major, whose
 # columns are the hole's axes: u and v across the hole, n along it (out of the part).
@@ -26,7 +26,7 @@ V_X, V_Y, V_Z = 4, 7, 10
 N_X, N_Y, N_Z = 5, 8, 11
 
 # ``limits`` (``end_limits``): the episode's end, as the loop compares it.
-FORCE_SQ, SIDE_LOAD_SQ, SUCCESS_DEPTH, HALF_WIDTH = 0, 1, 2, 3
+FORCE_SQ, SIDE_LOAD_SQ, SUCCESS_DEPTH, HALF_WIDTH, NORMAL_SUM = 0, 1, 2, 3, 4
 
 
 def _load_mj_step():
@@ -52,21 +52,37 @@ _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
 
 
 def _advance(
-    model_ref, data_ref, nstep, contact, tip, frame, limits, torque, torque_limit, ctrl, ctrl_step
+    model_ref,
+    data_ref,
+    nstep,
+    contact,
+    contacts,
+    tip,
+    frame,
+    limits,
+    torque,
+    torque_limit,
+    ctrl,
+    ctrl_step,
 ):
-    """``frame``: the hole's pose (``hole_frame``); ``limits``: the end's limits (``end_limits``);
+    """``contact``: the net contact force on the peg (a view of its sensor); ``contacts``: each
+    contact's force in its contact frame, normal first (a view of a per-contact sensor, 3 values a
+    contact; empty: the summed normal force is not read); ``frame``: the hole's pose
+    (``hole_frame``); ``limits``: the end's limits (``end_limits``);
     ``torque``: the joint torques the actuators apply (a view, empty for a robot without torque
     limits) and their ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view)
     and ``ctrl_step`` what to add to them after every physics step (the reference moving at its
     velocity; empty: the reference is held over the control step). Returns ``(substeps, end,
-    peak_force_sq, peak_side_sq, depth, saturated)``: the depth of the tip along the hole's axis
-    at the last step and the number of steps in which MuJoCo clamped a joint torque at its
-    limit."""
+    peak_force_sq, peak_side_sq, peak_normal_sum, depth, saturated)``: the depth of the tip along
+    the hole's axis at the last step and the number of steps in which MuJoCo clamped a joint
+    torque at its limit."""
     force_sq, side_sq_limit = limits[FORCE_SQ], limits[SIDE_LOAD_SQ]
+    normal_limit = limits[NORMAL_SUM]
     success_depth, half_width = limits[SUCCESS_DEPTH], limits[HALF_WIDTH]
     hole_x, hole_y, hole_z = frame[POSITION], frame[POSITION + 1], frame[POSITION + 2]
     peak = 0.0
     side_peak = 0.0
+    normal_peak = 0.0
     depth = 0.0
     saturated = 0
     for substep in range(1, nstep + 1):
@@ -87,18 +103,25 @@ def _advance(
                 peak = total
             if side > side_peak:
                 side_peak = side
+        normal = 0.0
+        for i in range(0, contacts.shape[0], 3):
+            normal += contacts[i]
+        if normal > normal_peak:
+            normal_peak = normal
         dx, dy, dz = tip[0] - hole_x, tip[1] - hole_y, tip[2] - hole_z
         depth = -(dx * frame[N_X] + dy * frame[N_Y] + dz * frame[N_Z])
         if total > force_sq:
-            return substep, FORCE, peak, side_peak, depth, saturated
+            return substep, FORCE, peak, side_peak, normal_peak, depth, saturated
         if side > side_sq_limit:
-            return substep, SIDE_LOAD, peak, side_peak, depth, saturated
+            return substep, SIDE_LOAD, peak, side_peak, normal_peak, depth, saturated
+        if normal > normal_limit:
+            return substep, NORMAL_FORCE, peak, side_peak, normal_peak, depth, saturated
         if depth >= success_depth:
             u = dx * frame[U_X] + dy * frame[U_Y] + dz * frame[U_Z]
             v = dx * frame[V_X] + dy * frame[V_Y] + dz * frame[V_Z]
             if abs(u) < half_width and abs(v) < half_width:
-                return substep, SUCCESS, peak, side_peak, depth, saturated
-    return nstep, NO_END, peak, side_peak, depth, saturated
+                return substep, SUCCESS, peak, side_peak, normal_peak, depth, saturated
+    return nstep, NO_END, peak, side_peak, normal_peak, depth, saturated
 
 
 advance = numba.njit(nogil=True)(_advance) if COMPILED else _advance
@@ -115,11 +138,17 @@ def hole_frame(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 
 
 def end_limits(
-    force_limit: float, side_load_limit: float, success_depth: float, half_width: float
+    force_limit: float,
+    side_load_limit: float,
+    success_depth: float,
+    half_width: float,
+    normal_force_limit: float | None = None,
 ) -> np.ndarray:
     """Pack the episode's end for ``advance``: the net contact force's and the side load's limits
-    (N; compared squared), the success depth and the peg's half width (m)."""
-    limits = np.empty(4)
+    (N; compared squared), the success depth and the peg's half width (m), and the summed normal
+    force's limit (N; ``None``: none)."""
+    limits = np.empty(5)
     limits[FORCE_SQ], limits[SIDE_LOAD_SQ] = force_limit**2, side_load_limit**2
     limits[SUCCESS_DEPTH], limits[HALF_WIDTH] = success_depth, half_width
+    limits[NORMAL_SUM] = np.inf if normal_force_limit is None else normal_force_limit
     return limits

@@ -666,6 +666,7 @@ def test_limits_are_checked_at_every_physics_step():
             *task._addresses,
             env.frame_skip,
             task._contact,
+            task._contacts,
             env.robot.tip,
             task._frame,
             task._limits,

@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 if TYPE_CHECKING:
+    import mujoco
+
     from envs.schedules import Schedule
 
 
@@ -42,6 +45,11 @@ class Task(ABC):
     ) -> list[Episode]:
         """``count`` episodes, drawn from ``rng`` exactly as ``count`` draws of one would (the
         same draws in the same order, ``rng`` left where they leave it)."""
+
+    def model_edit(self) -> Callable[[mujoco.MjSpec], None] | None:
+        """What this config changes in the composed model before it compiles (``mjcf.compose``'s
+        ``edit``); ``None``: the MJCF as it is."""
+        return None
 
     def with_robot_gain(self, robot_gain: float) -> Task:
         """The config with its stiffness gain resolved: its own when set, else the robot's."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -14,10 +15,13 @@ import numpy as np
 from envs import mjcf
 from envs.tasks.base import Task
 from envs.tasks.peg_in_hole import episodes
+from envs.tasks.peg_in_hole.contact import add_friction
 from human_prior._validation import check_config_ranges
 from human_prior.strategy import StrategyConfig
 
 if TYPE_CHECKING:
+    import mujoco
+
     from envs.tasks.peg_in_hole.episodes import Episode
 
 # The peg's half-width (both robots carry the same 20 x 20 mm peg; PegInHoleTask checks the
@@ -28,6 +32,15 @@ _WALL_SIZE = mjcf.numbers("tasks/peg_in_hole.xml", "geom", "wall_px", "size")
 NOMINAL_HALF_GAP = mjcf.length(_WALL_POS[0] - _WALL_SIZE[0])  # m, 10.25 (clearance 0.25 mm)
 HOLE_DEPTH = mjcf.length(-(_WALL_POS[2] - _WALL_SIZE[2]))  # m, 35 mm
 SIDES = {"px": (1.0, 0.0), "nx": (-1.0, 0.0), "py": (0.0, 1.0), "ny": (0.0, -1.0)}
+
+
+def _number(value: object) -> bool:
+    real = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    return real and math.isfinite(value)
+
+
+def _positive_number(value: object) -> bool:
+    return _number(value) and value > 0
 
 
 @dataclass(frozen=True)
@@ -48,15 +61,32 @@ class TaskConfig(Task):
     clearance: tuple[float, float] = (0.1e-3, 0.4e-3)  # m, gap per side
     joint_friction: tuple[float, float] = (0.3, 1.0)  # N, robot's Coulomb friction per axis
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
+    # v4: Coulomb friction between the peg and the part, the coefficient drawn per episode
+    # (None: the frictionless part of v0-v3). (0.1, 0.6): lubricated to dry steel on steel, from
+    # greased static 0.11-0.23 to dry kinetic 0.42-0.57 (CRC Handbook of Chemistry and Physics,
+    # "Coefficient of friction"); MuJoCo has one coefficient for sticking and sliding.
+    friction: tuple[float, float] | None = None
+    # v4: N, the summed normal force of the peg's contacts with the part (what squeezes it; a
+    # wedge's pair of opposite forces cancels in the net force) above it ends the episode
+    # (failure "normal_force"); None: not checked
+    normal_force_limit: float | None = None
+    # v4: s, an insertion that makes less than stall_progress (m) of depth over this long while
+    # it pushes (the reference STALL_LAG deeper than the tip) against the part's friction (summed
+    # normal force above STALL_NORMAL, friction used above STALL_FRICTION_USE of mu N) has
+    # stalled: failure "stall"; None: not checked
+    stall_seconds: float | None = None
+    stall_progress: float = 1e-4
 
     def __post_init__(self) -> None:
         if not isinstance(self.strategy, StrategyConfig):
             raise ValueError(f"TaskConfig.strategy must be a StrategyConfig, got {self.strategy!r}")
-        check_config_ranges(self, skip=("strategy", "stiffness_gain"), signed=("part_height",))
+        optional = ("friction", "normal_force_limit", "stall_seconds")
+        check_config_ranges(
+            self, skip=("strategy", "stiffness_gain", *optional), signed=("part_height",)
+        )
+        self._check_v4()
         gain = self.stiffness_gain
-        number = isinstance(gain, numbers.Real) and not isinstance(gain, bool)
-        valid = number and math.isfinite(gain) and gain > 0
-        if gain is not None and not valid:
+        if gain is not None and not _positive_number(gain):
             raise ValueError(f"TaskConfig.stiffness_gain must be None or > 0, got {gain!r}")
         for name in ("success_depth", "force_limit", "lateral_force_limit", "episode_seconds"):
             if getattr(self, name) <= 0:
@@ -71,8 +101,49 @@ class TaskConfig(Task):
         if self.clearance[0] <= 0 or self.clearance[1] >= PEG_HALF_WIDTH:
             raise ValueError(f"TaskConfig.clearance must lie in (0, 10 mm), got {self.clearance}")
 
+    def _check_v4(self) -> None:
+        """The friction range and the v4 limits: each None (v3) or valid."""
+        friction = self.friction
+        if isinstance(friction, list):
+            friction = tuple(friction)
+            object.__setattr__(self, "friction", friction)
+        if friction is not None:
+            valid = (
+                isinstance(friction, tuple)
+                and len(friction) == 2
+                and all(_number(value) and value >= 0 for value in friction)
+                and friction[0] <= friction[1]
+            )
+            if not valid:
+                raise ValueError(
+                    f"TaskConfig.friction must be None or a (low, high) range of coefficients >= 0 "
+                    f"(0: v4's contacts without friction), got {friction!r}"
+                )
+        for name in ("normal_force_limit", "stall_seconds"):
+            value = getattr(self, name)
+            if value is not None and not _positive_number(value):
+                raise ValueError(f"TaskConfig.{name} must be None or > 0, got {value!r}")
+        if self.stall_seconds is not None and self.stall_seconds >= self.episode_seconds:
+            raise ValueError(
+                f"TaskConfig.stall_seconds ({self.stall_seconds}) must be shorter than "
+                f"episode_seconds ({self.episode_seconds})"
+            )
+
+    def model_edit(self) -> Callable[[mujoco.MjSpec], None] | None:
+        """v4: the frictional contact pairs (``contact.add_friction``); v3: none."""
+        return None if self.friction is None else add_friction
+
     def sample_episodes(
         self, rng: np.random.Generator, control_dt: float, n_steps: int, count: int
     ) -> list[Episode]:
         """``sample_episodes`` of this config: what the base draws episodes with (``Task``)."""
         return episodes.sample_episodes(rng, self, control_dt, n_steps, count)
+
+
+FRICTION_RANGE = (0.1, 0.6)  # lubricated to dry steel on steel (TaskConfig.friction's source)
+VERSIONS = {
+    "v3": TaskConfig(),
+    "v4": TaskConfig(friction=FRICTION_RANGE, normal_force_limit=60.0, stall_seconds=0.5),
+}
+"""Each registered version's task (``envs.ENV_IDS``): v4 adds the part's friction, the summed
+normal force's limit and the stall."""

@@ -18,6 +18,7 @@ from envs.impedance_env import ImpedanceEnv
 from envs.observation import observation_size, observation_structure
 from envs.rewards import log_distance, reward_terms
 from envs.tasks.peg_in_hole.config import TaskConfig
+from envs.tasks.peg_in_hole.stall import StallCheck
 from envs.tasks.peg_in_hole.task import PegInHoleTask
 
 DEFAULT = EnvConfig(task=TaskConfig())
@@ -29,8 +30,9 @@ class PegInHoleEnv(ImpedanceEnv):
     r"""
     ## Description
     A square peg (20 x 20 mm, bottom edges rounded 1.5 mm) held by a Cartesian impedance
-    controller is inserted 20 mm into a frictionless hole with a rounded 3 mm entry, while a cable
-    pulls it sideways.
+    controller is inserted 20 mm into a hole with a rounded 3 mm entry, while a cable pulls it
+    sideways. In v3 the part is frictionless; in v4 it has Coulomb friction, its coefficient drawn
+    per episode from 0.1-0.6 (lubricated to dry steel), ``info["friction_coefficient"]``.
     The reference path and the prior stiffness come from an operator's teleimpedance demonstration
     on this very part (``human_prior.strategy``): the arm endpoint stiffness model of Wu et al.
     turns the operator's posture and EMG into ``K_hat(t)``, the operator's true stiffness is
@@ -97,10 +99,20 @@ class PegInHoleEnv(ImpedanceEnv):
     - failure (terminated, ``info["failure"]`` is ``"force"`` or ``"side_load"``): the net contact
       force on the peg above ``force_limit``, or its part across the hole's axis (side load,
       ``info["lateral_force"]``) above ``lateral_force_limit``;
+    - v4 only, failure ``"normal_force"``: the contacts' summed normal force
+      (``info["normal_force"]``, what squeezes the part; a wedge's opposite forces cancel in the
+      net force) above ``normal_force_limit`` (60 N);
+    - v4 only, failure ``"stall"`` (checked at every control step): less than ``stall_progress`` (0.1 mm) of depth over
+      ``stall_seconds`` (0.5 s) of control steps that each end pushing against the part's
+      friction (the reference 1 mm deeper than the tip, summed normal force above 1 N, friction
+      above 0.8 ``mu N``: ``info["friction_use"]``): a jam or a peg held on the entry;
     - truncation: the time limit ``TaskConfig.episode_seconds`` (this env owns it; the registered
       ids add no ``TimeLimit``), or a physics blow-up (``info["physics_unstable"]``).
 
     ## Version History
+    - v4: Coulomb friction between the peg and the part (explicit contact pairs, MuJoCo's no-slip
+      pass; ``envs.tasks.peg_in_hole.contact``), the summed-normal-force limit and the stall
+      (``docs/friction.md``). Not yet recalibrated or tuned: ``PegInHole-v3`` stays the default.
     - v3: the residual is the log-Euclidean correction of ``log K_hat`` (v2's eigenvalue factors
       and rotation could not reach the expert's stiffness: ``residual_parameterization="eigen"``).
     - v2: the task recalibrated on calibration episodes of its own (rounded peg edges, a push that
@@ -178,6 +190,8 @@ class PegInHoleEnv(ImpedanceEnv):
         self.observation_structure = observation_structure(self.action_mode.observes_prior)
         size = self._observation_size()
         self.task = PegInHoleTask(self.model, self.data, self.task_config)
+        stalls = self.task_config.stall_seconds is not None
+        self._stall = StallCheck(self.task_config, self.dt) if stalls else None
         self._obs = np.zeros(size)
         self._last_obs = np.zeros(size)
 
@@ -199,6 +213,8 @@ class PegInHoleEnv(ImpedanceEnv):
         self._wrench_bias = self.robot.wrench().copy()
         self.data.xfrc_applied[self.robot.tool_id, :3] = episode.tether_force
         self._depth = self.task.depth(self.robot.tip)
+        if self._stall is not None:
+            self._stall.reset()
         self._last_obs = self._get_obs()
         return self._last_obs
 
@@ -223,6 +239,12 @@ class PegInHoleEnv(ImpedanceEnv):
         else:
             obs, depth = self._get_obs(), physics.depth
             success, failure = physics.success, physics.failure
+        normal, friction_use = self.task.contact_load()
+        if self._stall is not None and not unstable and not success and failure is None:
+            lag = self.task.depth(self._reference[self._k()]) - depth
+            pushing = self._stall.pushing(lag, normal, friction_use)
+            if self._stall.update(depth, pushing):
+                failure = "stall"
         reward, terms = self._get_rew(
             depth, physics.peak_force, success, failure, eigenvalues, axes
         )
@@ -236,6 +258,10 @@ class PegInHoleEnv(ImpedanceEnv):
         info["physics_unstable"] = unstable
         info["contact_force"] = physics.peak_force
         info["lateral_force"] = physics.peak_lateral
+        if self.task_config.friction is not None:  # v4's keys (v3's info stays v3's)
+            info["normal_force"] = physics.peak_normal
+            info["friction_coefficient"] = self.task.friction_coefficient
+            info["friction_use"] = friction_use
         info["depth"] = depth
         info["torque_saturated"] = physics.saturated_substeps > 0
         info["joint_speed_ratio"] = robot.joint_speed_ratio()

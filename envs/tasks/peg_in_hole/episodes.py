@@ -41,6 +41,7 @@ class Episode:
     prior: Schedule  # K_hat(t), robot units (born in the eigen form)
     expert: Schedule  # K_star(t), robot units (born as matrices)
     partner_seed: int  # seeds the episode whose schedules a "shuffled" control uses
+    friction_coefficient: float = 0.0  # the part's Coulomb friction with the peg (v4; 0 in v3)
 
     @property
     def subject(self) -> str:
@@ -84,6 +85,18 @@ def _at_control_rate(strategy: StrategyConfig, control_dt: float) -> StrategyCon
     """The demonstration recorded at the control rate: what the robot replays (and 5x cheaper than
     the 100 Hz default)."""
     return dataclasses.replace(strategy, rate=1.0 / control_dt)
+
+
+FRICTION_STREAM = 4  # the coefficient's generator: (partner_seed, FRICTION_STREAM)
+
+
+def friction_coefficient(config: TaskConfig, partner_seed: int) -> float:
+    """The episode's friction coefficient (0 without friction). Drawn from a generator of its own,
+    seeded by the episode's ``partner_seed``, so that the stream's draws stay ``v3``'s: a ``v4``
+    episode is the ``v3`` episode of the same seed with a coefficient."""
+    if config.friction is None:
+        return 0.0
+    return float(np.random.default_rng((partner_seed, FRICTION_STREAM)).uniform(*config.friction))
 
 
 def sample_episode(
@@ -150,6 +163,7 @@ def sample_episodes(
             prior=priors[i],
             expert=Schedule.of_matrices(expert[i]),
             partner_seed=partner_seed,
+            friction_coefficient=friction_coefficient(config, partner_seed),
         )
         for i, (hole, tilt, clearance, conditions, _, partner_seed) in enumerate(drawn)
     ]

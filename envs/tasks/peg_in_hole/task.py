@@ -11,9 +11,14 @@ import numpy as np
 
 from envs import physics_loop
 from envs.tasks.peg_in_hole.config import NOMINAL_HALF_GAP, PEG_HALF_WIDTH, SIDES, TaskConfig
+from envs.tasks.peg_in_hole.contact import CONTACT_SENSOR
 from envs.tasks.peg_in_hole.episodes import Episode
 
-_FAILURES = {physics_loop.FORCE: "force", physics_loop.SIDE_LOAD: "side_load"}
+_FAILURES = {
+    physics_loop.FORCE: "force",
+    physics_loop.SIDE_LOAD: "side_load",
+    physics_loop.NORMAL_FORCE: "normal_force",
+}
 
 
 @dataclass
@@ -22,8 +27,9 @@ class PhysicsOutcome:
 
     peak_force: float = 0.0  # N, net contact force on the peg, max over the physics steps
     peak_lateral: float = 0.0  # N, its part across the hole's axis, max over the physics steps
+    peak_normal: float = 0.0  # N, the contacts' summed normal force, max (v4; 0 in v3)
     success: bool = False
-    failure: str | None = None  # "force" or "side_load"
+    failure: str | None = None  # "force", "side_load" or "normal_force"
     substeps: int = 0
     depth: float = 0.0  # m, of the tip below the top face along the hole's axis, at the end
     saturated_substeps: int = 0  # physics steps in which a joint torque sat at its limit
@@ -60,11 +66,24 @@ class PegInHoleTask:
         )
         adr = model.sensor_adr[sensor]
         self._contact = data.sensordata[adr : adr + 3]
+        # v4: each contact's force, normal first (contact.add_friction's sensor); v3: none
+        self._contacts = np.empty(0)
+        if config.friction is not None:
+            per_contact = name(model, mujoco.mjtObj.mjOBJ_SENSOR, CONTACT_SENSOR)
+            if per_contact < 0 or model.npair == 0:
+                raise ValueError("a frictional task needs contact.add_friction's pairs and sensor")
+            adr, dim = model.sensor_adr[per_contact], model.sensor_dim[per_contact]
+            self._contacts = data.sensordata[adr : adr + dim]
         self._addresses = physics_loop.addresses(model, data)
         self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
         self._limits = physics_loop.end_limits(
-            config.force_limit, config.lateral_force_limit, config.success_depth, PEG_HALF_WIDTH
+            config.force_limit,
+            config.lateral_force_limit,
+            config.success_depth,
+            PEG_HALF_WIDTH,
+            config.normal_force_limit,
         )
+        self.friction_coefficient = 0.0
         self._hole_pos = data.xpos[self.hole_id]
         self._hole_mat = data.xmat[self.hole_id]
 
@@ -80,6 +99,9 @@ class PegInHoleTask:
         self._frame = physics_loop.hole_frame(episode.hole_position, rotation)
         shift = PEG_HALF_WIDTH + episode.clearance - NOMINAL_HALF_GAP
         model.geom_pos[self._side_ids] = self._nominal_side_pos + shift * self._outwards
+        self.friction_coefficient = episode.friction_coefficient
+        if model.npair:
+            model.pair_friction[:, :2] = episode.friction_coefficient
 
     def advance(
         self,
@@ -95,10 +117,11 @@ class PegInHoleTask:
         ``torque`` (a view of the robot's actuator joint torques) and ``torque_limit``: the steps
         in which a torque sat at its limit are counted. ``ctrl`` (a view of the impedance
         actuators' controls) moves by ``ctrl_step`` after each step (empty: held)."""
-        substeps, end, peak_sq, side_sq, depth, saturated = physics_loop.advance(
+        substeps, end, peak_sq, side_sq, peak_normal, depth, saturated = physics_loop.advance(
             *self._addresses,
             nstep,
             self._contact,
+            self._contacts,
             tip,
             self._frame,
             self._limits,
@@ -110,12 +133,23 @@ class PegInHoleTask:
         return PhysicsOutcome(
             peak_force=math.sqrt(peak_sq),
             peak_lateral=math.sqrt(max(side_sq, 0.0)),
+            peak_normal=peak_normal,
             success=end == physics_loop.SUCCESS,
             failure=_FAILURES.get(end),
             substeps=substeps,
             depth=max(depth, 0.0),
             saturated_substeps=saturated,
         )
+
+    def contact_load(self) -> tuple[float, float]:
+        """The contacts' summed normal force (N) and the friction they use, ``sum |f_t| / (mu sum
+        f_n)`` (0 to 1; 1: sliding), at the last physics step (v4; ``(0, 0)`` without friction)."""
+        forces = self._contacts.reshape(-1, 3)
+        normal = float(forces[:, 0].sum())
+        if normal <= 0.0 or self.friction_coefficient <= 0.0:
+            return normal, 0.0
+        friction = float(np.hypot(forces[:, 1], forces[:, 2]).sum())
+        return normal, friction / (self.friction_coefficient * normal)
 
     def hole_frame_offset(self, tip: np.ndarray) -> np.ndarray:
         """The tip in the hole's frame (m)."""

@@ -1,0 +1,110 @@
+"""PegInHole-v4's contact fidelity on the env's own model: a peg pressed against a wall of the hole
+with a known force and slid down it, through the env's compiled model with its actuators set
+directly (no controller, no cable, no joint friction). Prints, per coefficient, press and speed,
+the summed normal force (mean, largest overshoot in one physics step, steps with the contact
+open) and the friction over ``mu N``; ``tests/test_friction.py`` checks the same runs.
+
+    python scripts/contact_fidelity.py
+    python scripts/contact_fidelity.py --physics-timestep 0.0015625
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+import mujoco
+import numpy as np
+
+from envs.tasks.peg_in_hole import PegInHoleEnv
+from envs.tasks.peg_in_hole.config import VERSIONS
+
+SETTLE = 0.2  # s held pressed before the slide
+SKIP = 0.03  # s of the slide's start not compared (the stick-slip transition)
+SLIDE = 0.026  # m slid down the wall, from 4 mm deep
+TRACK = 20000.0  # N/m, the stiffness that drives the slide (along z) and holds y
+
+
+def pressed_peg(
+    mu: float, press: float, physics_timestep: float = 0.003125
+) -> tuple[PegInHoleEnv, list[int]]:
+    """A v4 env whose peg is 4 mm deep in a centred, untilted hole (0.25 mm clearance), its tip
+    pressed with ``press`` (N) against the +x wall by actuator k1; k2 and k3 hold y and z."""
+    env = PegInHoleEnv(mode="scratch", task=VERSIONS["v4"], physics_timestep=physics_timestep)
+    env.reset(seed=0)
+    episode = dataclasses.replace(
+        env.episode,
+        hole_position=np.zeros(3),
+        hole_tilt=np.zeros(2),
+        clearance=0.25e-3,
+        friction_coefficient=mu,
+    )
+    env.task.apply(episode)
+    model, data = env.model, env.data
+    env.robot.set_joint_friction(0.0)
+    data.xfrc_applied[:] = 0.0
+    tip = env.robot.tip.copy()
+    for axis, target in zip("xyz", (0.1e-3, 0.0, -0.004), strict=True):
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, axis)
+        data.qpos[model.jnt_qposadr[joint]] += target - tip["xyz".index(axis)]
+    data.qvel[:] = 0.0
+    actuators = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"k{i}") for i in (1, 2, 3)]
+    damping = 2.0 * np.sqrt(TRACK * 1.2)
+    for axis, actuator in enumerate(actuators):
+        model.actuator_gear[actuator] = 0.0
+        model.actuator_gear[actuator, axis] = 1.0
+        model.actuator_gainprm[actuator, 0] = TRACK
+        model.actuator_biasprm[actuator, :3] = [0.0, -TRACK, -damping]
+    model.actuator_gainprm[actuators[0], 0] = 0.0
+    model.actuator_biasprm[actuators[0], :3] = [press, 0.0, -5.0]
+    data.ctrl[actuators[1]], data.ctrl[actuators[2]] = 0.0, -0.004
+    mujoco.mj_forward(model, data)
+    for _ in range(int(SETTLE / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    return env, actuators
+
+
+def slide(
+    mu: float, press: float, speed: float, physics_timestep: float = 0.003125
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per physics step while sliding down at ``speed``: the summed normal force and the friction
+    force (N)."""
+    env, actuators = pressed_peg(mu, press, physics_timestep)
+    model, data, dt = env.model, env.data, env.model.opt.timestep
+    normals, frictions = [], []
+    for k in range(int(SLIDE / speed / dt)):
+        data.ctrl[actuators[2]] = -0.004 - speed * k * dt
+        mujoco.mj_step(model, data)
+        normal, use = env.task.contact_load()
+        normals.append(normal)
+        frictions.append(use * mu * normal)
+    skip = int(SKIP / dt)
+    return np.array(normals[skip:]), np.array(frictions[skip:])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--physics-timestep", type=float, default=0.003125, help="s")
+    args = parser.parse_args(argv)
+    print(
+        "| mu | press (N) | speed (m/s) | mean normal | largest step above the press "
+        "| steps open | friction / (mu N) |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for mu in (0.1, 0.35, 0.6):
+        for press in (3.0, 10.0):
+            for speed in (0.05, 0.1, 0.2):
+                normals, frictions = slide(mu, press, speed, args.physics_timestep)
+                mean = normals.mean()
+                print(
+                    f"| {mu} | {press:g} | {speed} | {mean:.3f} ({100 * (mean / press - 1):+.1f}%) "
+                    f"| {normals.max() - press:+.2f} N | {int((normals < 0.5 * press).sum())}/"
+                    f"{len(normals)} | {frictions.mean() / (mu * mean):.3f} |",
+                    flush=True,
+                )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
