@@ -34,7 +34,8 @@ from agents.evaluation import evaluation_seeds  # noqa: E402
 from agents.stiffness_choices import evaluate_entries  # noqa: E402
 from envs.config import override  # noqa: E402
 from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig  # noqa: E402
+from envs.tasks.peg_in_hole import PegInHoleEnv  # noqa: E402
+from envs.tasks.peg_in_hole.config import VERSIONS  # noqa: E402
 from train.learners import non_learned_entries  # noqa: E402
 
 V1_LEAN = (0.06, 0.14)  # rad
@@ -110,6 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--gain", type=float, action="append", default=[], help="a gain to try")
     parser.add_argument("--set", action="append", default=[], help="name=value[,high] to try")
     parser.add_argument("--undo", action="append", default=[], choices=tuple(UNDO))
+    parser.add_argument(
+        "--version", default="v3", choices=tuple(VERSIONS), help="the task version calibrated"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:
         parser.error("--episodes and --workers must be positive")
@@ -121,14 +125,15 @@ def main(argv: list[str] | None = None) -> int:
         settings |= {text: (dict([parse_setting(text)]), None) for text in args.set}
         settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
         tasks = {
-            name: (override(TaskConfig(), changes), model_change)
+            name: (override(VERSIONS[args.version], changes), model_change)
             for name, (changes, model_change) in settings.items()
         }
     except (TypeError, ValueError) as error:
         parser.error(str(error))
     entries = [e for e in non_learned_entries(args.robot) if e.kind != "switch"]
     seeds = evaluation_seeds(args.episodes, "calibration")
-    print(f"{args.robot}, {args.episodes} calibration episodes: success (outcomes)\n")
+    print(f"{args.robot} {args.version}, {args.episodes} calibration episodes: success (outcomes)")
+    print()
     print("| setting | " + " | ".join(e.name for e in entries) + " |")
     print("|---|" + "---|" * len(entries))
     workers = args.workers

@@ -107,3 +107,13 @@ def test_summed_normal_force_limit_ends_the_episode():
 def test_v4_fields_refuse_bad_values(field, value):
     with pytest.raises(ValueError, match=f"TaskConfig.{field}"):
         TaskConfig(**{field: value})
+
+
+def test_fuzzing_v4_finds_nothing_non_finite():
+    """A short ``scripts/fuzz.py`` run (the docs' has 100k steps per robot): every mode, actions in
+    the box, at its corners and zero."""
+    from scripts.fuzz import fuzz
+
+    result = fuzz("v4", "floating_peg", 600, seed=1)
+    assert result["steps"] == 600 and result["episodes"] >= 12
+    assert result.get("non-finite", 0) == 0 and result.get("unstable", 0) == 0

@@ -54,6 +54,12 @@ def run(argv: list[str] | None) -> int:
         default=300,
         help="fresh-set episodes for the reference rows and the best constants (0: none)",
     )
+    parser.add_argument(
+        "--version",
+        default="v3",
+        choices=("v3", "v4"),
+        help="the task version mapped (v4: the part with friction, docs/friction.md)",
+    )
     parser.add_argument("--out", default="results/stiffness_map", help="output folder")
     args = parser.parse_args(argv)
     positive_integers(args, "episodes", "workers", "search_candidates", "search_episodes")
@@ -70,9 +76,10 @@ def run(argv: list[str] | None) -> int:
         search_constant,
         stiffness_from_parameters,
     )
+    from envs.tasks.peg_in_hole.config import VERSIONS
 
     started = time.time()
-    overrides = {"robot": args.robot}
+    overrides = {"robot": args.robot, "task": VERSIONS[args.version]}
     search = search_constant(
         args.search_candidates, args.search_episodes, args.workers, env_overrides=overrides
     )
@@ -103,6 +110,7 @@ def run(argv: list[str] | None) -> int:
             "episodes": args.episodes,
             "episode_set": args.episode_set,
             "robot": args.robot,
+            "version": args.version,
             "fresh": [asdict(s) for s in fresh],
             "wall_time_s": time.time() - started,
             "search": {"candidates": search.evaluated, "episodes": args.search_episodes},
@@ -143,6 +151,7 @@ def best_constant_record(args, argv, stiffness, summary, fresh, candidates: int)
 
     return {
         "robot": args.robot,
+        "version": args.version,
         "stiffness": np.round(np.asarray(stiffness), 1).tolist(),
         "row": "best constant #1 (CMA-ES)",
         "success_rate": summary.success_rate,

@@ -1,0 +1,77 @@
+"""What the part's friction costs: env steps per second of ``PegInHole-v3`` and ``PegInHole-v4``
+on the same episodes (the same seeds: a v4 episode is the v3 one with a friction coefficient) and
+the same policy, measured side by side in one run, resets included. The two envs alternate
+episode sets (``--repeats`` passes); the median of the passes' ratios is reported. Episodes end
+at their outcome, which friction changes, so the steps per second are the comparison, and the
+episodes' total time is printed beside them.
+
+    python benchmarks/friction_speed.py                   # floating peg, expert replay
+    python benchmarks/friction_speed.py --robot arm
+    python benchmarks/friction_speed.py --policy random
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+
+import gymnasium as gym
+import numpy as np
+from env_speed import env_episode, make_policy
+
+import envs  # noqa: F401  (registers the ids)
+from envs.robots import ROBOTS
+
+VERSIONS = ("v3", "v4")
+
+
+def measure(env: gym.Env, policy, seeds: range) -> tuple[int, float]:
+    """Steps and seconds (reset and step, not the policy) of ``seeds``' episodes."""
+    rng = np.random.default_rng(0)
+    steps, seconds = 0, 0.0
+    for seed in seeds:
+        reset_time, step_time, n, _ = env_episode(env, policy, seed, rng, record=False)
+        steps, seconds = steps + n, seconds + reset_time + step_time
+    return steps, seconds
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default="floating_peg")
+    parser.add_argument("--policy", choices=("expert", "prior", "random"), default="expert")
+    parser.add_argument("--episodes", type=int, default=50, help="episodes per timed pass")
+    parser.add_argument("--repeats", type=int, default=5, help="alternating v3/v4 passes")
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.repeats < 1:
+        parser.error("--episodes and --repeats must be positive")
+    mode = "residual" if args.policy == "prior" else "scratch"
+    robot = "Arm" if args.robot == "arm" else ""
+    made = {v: gym.make(f"PegInHole{robot}-{v}", mode=mode) for v in VERSIONS}
+    policies = {v: make_policy(args.policy, env) for v, env in made.items()}
+    seeds = range(10_000, 10_000 + args.episodes)
+    for version, env in made.items():  # warm up: numba, the population mean, the demonstrations
+        measure(env, policies[version], range(2))
+    rates: dict[str, list[float]] = {v: [] for v in VERSIONS}
+    totals: dict[str, list[float]] = {v: [] for v in VERSIONS}
+    for _ in range(args.repeats):
+        for version in VERSIONS:
+            steps, seconds = measure(made[version], policies[version], seeds)
+            rates[version].append(steps / seconds)
+            totals[version].append(seconds)
+    ratios = [v4 / v3 for v3, v4 in zip(rates["v3"], rates["v4"], strict=True)]
+    print(f"{args.robot}, {args.policy} policy, {args.episodes} episodes x {args.repeats} passes\n")
+    print("| version | env steps/s (median) | the episodes' time (s, median) |")
+    print("|---|---|---|")
+    for version in VERSIONS:
+        rate, total = statistics.median(rates[version]), statistics.median(totals[version])
+        print(f"| `{version}` | {rate:,.0f} | {total:.2f} |")
+    print(f"\nv4 / v3 steps per second: {statistics.median(ratios):.2f} (passes {min(ratios):.2f}"
+          f"-{max(ratios):.2f})")
+    for env in made.values():
+        env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,81 @@
+"""The physics timestep's convergence check, episode by episode: the expert replay and a constant
+stiffness (the version's best constant) on the same calibration episodes at the chosen timestep
+and at finer ones; the share of episodes whose outcome (success, force, side_load, normal_force,
+stall, timeout) changes. The requirement for a timestep: at most 5% of the episodes change outcome
+against the finer one, for both policies.
+
+    python scripts/timestep_convergence.py --version v4 --episodes 200
+    python scripts/timestep_convergence.py --version v4 --robot arm --episodes 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from agents.evaluation import evaluate, evaluation_seeds
+from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy
+from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole.config import VERSIONS
+
+TIMESTEPS = (0.003125, 0.0015625, 0.00078125)  # s: the env's, then halved (16, 32, 64 per step)
+
+
+def best_constant(robot: str, version: str, path: str | None) -> np.ndarray:
+    """The constant compared: ``--constant`` (a stiffness map's best_constant.json), else the
+    robot's published (v3) best constant."""
+    file = Path(path) if path else Path("train/best_constants") / f"{robot}.json"
+    record = json.loads(file.read_text())
+    if record.get("version", "v3") != version:
+        print(f"(the constant is {file}'s, a {record.get('version', 'v3')} map's)")
+    return np.array(record["stiffness"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
+    parser.add_argument("--episodes", type=int, default=200, help="calibration episodes")
+    parser.add_argument("--finest", type=int, default=2, help="timesteps compared (2 or 3)")
+    parser.add_argument("--constant", default=None, help="a best_constant.json (default: v3's)")
+    args = parser.parse_args(argv)
+    if args.finest not in (2, 3):
+        parser.error(f"--finest must be 2 or 3, got {args.finest}")
+    stiffness = best_constant(args.robot, args.version, args.constant)
+    policies = {
+        "expert replay": (ExpertReplayPolicy, "scratch"),
+        "best constant": (lambda env: ConstantStiffnessPolicy(env, stiffness), "scratch"),
+    }
+    seeds = evaluation_seeds(args.episodes, "calibration")
+    timesteps = TIMESTEPS[: args.finest]
+    print(f"{args.robot} {args.version}, {args.episodes} calibration episodes\n")
+    print("| policy | timestep (ms) | success | outcomes | changed against the next finer |")
+    print("|---|---|---|---|---|")
+    for name, (factory, mode) in policies.items():
+        outcomes = {}
+        for dt in timesteps:
+            kwargs = {"mode": mode, "robot": args.robot, "task": VERSIONS[args.version]}
+            _, records = evaluate(factory, kwargs | {"physics_timestep": dt}, seeds, name)
+            outcomes[dt] = [r.outcome for r in records]
+        for coarse, fine in zip(timesteps, [*timesteps[1:], None], strict=True):
+            counts = Counter(outcomes[coarse])
+            changed = "-"
+            if fine is not None:
+                n = sum(a != b for a, b in zip(outcomes[coarse], outcomes[fine], strict=True))
+                changed = f"{n} ({100 * n / len(seeds):.1f}%)"
+            print(
+                f"| {name} | {1e3 * coarse:g} | {100 * counts['success'] / len(seeds):.1f}% | "
+                + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if k != "success")
+                + f" | {changed} |",
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
