@@ -31,17 +31,14 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import envs  # noqa: E402
-from envs import kernels, physics_loop  # noqa: E402
-from envs.robots import ROBOTS  # noqa: E402
+import envs
+from envs import kernels, physics_loop
+from envs.robots import ROBOTS
 
 SEED0 = 2_000_000
 

@@ -6,20 +6,16 @@ to a naive per-sample loop with scipy.linalg.logm, measured side by side in one 
 
 from __future__ import annotations
 
-import sys
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg
 from scipy.optimize import minimize
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from human_prior import SUBJECTS, endpoint_stiffness, identify  # noqa: E402
-from human_prior.cohort import synthetic_subject  # noqa: E402
-from human_prior.kinematics import elbow_position  # noqa: E402
+from human_prior import SUBJECTS, endpoint_stiffness, identify
+from human_prior.cohort import synthetic_subject
+from human_prior.kinematics import elbow_position
 
 
 def naive_stiffness(l, r, p, params):

@@ -15,7 +15,6 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -23,18 +22,16 @@ import torch
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
-from agents.policies import LearnedPolicy  # noqa: E402
-from agents.ppo import (  # noqa: E402
+from agents.evaluation import evaluate, evaluation_seeds
+from agents.policies import LearnedPolicy
+from agents.ppo import (
     N_ENVS,
     FreshInfoDummyVecEnv,
     make_ppo,
     make_training_env,
     normalise,
 )
-from agents.training_policy import use_sb3_policy  # noqa: E402
+from agents.training_policy import use_sb3_policy
 
 
 class NullEnv(gym.Env):

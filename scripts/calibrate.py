@@ -23,19 +23,16 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import sys
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from agents.evaluation import evaluation_seeds  # noqa: E402
-from agents.stiffness_choices import evaluate_entries  # noqa: E402
-from envs.config import override  # noqa: E402
-from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig  # noqa: E402
-from train.learners import non_learned_entries  # noqa: E402
+from agents.evaluation import evaluation_seeds
+from agents.stiffness_choices import evaluate_entries
+from envs.config import override
+from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig
+from train.learners import non_learned_entries
 
 V1_LEAN = (0.06, 0.14)  # rad
 V1_MOUNT = 12000.0  # N/m, the arm's tool mount across

@@ -9,15 +9,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from human_prior import PAPER_MODEL_ERROR, SUBJECTS, endpoint_stiffness, identify  # noqa: E402
-from human_prior.cohort import synthetic_subject  # noqa: E402
-from human_prior.metrics import compare_stiffness  # noqa: E402
+from human_prior import PAPER_MODEL_ERROR, SUBJECTS, endpoint_stiffness, identify
+from human_prior.cohort import synthetic_subject
+from human_prior.metrics import compare_stiffness
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,16 +16,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, sample_episode  # noqa: E402
-from human_prior.model import SUBJECTS  # noqa: E402
-from human_prior.strategy import demonstrate_many, prior_expert_gap  # noqa: E402
+from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole import TaskConfig, sample_episode
+from human_prior.model import SUBJECTS
+from human_prior.strategy import demonstrate_many, prior_expert_gap
 
 PAPER_E_K = {"A": 13.25, "B": 21.67, "C": 17.00, "D": 30.83}  # %, Table 1
 PAPER_RANGES = {  # section 4, per-subject ranges

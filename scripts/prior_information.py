@@ -16,18 +16,15 @@ from __future__ import annotations
 import argparse
 import sys
 from dataclasses import replace
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import envs  # noqa: E402, F401  (registers the ids)
-from agents.evaluation import evaluation_seeds  # noqa: E402
-from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig, sample_episode  # noqa: E402
-from human_prior.strategy import (  # noqa: E402
+import envs  # noqa: F401  (registers the ids)
+from agents.evaluation import evaluation_seeds
+from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole import TaskConfig, sample_episode
+from human_prior.strategy import (
     compare_by_subject,
     demonstrate,
     demonstrate_many,

@@ -13,10 +13,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import envs  # noqa: E402,F401  (registers the ids)
-from envs.robots import ROBOTS  # noqa: E402
+import envs  # noqa: F401  (registers the ids)
+from envs.robots import ROBOTS
 
 
 def successful_episode(env: gym.Env, first_seed: int, tries: int = 20) -> list[np.ndarray]:

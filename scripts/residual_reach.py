@@ -23,22 +23,19 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import envs  # noqa: E402, F401  (registers the ids)
-from agents.evaluation import evaluate, evaluation_seeds  # noqa: E402
-from agents.policies import (  # noqa: E402
+import envs  # noqa: F401  (registers the ids)
+from agents.evaluation import evaluate, evaluation_seeds
+from agents.policies import (
     ConstantStiffnessPolicy,
     ExpertReplayPolicy,
     PureModelPolicy,
     ScheduleReplayPolicy,
 )
-from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode  # noqa: E402
-from envs.schedules import (  # noqa: E402
+from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode
+from envs.schedules import (
     CONSTANT_SOURCES,
     STIFFNESS_SOURCES,
     constant_schedule,
@@ -46,9 +43,9 @@ from envs.schedules import (  # noqa: E402
     recentred_schedule,
     stiffness_schedules,
 )
-from envs.tasks.peg_in_hole import PegInHoleEnv  # noqa: E402
-from human_prior.metrics import spd_log  # noqa: E402
-from train.learners import BEST_CONSTANT, BEST_CONSTANTS  # noqa: E402
+from envs.tasks.peg_in_hole import PegInHoleEnv
+from human_prior.metrics import spd_log
+from train.learners import BEST_CONSTANT, BEST_CONSTANTS
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
 EIGEN = {"mode": "residual", "residual_parameterization": "eigen"}

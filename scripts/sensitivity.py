@@ -10,16 +10,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from agents.evaluation import evaluation_seeds  # noqa: E402
-from agents.stiffness_choices import evaluate_entries  # noqa: E402
-from envs.config import XML_TIMESTEP  # noqa: E402
-from envs.robots import ROBOTS  # noqa: E402
-from envs.tasks.peg_in_hole import TaskConfig  # noqa: E402
-from train.learners import non_learned_entries  # noqa: E402
+from agents.evaluation import evaluation_seeds
+from agents.stiffness_choices import evaluate_entries
+from envs.config import XML_TIMESTEP
+from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole import TaskConfig
+from train.learners import non_learned_entries
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,12 +28,9 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from envs.robots import ROBOTS  # noqa: E402
-from train.cli import (  # noqa: E402
+from envs.robots import ROBOTS
+from train.cli import (
     Parser,
     RunError,
     output_folder,
@@ -41,8 +38,8 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.learners import LEARNERS, tuned_settings  # noqa: E402
-from train.study import RunSpec, execute  # noqa: E402
+from train.learners import LEARNERS, tuned_settings
+from train.study import RunSpec, execute
 
 MAIN = ("residual", "prior", "scratch", "diagonal")
 CONTROLS = (

@@ -10,26 +10,24 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import gymnasium as gym
+from stable_baselines3.common.vec_env import DummyVecEnv
 
-import gymnasium as gym  # noqa: E402
-from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
-
-import envs  # noqa: E402, F401
-from agents.evaluation import (  # noqa: E402
+import envs  # noqa: F401
+from agents.evaluation import (
     evaluate,
     evaluation_seeds,
     results_table,
     run_episode,
     write_results,
 )
-from agents.plots import plot_ellipses, plot_learning_curves, plot_traces  # noqa: E402
-from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy  # noqa: E402
-from train.callbacks import read_curve  # noqa: E402
-from train.checkpoints import attach_normalizer, load_checkpoint  # noqa: E402
-from train.cli import Parser, RunError, output_folder, run_cli  # noqa: E402
-from train.report import reference_summaries  # noqa: E402
-from train.run import env_choice  # noqa: E402
+from agents.plots import plot_ellipses, plot_learning_curves, plot_traces
+from agents.policies import ExpertReplayPolicy, LearnedPolicy, PureModelPolicy
+from train.callbacks import read_curve
+from train.checkpoints import attach_normalizer, load_checkpoint
+from train.cli import Parser, RunError, output_folder, run_cli
+from train.report import reference_summaries
+from train.run import env_choice
 
 
 def load_run(path_text: str):

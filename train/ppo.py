@@ -25,13 +25,11 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from agents.ppo import N_ENVS  # noqa: E402
-from envs.modes import MODE_DEFAULTS  # noqa: E402
-from envs.tasks.peg_in_hole.env import DEFAULT  # noqa: E402
-from train.checkpoints import load_checkpoint  # noqa: E402
-from train.cli import (  # noqa: E402
+from agents.ppo import N_ENVS
+from envs.modes import MODE_DEFAULTS
+from envs.tasks.peg_in_hole.env import DEFAULT
+from train.checkpoints import load_checkpoint
+from train.cli import (
     Parser,
     RunError,
     StopRequest,
@@ -44,8 +42,8 @@ from train.cli import (  # noqa: E402
     signal_exit_code,
     signal_name,
 )
-from train.report import evaluate_run  # noqa: E402
-from train.run import train_with_checkpoints  # noqa: E402
+from train.report import evaluate_run
+from train.run import train_with_checkpoints
 
 
 def option(default: Any, help_text: str) -> Any:

@@ -18,11 +18,8 @@ import json
 import sys
 import time
 from dataclasses import asdict
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from train.cli import Parser, output_folder, positive_integers, run_cli  # noqa: E402
+from train.cli import Parser, output_folder, positive_integers, run_cli
 
 # The map's best constant, as the study reads it (its copy: train/best_constants/<robot>.json).
 BEST_CONSTANT_FILE = "best_constant.json"

@@ -34,15 +34,12 @@ import argparse
 import shlex
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from agents.ppo import EXPLORATION, PPO_DEFAULTS  # noqa: E402
-from train.cli import (  # noqa: E402
+from agents.ppo import EXPLORATION, PPO_DEFAULTS
+from train.cli import (
     Parser,
     RunError,
     flag,
@@ -52,8 +49,8 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.learners import LEARNERS  # noqa: E402
-from train.study import RunSpec, execute  # noqa: E402
+from train.learners import LEARNERS
+from train.study import RunSpec, execute
 
 TUNING_SEED0 = 1000
 """Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 999) shares their episode streams."""
