@@ -25,8 +25,19 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from agents.ppo import N_ENVS
-from envs.modes import MODE_DEFAULTS
+from agents.evaluation import EVAL_SEED_OFFSET, results_table
+from agents.ppo import N_ENVS, ppo_settings
+from envs import PegInHoleEnv
+from envs.config import FLAT_PATHS, action_mode
+from envs.modes import (
+    EIGEN_OPTIONS,
+    MODE_DEFAULTS,
+    MODES,
+    RESIDUAL_FRAMES,
+    RESIDUAL_PARAMETERIZATIONS,
+)
+from envs.robots import ROBOTS
+from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
 from envs.tasks.peg_in_hole.env import DEFAULT
 from train.checkpoints import load_checkpoint
 from train.cli import (
@@ -43,7 +54,7 @@ from train.cli import (
     signal_name,
 )
 from train.report import evaluate_run
-from train.run import train_with_checkpoints
+from train.run import env_kwargs_of, env_overrides, train_with_checkpoints
 
 
 def option(default: Any, help_text: str) -> Any:
@@ -182,10 +193,6 @@ def build_parser() -> Parser:
 
 def choice_sets() -> dict[str, tuple[str, ...]]:
     """The values each choice flag takes, from the registries that define them."""
-    from envs.modes import MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
-    from envs.robots import ROBOTS
-    from envs.schedules import STIFFNESS_SOURCES
-
     return {
         "mode": tuple(MODES),
         "robot": tuple(ROBOTS),
@@ -223,8 +230,6 @@ def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The ``args`` and ``ppo`` sections of a run's ``config.json``, checked key by key. A
     config never grants ``--force``: repeating a run into a finished run's folder (its own
     ``out``, say) takes the flag on the command line."""
-    from agents.ppo import ppo_settings
-
     config = read_json(path, "config")
     if not isinstance(config, dict):
         raise RunError(f"corrupt config {path}: not a JSON object")
@@ -242,8 +247,6 @@ def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
 def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     """The run's :class:`Args` and PPO settings: the defaults, overridden by ``--config``'s,
     overridden by the flags given."""
-    from agents.ppo import ppo_settings
-
     given = vars(build_parser().parse_args(argv))
     config = given.pop("config", None)
     values, ppo = ({}, {}) if config is None else read_config(Path(config))
@@ -265,7 +268,6 @@ def tuned_learner(args: Args) -> str | None:
     ``--no-tuned``, for an action space that no learner tuned there has, for a robot without a
     stored tuning, or for a bad ``--env-set`` (``validate`` says why)."""
     from train.learners import tuned_learner_of
-    from train.run import env_kwargs_of
 
     if not args.tuned:
         return None
@@ -301,18 +303,10 @@ def settings_origin(args: Args) -> str:
 
 
 def validate(args: Args) -> None:
-    from envs import PegInHoleEnv
-    from envs.config import FLAT_PATHS, action_mode
-    from envs.modes import EIGEN_OPTIONS
-    from envs.schedules import CONSTANT_SOURCES
-    from train.run import env_kwargs_of, env_overrides
-
     for name, choices in choice_sets().items():
         value = getattr(args, name)
         if value not in choices and not (name == "tuned_on" and value == ""):
             raise RunError(f"{flag(name)} must be one of {', '.join(choices)}, got {value!r}")
-    from agents.evaluation import EVAL_SEED_OFFSET
-
     positive_integers(
         args, "total_timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq"
     )
@@ -381,8 +375,6 @@ def run(argv: list[str] | None) -> int:
         venv.close()  # --subprocess: the workers end here (they ignore the stop signals)
     if stopped_by is None and late.requested:
         stopped_by = late.signum
-    from agents.evaluation import results_table
-
     print()
     print(results_table(summaries))
     note = "" if stopped_by is None else f"  (stopped by {signal_name(stopped_by)})"
