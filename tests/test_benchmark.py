@@ -13,9 +13,10 @@ from hypothesis import strategies as st
 
 from tests.conftest import start_script
 from train import benchmark
+from train.analysis import analyse, probability_of_improvement, steps_to_target
 from train.cli import RunError
-from train.statistics import analyse, late_gain, probability_of_improvement, steps_to_target
 from train.study import RunSpec, curve_path, execute, is_complete
+from train.study_report import late_gain
 
 TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, final_episodes=4, n_envs=2)
 

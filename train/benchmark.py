@@ -226,7 +226,8 @@ def run(argv: list[str] | None) -> int:
     print(f"{len(specs)} runs ({'Ray' if address else f'{args.workers} local workers'})")
     records = execute(specs, out, args.workers, address, on_done=report_progress)
 
-    from train.statistics import analyse, markdown_report, write_figures
+    from train.analysis import analyse
+    from train.study_report import markdown_report, write_figures
 
     refs = references(args.final_episodes, args.workers, args.robot)
     report = analyse(records, refs, tuple(args.learners), args.reps)

@@ -94,7 +94,7 @@ def run_score(record: dict[str, Any], interval: int) -> float:
 
 def setting_score(scores: list[float]) -> float:
     """The IQM over a setting's seeds (rliable's, as the study reports)."""
-    from train.statistics import iqm
+    from train.analysis import iqm
 
     return float(iqm(np.array(scores)[:, None])[0])
 
