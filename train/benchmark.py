@@ -1,12 +1,14 @@
-"""The study: human-prior vs from-scratch impedance learning.
+"""The benchmark: the study's command line (human-prior vs from-scratch impedance learning), which
+says what a study runs and writes what it found.
 
-Learners (the four modes, the controls that separate what the prior informs from where it starts
-a learner, two experiments) x seeds x a fixed budget of env steps; each run's learning curve on
-fixed evaluation episodes and its final evaluation on more of them; the non-learned rows (pure
-model, expert replay, another episode's and the population-mean expert schedule, the best
-constant, a scripted force-triggered switch) on the same final episodes; statistics with rliable
-(IQM, stratified bootstrap CIs, probability of improvement for the pairs that answer a question,
-sample-efficiency curves, steps to 50% and 80% success).
+Its learners (the four modes, the controls that separate what the prior informs from where it
+starts a learner, two experiments) x seeds x a fixed budget of env steps, run by ``train.study``
+(each run's learning curve on fixed evaluation episodes and its final evaluation on more of them);
+the non-learned rows (pure model, expert replay, another episode's and the population-mean expert
+schedule, the best constant, a scripted force-triggered switch) on the same final episodes;
+statistics with rliable (``train.analysis``: IQM, stratified bootstrap CIs, probability of
+improvement for the pairs that answer a question, sample-efficiency curves, steps to 50% and 80%
+success) and the report (``train.study_report``).
 
     python train/benchmark.py --out results/benchmark            # the whole study (README)
     python train/benchmark.py --learners residual scratch --seeds 2 --seeds-extra 1 \
