@@ -1,7 +1,8 @@
 """The imports inside ``envs`` point one way: the generic base (every module outside a task's
 folder ``envs/tasks/<task>/``) imports no task, so a second task adds a folder and edits none of
 it. ``envs/__init__.py`` is where the ids are registered: it alone imports the task. Every script
-with a ``main`` is a console script and imports the installed packages (no ``sys.path`` edit)."""
+with a ``main`` is a console script and imports the installed packages (no ``sys.path`` edit); no
+module of the packages is over 400 lines."""
 
 from __future__ import annotations
 
@@ -70,3 +71,10 @@ def test_no_script_edits_sys_path():
             code = path.read_text()
             # study_speed.py's child runs another checkout's code: its sys.path picks which
             assert "sys.path.insert" not in code or path.name == "study_speed.py", path
+
+
+def test_no_module_is_over_400_lines():
+    for folder in ("envs", "agents", "train", "human_prior"):
+        for path in (ROOT / folder).rglob("*.py"):
+            lines = len(path.read_text().splitlines())
+            assert lines <= 400, f"{path.relative_to(ROOT)}: {lines} lines"
