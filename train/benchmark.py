@@ -1,12 +1,14 @@
-"""The study: human-prior vs from-scratch impedance learning.
+"""The benchmark: the study's command line (human-prior vs from-scratch impedance learning), which
+says what a study runs and writes what it found.
 
-Learners (the four modes, the controls that separate what the prior informs from where it starts
-a learner, two experiments) x seeds x a fixed budget of env steps; each run's learning curve on
-fixed evaluation episodes and its final evaluation on more of them; the non-learned rows (pure
-model, expert replay, another episode's and the population-mean expert schedule, the best
-constant, a scripted force-triggered switch) on the same final episodes; statistics with rliable
-(IQM, stratified bootstrap CIs, probability of improvement for the pairs that answer a question,
-sample-efficiency curves, steps to 50% and 80% success).
+Its learners (the four modes, the controls that separate what the prior informs from where it
+starts a learner, two experiments) x seeds x a fixed budget of env steps, run by ``train.study``
+(each run's learning curve on fixed evaluation episodes and its final evaluation on more of them);
+the non-learned rows (pure model, expert replay, another episode's and the population-mean expert
+schedule, the best constant, a scripted force-triggered switch) on the same final episodes;
+statistics with rliable (``train.analysis``: IQM, stratified bootstrap CIs, probability of
+improvement for the pairs that answer a question, sample-efficiency curves, steps to 50% and 80%
+success) and the report (``train.study_report``).
 
     python train/benchmark.py --out results/benchmark            # the whole study (README)
     python train/benchmark.py --learners residual scratch --seeds 2 --seeds-extra 1 \
@@ -28,12 +30,9 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from envs.robots import ROBOTS  # noqa: E402
-from train.cli import (  # noqa: E402
+from envs.robots import ROBOTS
+from train.cli import (
     Parser,
     RunError,
     output_folder,
@@ -41,8 +40,8 @@ from train.cli import (  # noqa: E402
     run_cli,
     write_json_atomic,
 )
-from train.learners import LEARNERS, tuned_settings  # noqa: E402
-from train.study import RunSpec, execute  # noqa: E402
+from train.learners import LEARNERS, tuned_settings
+from train.study import RunSpec, execute
 
 MAIN = ("residual", "prior", "scratch", "diagonal")
 CONTROLS = (
@@ -229,7 +228,8 @@ def run(argv: list[str] | None) -> int:
     print(f"{len(specs)} runs ({'Ray' if address else f'{args.workers} local workers'})")
     records = execute(specs, out, args.workers, address, on_done=report_progress)
 
-    from train.statistics import analyse, markdown_report, write_figures
+    from train.analysis import analyse
+    from train.study_report import markdown_report, write_figures
 
     refs = references(args.final_episodes, args.workers, args.robot)
     report = analyse(records, refs, tuple(args.learners), args.reps)
