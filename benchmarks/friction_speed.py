@@ -18,9 +18,9 @@ import sys
 
 import gymnasium as gym
 import numpy as np
-from env_speed import env_episode, make_policy
 
 import envs  # noqa: F401  (registers the ids)
+from benchmarks.env_speed import env_episode, make_policy
 from envs.robots import ROBOTS
 
 VERSIONS = ("v3", "v4")

@@ -38,6 +38,7 @@ from envs.modes import (
 )
 from envs.robots import ROBOTS
 from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
+from envs.tasks.peg_in_hole.config import VERSIONS
 from envs.tasks.peg_in_hole.env import DEFAULT
 from train.checkpoints import load_checkpoint
 from train.cli import (
@@ -73,6 +74,7 @@ class Args:
         "the prior), scratch (no prior) or diagonal (task-frame diagonal gains)",
     )
     robot: str = option(DEFAULT.robot, "the robot that holds the peg: floating_peg or arm")
+    version: str = option("v3", "the task version (v4: the part with friction, docs/friction.md)")
     stiffness_source: str = option(
         DEFAULT.prior.stiffness_source,
         "the schedules the prior and the expert come from: the episode's own, another episode's "
@@ -153,6 +155,7 @@ class Args:
 
 CONFIG_KEYS = (
     "args",
+    "env_id",
     "env_kwargs",
     "env_config",
     "ppo",
@@ -196,6 +199,7 @@ def choice_sets() -> dict[str, tuple[str, ...]]:
     return {
         "mode": tuple(MODES),
         "robot": tuple(ROBOTS),
+        "version": tuple(VERSIONS),
         "stiffness_source": tuple(STIFFNESS_SOURCES),
         "residual_parameterization": tuple(RESIDUAL_PARAMETERIZATIONS),
         "residual_frame": tuple(RESIDUAL_FRAMES),
@@ -291,8 +295,9 @@ def settings_origin(args: Args) -> str:
 
     robot = tuning_robot(args)
     learner = tuned_learner(args)
-    if learner is not None:
-        return f"tuned for {learner} on {robot} (train/tuned/{robot}.json)"
+    if learner is not None:  # every stored tuning was made on v3
+        on = "" if args.version == "v3" else f"; tuned on v3, this run is {args.version}"
+        return f"tuned for {learner} on {robot} (train/tuned/{robot}.json{on})"
     if not args.tuned:
         why = "--no-tuned"
     elif robot not in TUNED_BY_ROBOT:
@@ -349,6 +354,7 @@ def default_out(args: Args) -> str:
     """``runs/ppo-<mode>[-<robot>][-<stiffness source>]-s<seed>``: the defaults left out."""
     parts = [args.mode]
     parts += [args.robot] if args.robot != "floating_peg" else []
+    parts += [args.version] if args.version != "v3" else []
     parts += [args.stiffness_source] if args.stiffness_source != "own" else []
     return f"runs/ppo-{'-'.join(parts)}-s{args.seed}"
 

@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import EVAL_SEED_OFFSET
 from agents.ppo import make_ppo, make_training_env
+from envs.tasks.peg_in_hole.config import version_overrides
 from train.callbacks import (
     CheckpointEveryN,
     ClippedSamples,
@@ -62,7 +63,8 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
         )
     elif args.mode == "residual":
         kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
-    overrides = env_overrides(getattr(args, "env_set", ()))
+    overrides = version_overrides(getattr(args, "version", "v3"))  # the task version's own
+    overrides |= env_overrides(getattr(args, "env_set", ()))
     if overrides:
         kwargs["overrides"] = overrides
     return kwargs

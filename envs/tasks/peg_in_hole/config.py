@@ -4,6 +4,7 @@ geometry they are checked against, read from the MJCF."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from collections.abc import Callable
@@ -147,3 +148,16 @@ VERSIONS = {
 }
 """Each registered version's task (``envs.ENV_IDS``): v4 adds the part's friction, the summed
 normal force's limit and the stall."""
+
+
+def version_overrides(version: str) -> dict[str, object]:
+    """The env overrides (dotted paths, JSON values) that make a version's task of the default
+    one: what a run of ``train/ppo.py --version`` records in its env kwargs."""
+    if version not in VERSIONS:
+        raise ValueError(f"version must be one of {sorted(VERSIONS)}, got {version!r}")
+    task, default = VERSIONS[version], VERSIONS["v3"]
+    return {
+        f"task.{item.name}": list(value) if isinstance(value, tuple) else value
+        for item in dataclasses.fields(TaskConfig)
+        if (value := getattr(task, item.name)) != getattr(default, item.name)
+    }
