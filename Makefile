@@ -17,8 +17,8 @@ test: $(STAMP)  ## the whole suite, slow tests included
 	$(PY) -m ruff check .
 	$(PY) -m pytest -q
 
-test-fast: $(STAMP)  ## skip the tests marked slow
-	$(PY) -m pytest -q -m "not slow"
+test-fast: $(STAMP)  ## skip the tests marked slow or integration (child processes, pools, Ray): under 2 min on 2 cores
+	$(PY) -m pytest -q -m "not slow and not integration"
 
 train: $(STAMP)  ## the main job: PPO with the defaults, ending in a results table
 	$(PY) train/ppo.py

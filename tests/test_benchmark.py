@@ -161,6 +161,7 @@ def test_every_learner_has_a_colour_of_its_own():
     assert len(set(colours)) == len(colours)
 
 
+@pytest.mark.integration
 def test_rerun_skips_complete_runs_and_redoes_half_finished_ones(tmp_path):
     specs = [RunSpec("residual", 0, **TINY), RunSpec("scratch", 0, **TINY)]
     first = execute(specs, tmp_path, workers=2)
@@ -187,6 +188,7 @@ def test_rerun_skips_complete_runs_and_redoes_half_finished_ones(tmp_path):
         execute([specs[0], specs[0]], tmp_path)
 
 
+@pytest.mark.integration
 def test_smoke_study_end_to_end(tmp_path):
     out = tmp_path / "study"
     assert (
@@ -243,6 +245,7 @@ def test_smoke_study_end_to_end(tmp_path):
     assert "| residual | " in (out / "report.md").read_text().split("clipped sample components")[1]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("to_group", [False, True], ids=["to the parent", "to every process"])
 def test_sigterm_keeps_finished_runs_and_the_rerun_redoes_the_half_finished_one(to_group, tmp_path):
     """A real SIGTERM to ``python train/benchmark.py`` (alone, as ``kill PID`` sends it, or with
@@ -278,6 +281,7 @@ def test_sigterm_keeps_finished_runs_and_the_rerun_redoes_the_half_finished_one(
     assert study["runs"]["residual-s1"]["timesteps"] == [0, 2048, 4096]
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_two_tiny_trainings_through_a_real_local_ray_instance(tmp_path):
     ray = pytest.importorskip("ray")

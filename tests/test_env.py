@@ -687,15 +687,23 @@ def test_limits_are_checked_at_every_physics_step():
             break
 
 
-def test_vectorised_sync_async_and_subproc():
-    for mode in ("sync", "async"):
-        vec = gym.make_vec("PegInHole-v3", num_envs=2, vectorization_mode=mode)
-        obs, _ = vec.reset(seed=0)
-        assert obs.shape == (2, observation_size(True))
-        for _ in range(3):
-            obs, reward, *_ = vec.step(vec.action_space.sample())
-        assert np.all(np.isfinite(obs))
-        vec.close()
+def _steps_as_a_vector_env(mode: str) -> None:
+    vec = gym.make_vec("PegInHole-v3", num_envs=2, vectorization_mode=mode)
+    obs, _ = vec.reset(seed=0)
+    assert obs.shape == (2, observation_size(True))
+    for _ in range(3):
+        obs, reward, *_ = vec.step(vec.action_space.sample())
+    assert np.all(np.isfinite(obs))
+    vec.close()
+
+
+def test_vectorised_sync():
+    _steps_as_a_vector_env("sync")
+
+
+@pytest.mark.integration
+def test_vectorised_async_and_subproc():
+    _steps_as_a_vector_env("async")
     # "envs:<id>" makes the worker import envs (and so register the ids) itself
     sub = SubprocVecEnv([lambda: gym.make("envs:PegInHoleScratch-v3")] * 2)
     sub.reset()

@@ -66,6 +66,7 @@ def test_ppo_speed_undoes_each_learner_change_on_its_own(capsys):
     assert re.search(curve_point, out)
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_study_speed_times_runs_alone_and_in_pairs_against_another_checkout(capsys, tmp_path):
     """``--old`` here is this very checkout (any tree with ``train/study.py`` will do)."""

@@ -346,6 +346,7 @@ def test_ctrl_c_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path, 
     assert evaluated_steps(out) == checkpointed_steps(out) == [1024, 2048]
 
 
+@pytest.mark.integration
 def test_sigterm_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path):
     """A real SIGTERM to ``python train/ppo.py`` once it has evaluated: exit code 143 after the
     checkpoint and the results are saved; resumed, the schedule goes on from where it stopped
@@ -372,6 +373,7 @@ def test_sigterm_saves_checkpoint_and_results_then_resumes_on_schedule(tmp_path)
     assert evaluated_steps(out) == checkpointed_steps(out) == schedule(last)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "kill-group"])
 def test_a_signal_to_the_whole_group_stops_a_subprocess_run_cleanly(stop, tmp_path):
     """Ctrl-C in a terminal, or ``kill -TERM -PGID``, reaches the SubprocVecEnv workers too: they

@@ -39,6 +39,7 @@ def test_a_run_with_settings_needs_a_tag_and_its_key_names_it(tmp_path):
     assert not is_complete(tmp_path, spec)
 
 
+@pytest.mark.integration
 def test_a_tiny_tuning_trains_on_tuning_seeds_and_reads_calibration_episodes_only(tmp_path):
     out = tmp_path / "tuning"
     argv = [
