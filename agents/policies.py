@@ -152,6 +152,11 @@ class LearnedPolicy:
         action = action.reshape(-1, *self.model.action_space.shape)
         return action if observation.ndim > len(shape) else action[0]
 
+    @property
+    def fast_path(self) -> bool:
+        """Whether deterministic actions skip ``model.predict`` (the standard MLP), for tests."""
+        return self._layers is not None
+
 
 SWITCH_STIFF = np.diag([8000.0, 8000.0, 3000.0])  # N/m: holds the peg against the cable
 SWITCH_COMPLIANT = np.diag([400.0, 400.0, 3000.0])  # N/m: the part guides it, the press holds it

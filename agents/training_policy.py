@@ -87,6 +87,11 @@ class TrainingPolicy(ActorCriticPolicy):
         entropy = (_ENTROPY_CONSTANT + torch.log(std)).sum(dim=1)
         return value, _log_prob(actions, mean, std), entropy
 
+    @property
+    def plain_path(self) -> bool:
+        """Whether the next call runs the plain layers, not SB3's modules, for tests to check."""
+        return self._plain_layers() is not None
+
 
 def _log_prob(actions: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
     """``Normal(mean, std).log_prob(actions)`` summed over the action's components."""

@@ -268,3 +268,25 @@ class ImpedanceEnv(MujocoEnv, EzPickle):
             self._renderer.close()
             self._renderer = None
         super().close()
+
+    # -- read-only views for tests and tools (kept last: edits above merge without them) --------
+    @property
+    def reference_path(self) -> np.ndarray:
+        """The episode's reference path in use (m, task frame, control steps), for tests to read."""
+        return self._reference
+
+    @property
+    def reference_velocity(self) -> np.ndarray:
+        """The reference path's velocity in use (m/s, control steps), for tests to read."""
+        return self._reference_velocity
+
+    @property
+    def reference_acceleration(self) -> np.ndarray | None:
+        """The feedforward's reference acceleration (``None`` unless the robot compensates
+        inertia), for tests to read."""
+        return self._reference_acceleration
+
+    @property
+    def physics_unstable(self) -> bool:
+        """Whether MuJoCo warned of a divergence, for tests that step MuJoCo themselves."""
+        return self._unstable()

@@ -200,7 +200,7 @@ def test_a_training_run_has_16_envs_of_128_steps_and_fused_adam():
     group = model.policy.optimizer.param_groups[0]
     assert isinstance(model.policy.optimizer, torch.optim.Adam)
     assert group["eps"] == 1e-5 and group["fused"] is True and group["lr"] == 3e-4
-    assert torch.distributions.Distribution._validate_args is False
+    torch.distributions.Normal(0.0, -1.0)  # no argument check (it would refuse a negative scale)
 
 
 def test_a_learned_policys_deterministic_action_is_sb3s_bit_for_bit():
@@ -244,7 +244,7 @@ def test_a_learned_policy_takes_its_fast_path_only_for_the_standard_mlp():
     with torch.no_grad():
         for parameter in relu.policy.parameters():
             parameter.normal_(0.0, 0.5)  # after the policy was made
-    assert policy._layers is not None
+    assert policy.fast_path
     np.testing.assert_array_equal(
         policy.predict(observations)[0], relu.predict(observations, deterministic=True)[0]
     )
@@ -256,7 +256,7 @@ def test_a_learned_policy_takes_its_fast_path_only_for_the_standard_mlp():
     custom = make_ppo(venv, seed=0)
     custom.policy.action_net = Scaled(64, 6)
     fallback = LearnedPolicy(custom)
-    assert fallback._layers is None
+    assert not fallback.fast_path
     np.testing.assert_array_equal(
         fallback.predict(observations)[0], custom.predict(observations, deterministic=True)[0]
     )
@@ -371,27 +371,27 @@ def test_the_training_policy_falls_back_to_sb3_for_other_networks():
     model = make_ppo(venv, seed=0, n_steps=64, batch_size=64)
     observations = torch.zeros(4, 37)
     model.policy(observations)
-    assert model.policy._plain_layers() is not None
+    assert model.policy.plain_path
 
     class Scaled(torch.nn.Linear):
         def forward(self, x):
             return 2.0 * super().forward(x)
 
     model.policy.value_net = Scaled(64, 1)
-    assert model.policy._plain_layers() is None
+    assert not model.policy.plain_path
     values, _, _ = model.policy.evaluate_actions(observations, torch.zeros(4, 6))
     latent = model.policy.mlp_extractor.forward_critic(observations)
     assert torch.equal(values, model.policy.value_net(latent))
     model.policy.value_net = torch.nn.Linear(64, 1)
     model.policy.mlp_extractor.policy_net[1] = torch.nn.ReLU()
-    assert model.policy._plain_layers() is not None
+    assert model.policy.plain_path
     # A re-assigned parameter is the one used (the layers read them at every call).
     model.policy.action_net.weight = torch.nn.Parameter(torch.zeros(6, 64))
     mean, _, _ = model.policy(observations, deterministic=True)
     assert torch.equal(mean, model.policy.action_net.bias.expand(4, 6))
     # A network that is not a Sequential goes through SB3's methods, as SB3 runs it.
     model.policy.mlp_extractor.policy_net = torch.nn.Linear(37, 64)
-    assert model.policy._plain_layers() is None
+    assert not model.policy.plain_path
     assert model.policy(observations)[0].shape == (4, 6)
 
 

@@ -54,7 +54,7 @@ def test_joint_torques_are_j_transpose_of_the_impedance_force():
         data.qvel[:7] = rng.normal(0.0, 0.2, 7)
         eig, axes = env.action_to_stiffness(rng.uniform(-1, 1, 6), k)
         mujoco.mj_forward(model, data)
-        reference, velocity = env._reference[k], env._reference_velocity[k]
+        reference, velocity = env.reference_path[k], env.reference_velocity[k]
         env.controller.apply(eig, axes, reference, velocity)
         mujoco.mj_forward(model, data)
         J = _tool_jacobian(env)[:3]
@@ -144,7 +144,7 @@ def test_torque_limits_are_never_exceeded_and_saturation_is_reported():
         saturated += bool(np.any(np.abs(torque) >= limit - 1e-9))
     assert saturated > 0
     env.reset(seed=0)
-    env._reference = env._reference + np.array([0.1, 0.1, 0.0])  # the same, through step()
+    env.reference_path[:] += np.array([0.1, 0.1, 0.0])  # the same, through step() (moved in place)
     _, _, _, _, info = env.step(env.stiffness_to_action(np.eye(3) * 8000.0))
     assert info["torque_saturated"]
     env = _arm()
@@ -210,11 +210,13 @@ def test_the_arm_reference_moves_within_the_control_step():
     k = 10
     for _ in range(k):
         env.step(env.reference_action("expert"))
-    eig, axes = env._apply(env.reference_action("expert"), k)
+    eig, axes = env.action_to_stiffness(env.reference_action("expert"), k)
+    reference, velocity = env.reference_path[k], env.reference_velocity[k]
+    acceleration = env.reference_acceleration[k]  # the arm's env passes the feedforward's
+    env.controller.apply(eig, axes, reference, velocity, acceleration)
     start = env.controller.ctrl.copy()
-    reference, velocity = env._reference[k], env._reference_velocity[k]
     inverse = env.robot.inverse_inertia()
-    feedforward = np.linalg.solve(inverse, env._reference_acceleration[k])
+    feedforward = np.linalg.solve(inverse, acceleration)
     damping = env.controller.damping
     expected = axes.T @ reference + damping / eig * (axes.T @ velocity) + axes.T @ feedforward / eig
     np.testing.assert_allclose(start, expected, rtol=1e-12, atol=1e-12)
@@ -232,4 +234,4 @@ def test_the_arm_reference_moves_within_the_control_step():
     )
     floating = PegInHoleEnv(mode="scratch")
     floating.reset(seed=0)
-    assert floating.controller.ctrl_step.size == 0
+    assert floating.controller.ctrl_step.size == 0 and floating.reference_acceleration is None

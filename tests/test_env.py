@@ -278,7 +278,7 @@ def test_controls_replace_the_schedules_not_the_episode():
     first_mean = mean.expert_stiffness
     mean.reset(seed=9)  # another episode, the same population mean
     np.testing.assert_array_equal(mean.expert_stiffness, first_mean)
-    np.testing.assert_array_equal(shuffled._reference, own._reference)
+    np.testing.assert_array_equal(shuffled.reference_path, own.reference_path)
 
 
 STIFFNESS = ("own", "shuffled", "mean")
@@ -419,13 +419,13 @@ def test_native_actuators_give_the_analytic_impedance_force():
     for k in range(5):
         eig, axes = env.action_to_stiffness(rng.uniform(-1, 1, 6), k)
         env.data.qvel[:3] = rng.normal(0, 0.05, 3)
-        env.controller.apply(eig, axes, env._reference[k], env._reference_velocity[k])
+        env.controller.apply(eig, axes, env.reference_path[k], env.reference_velocity[k])
         mujoco.mj_forward(env.model, env.data)
         K = axes @ np.diag(eig) @ axes.T
         D = axes @ np.diag(2 * np.sqrt(eig * mass)) @ axes.T
         x = env.robot.tip
-        expected = K @ (env._reference[k] - x) + D @ (
-            env._reference_velocity[k] - env.data.qvel[:3]
+        expected = K @ (env.reference_path[k] - x) + D @ (
+            env.reference_velocity[k] - env.data.qvel[:3]
         )
         np.testing.assert_allclose(env.data.qfrc_actuator[:3], expected, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(env.controller.damping_matrix(), D, rtol=1e-12)
@@ -447,7 +447,7 @@ def test_the_stiffest_gain_is_critically_damped_and_stable():
         mujoco.mj_step(model, data)
         xs.append(env.robot.tip[0] - start[0])
     xs = np.array(xs)
-    assert not env._unstable()
+    assert not env.physics_unstable
     assert xs.max() < 0.005 * 1.01
     assert abs(xs[-1] - 0.005) < 0.005 * 0.03 + 1.0 / 8000.0  # plus the joint-friction band
 
@@ -658,17 +658,17 @@ def test_limits_are_checked_at_every_physics_step():
     task = env.task
     for _ in range(40):
         action = policy()
-        eig, axes = env.action_to_stiffness(action, env._k())
-        k = env._k()
-        env.controller.apply(eig, axes, env._reference[k], env._reference_velocity[k])
+        k = env.control_step
+        eig, axes = env.action_to_stiffness(action, k)
+        env.controller.apply(eig, axes, env.reference_path[k], env.reference_velocity[k])
         mujoco.mj_getState(env.model, env.data, state, spec)
         compiled = physics_loop.advance(
-            *task._addresses,
+            *task.loop_addresses,
             env.frame_skip,
-            task._contact,
+            task.contact_force,
             env.robot.tip,
-            task._frame,
-            task._limits,
+            task.hole_frame,
+            task.end_limits,
             env.robot.actuator_torque,
             env.robot.torque_limit,
             env.controller.ctrl,
@@ -678,7 +678,7 @@ def test_limits_are_checked_at_every_physics_step():
         forces = []
         for _ in range(compiled[0]):
             mujoco.mj_step(env.model, env.data)
-            forces.append(np.linalg.norm(task._contact))
+            forces.append(np.linalg.norm(task.contact_force))
         assert compiled[2] == pytest.approx(max(forces) ** 2, rel=1e-9, abs=1e-12)
         mujoco.mj_setState(env.model, env.data, state, spec)
         _, _, terminated, truncated, info = env.step(action)

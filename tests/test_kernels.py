@@ -183,11 +183,17 @@ def test_largest_ratio_propagates_nan():
 
 @given(st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6), st.floats(0.1, 2.0))
 def test_the_compiled_callers_use_todays_rodrigues(action, scale):
-    """The compiled axis turn equals ``human_prior.kinematics.rotation_matrix`` run as Python: a
-    stale numba cache of the callers (it does not see an edit in another file) fails here."""
+    """The compiled callers' axis turn equals ``human_prior.kinematics.rotation_matrix`` run as
+    Python: a stale numba cache of the callers (it does not see an edit in another file) fails
+    here."""
     from human_prior.kinematics import rotation_matrix
 
     action = np.array(action)
     axes = Rotation.from_rotvec([0.2, -0.4, 1.1]).as_matrix()
     expected = rotation_matrix(*(scale * action[3:6])) @ axes
-    np.testing.assert_allclose(kernels._turned_axes(action, scale, axes), expected, atol=1e-14)
+    eigenvalues = np.array([3000.0, 900.0, 250.0])
+    _, residual = kernels.residual_stiffness(action, eigenvalues, axes, 1.0, scale)
+    log_centre = np.log(eigenvalues)
+    _, log_range = kernels.log_range_stiffness(action, log_centre, 1.0, 0.0, 20.0, scale, axes)
+    np.testing.assert_allclose(residual, expected, atol=1e-14)
+    np.testing.assert_allclose(log_range, expected, atol=1e-14)

@@ -124,3 +124,24 @@ class PegInHoleTask:
     def depth(self, tip: np.ndarray) -> float:
         """Depth of the tip below the hole's top face along its axis (m, >= 0)."""
         return max(-float(self.hole_frame_offset(tip)[2]), 0.0)
+
+    # -- read-only views of what the compiled loop is given, for tests that run it themselves ----
+    @property
+    def loop_addresses(self) -> tuple:
+        """The model and data as ``physics_loop.advance`` addresses them, for tests to run it."""
+        return self._addresses
+
+    @property
+    def contact_force(self) -> np.ndarray:
+        """The peg's net contact force sensor (N, a live view of ``data.sensordata``), for tests."""
+        return self._contact
+
+    @property
+    def hole_frame(self) -> np.ndarray:
+        """The packed hole pose (``physics_loop.hole_frame``), for tests to run the loop."""
+        return self._frame
+
+    @property
+    def end_limits(self) -> np.ndarray:
+        """The packed end limits (``physics_loop.end_limits``), for tests to run the loop."""
+        return self._limits
