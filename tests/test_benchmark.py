@@ -72,10 +72,13 @@ def test_the_same_records_give_the_same_cis_and_the_global_rng_is_left_alone():
     assert analyse(records, {}, ("residual", "scratch"), reps=300, seed=1) != first
 
 
-def test_statistics_on_known_scores():
+LEVELS = {"residual": 0.9, "scratch": 0.3, "residual-shuffled": 0.3}
+
+
+def known_scores(reps: int = 500) -> dict:
+    """The study's statistics on 5 seeds of each of ``LEVELS``' learners, known final levels."""
     records = {}
-    levels = {"residual": 0.9, "scratch": 0.3, "residual-shuffled": 0.3}
-    for learner, level in levels.items():
+    for learner, level in LEVELS.items():
         for seed in range(5):
             final = level + 0.01 * seed
             records[f"{learner}-s{seed}"] = {
@@ -84,7 +87,11 @@ def test_statistics_on_known_scores():
                 "success_rate": [0.2, 0.5 * level + 0.1 * seed / 5, final],
                 "final": {"success_rate": final},
             }
-    report = analyse(records, {"pure model": 0.5, "expert replay": 0.95}, tuple(levels), reps=500)
+    return analyse(records, {"pure model": 0.5, "expert replay": 0.95}, tuple(LEVELS), reps=reps)
+
+
+def test_statistics_on_known_scores():
+    report = known_scores()
     assert report["final_iqm"]["residual"]["iqm"] == pytest.approx(0.92, abs=0.02)
     low, high = report["final_iqm"]["residual"]["ci"]
     assert low <= 0.92 <= high
@@ -136,18 +143,84 @@ def test_early_pairs_are_read_at_each_curve_point_before_the_budget():
 
 
 def test_learners_set_up_their_controls():
-    from train.learners import BEST_CONSTANT, LEARNERS
+    """Every learner's env has what its record says, read from the env itself: its mode, each env
+    option at its path of the env's tree, a prior that is the episode's own ``K_hat`` exactly when
+    its stiffness source is ``own`` (a control's is not), the constant of a constant source at
+    every step, an origin that ``a = 0`` commands; its PPO options are settings PPO takes."""
+    from agents.ppo import ppo_settings
+    from envs import PegInHoleEnv
+    from envs.config import FLAT_PATHS
+    from train.learners import LEARNERS
 
-    assert LEARNERS["residual-shuffled"].env_kwargs()["stiffness_source"] == "shuffled"
-    assert LEARNERS["residual-mean"].env_kwargs()["stiffness_source"] == "mean"
-    origin = np.array(LEARNERS["scratch-best-constant"].env_kwargs()["origin_stiffness"])
-    np.testing.assert_array_equal(origin, BEST_CONSTANT)
-    on_the_constant = LEARNERS["residual-best-constant"].env_kwargs()
-    assert on_the_constant["stiffness_source"] == "constant"
-    np.testing.assert_array_equal(on_the_constant["constant_stiffness"], BEST_CONSTANT)
-    assert dict(LEARNERS["scratch-action-noise"].ppo) == {"noise_units": "action"}
+    for name, learner in LEARNERS.items():
+        env = PegInHoleEnv(**learner.env_kwargs())
+        env.reset(seed=3)
+        assert env.mode == learner.mode, name
+        options = dict(learner.env)
+        for key, value in options.items():
+            node = env.config
+            for part in FLAT_PATHS[key].split("."):
+                node = getattr(node, part)
+            np.testing.assert_array_equal(node, value, err_msg=f"{name}: {key}")
+        steps = range(0, env.n_steps + 1, 10)
+        prior, episodes = env.prior_schedule, env.episode.prior
+        own = all(np.allclose(prior.matrix(k), episodes.matrix(k), rtol=1e-9) for k in steps)
+        assert own == (options.get("stiffness_source", "own") == "own"), name
+        if options.get("stiffness_source") == "constant":
+            for k in (0, env.n_steps // 2, env.n_steps):
+                np.testing.assert_allclose(
+                    env.prior_schedule.matrix(k), options["constant_stiffness"], rtol=1e-9
+                )
+        if "origin_stiffness" in options:
+            action = env.stiffness_to_action(np.array(options["origin_stiffness"]))
+            np.testing.assert_allclose(action, 0.0, atol=1e-6, err_msg=name)
+        settings = ppo_settings(**dict(learner.ppo))  # an unknown option is refused
+        assert all(settings[key] == value for key, value in learner.ppo), name
     with pytest.raises(RunError, match="learner must be one of .*got 'bogus'"):
         RunSpec("bogus", 0, **TINY)
+
+
+def test_the_figures_draw_one_row_and_one_coloured_curve_per_learner(tmp_path):
+    """The report's figures (``write_figures``, what the study writes after its runs): the final
+    scores one row per learner, each learner's learning curve in its own colour."""
+    import matplotlib.colors
+    import matplotlib.image
+
+    from train.benchmark_figures import MODE_COLOURS
+    from train.statistics import write_figures
+
+    write_figures(known_scores(reps=200), tmp_path)
+    final = matplotlib.image.imread(tmp_path / "final_iqm.png")
+    assert final.shape[:2] == (round(110 * (2.2 + 0.4 * len(LEVELS))), 660)  # 110 dpi
+    curves = matplotlib.image.imread(tmp_path / "sample_efficiency.png")[..., :3]
+    for learner in LEVELS:
+        colour = np.array(matplotlib.colors.to_rgb(MODE_COLOURS[learner]))
+        assert np.any(np.all(np.abs(curves - colour) < 0.02, axis=-1)), learner
+    assert (tmp_path / "probability_of_improvement.png").stat().st_size > 0
+
+
+def test_a_study_run_trains_in_its_process_and_writes_its_curve(tmp_path):
+    """``train_and_evaluate``, what each pool worker or Ray task runs, on a budget of seconds
+    here: its curve is evaluated every ``eval_interval`` from step 0 and written whole; a run
+    stopped on request returns ``None`` and leaves no curve (half finished, to be redone)."""
+    import torch
+
+    from train.study import train_and_evaluate
+
+    spec = RunSpec("residual", 0, **TINY)
+    threads = torch.get_num_threads()
+    try:
+        record = train_and_evaluate(spec, str(tmp_path))
+        stopped = RunSpec("scratch", 0, **TINY)
+        assert train_and_evaluate(stopped, str(tmp_path), lambda: True) is None
+    finally:
+        torch.set_num_threads(threads)  # a run takes one thread, as a worker does
+    assert record["timesteps"] == [0, 512, 1024] and record["pid"] == os.getpid()
+    assert all(0.0 <= rate <= 1.0 for rate in record["success_rate"])
+    assert record["final"]["episodes"] == TINY["final_episodes"]
+    assert is_complete(tmp_path, spec)
+    assert json.loads(curve_path(tmp_path, spec).read_text()) == json.loads(json.dumps(record))
+    assert not is_complete(tmp_path, stopped) and not curve_path(tmp_path, stopped).exists()
 
 
 def test_every_learner_has_a_colour_of_its_own():
