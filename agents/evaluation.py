@@ -17,7 +17,7 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
-import envs  # noqa: F401  (registers the ids)
+import envs
 from human_prior.metrics import model_error
 
 EVAL_SEED_OFFSET = 1_000_000
@@ -163,8 +163,8 @@ def evaluate(
     name: str,
     keep_traces: bool = False,
 ) -> tuple[EvaluationSummary, list[EpisodeRecord]]:
-    """Run ``policy_factory(env)`` on ``gym.make("PegInHole-v3", **env_kwargs)`` for each seed."""
-    env = gym.make("PegInHole-v3", **env_kwargs)
+    """Run ``policy_factory(env)`` on the env of ``env_kwargs`` (``envs.make``) for each seed."""
+    env = envs.make(**env_kwargs)
     try:
         policy = policy_factory(env)
         records = [run_episode(env, policy, seed, keep_traces) for seed in seeds]

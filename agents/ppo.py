@@ -37,7 +37,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-import envs  # noqa: F401  (registers the ids)
+import envs
 from agents.training_policy import TrainingPolicy
 
 # The policy's Gaussians are checked at every policy call (a few torch calls each) for arguments
@@ -122,7 +122,7 @@ def make_training_env(
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     venv = make_vec_env(
-        "envs:PegInHole-v3",
+        envs.make,  # a module's function: a subprocess worker imports envs (and its ids) for it
         n_envs=n_envs,
         seed=first_env_seed(seed, n_envs),
         env_kwargs=env_kwargs,

@@ -10,6 +10,7 @@ from envs.rendering import choose_gl_backend
 
 choose_gl_backend()  # before anything imports mujoco: EGL when there is no display
 
+import gymnasium as gym  # noqa: E402
 from gymnasium.envs.registration import register, registry  # noqa: E402
 
 from envs.modes import MODES  # noqa: E402
@@ -33,4 +34,13 @@ for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point="envs.tasks.peg_in_hole.env:PegInHoleEnv", kwargs=_kwargs)
 
-__all__ = ["DEFAULT_ID", "ENV_IDS", "PegInHoleEnv", "TaskConfig"]
+
+
+def make(**env_kwargs) -> gym.Env:
+    """``gym.make`` of the env of a run's ``env_kwargs`` (a task version other than v3 is in them
+    as its overrides): from the default id's spec, so that Gymnasium does not call the id out of
+    date, since here it is only the entry point. SB3's ``make_vec_env`` takes it as a callable."""
+    return gym.make(registry[DEFAULT_ID], **env_kwargs)
+
+
+__all__ = ["DEFAULT_ID", "ENV_IDS", "PegInHoleEnv", "TaskConfig", "make"]

@@ -117,3 +117,22 @@ def test_fuzzing_v4_finds_nothing_non_finite():
     result = fuzz("v4", "floating_peg", 600, seed=1)
     assert result["steps"] == 600 and result["episodes"] >= 12
     assert result.get("non-finite", 0) == 0 and result.get("unstable", 0) == 0
+
+
+def test_a_v4_run_records_its_task_in_its_env_kwargs():
+    """``train/ppo.py --version v4``: the run's env kwargs (what its evaluation, its reference rows
+    and ``evaluate_runs.py`` rebuild the env from) make the v4 task, through JSON and back."""
+    import json
+
+    from envs.tasks.peg_in_hole.config import version_overrides
+    from train.ppo import Args
+    from train.provenance import run_config
+    from train.run import env_kwargs_of
+
+    assert version_overrides("v3") == {}
+    kwargs = json.loads(json.dumps(env_kwargs_of(Args(version="v4", robot="arm"))))
+    config = PegInHoleEnv.resolve_config(**kwargs)
+    assert config.task == VERSIONS["v4"] and config.robot == "arm"
+    assert run_config(Args(version="v4", robot="arm"), kwargs, None)["env_id"] == "PegInHoleArm-v4"
+    with pytest.raises(ValueError, match="version must be one of"):
+        version_overrides("v9")

@@ -10,10 +10,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import gymnasium as gym
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-import envs  # noqa: F401
+import envs
 from agents.evaluation import (
     evaluate,
     evaluation_seeds,
@@ -38,7 +37,7 @@ def load_run(path_text: str):
     loaded = load_checkpoint(str(model_path))
     meta = loaded["meta"]
     try:
-        dummy = DummyVecEnv([lambda: gym.make("PegInHole-v3", **meta["env_kwargs"])])
+        dummy = DummyVecEnv([lambda: envs.make(**meta["env_kwargs"])])
     except (TypeError, ValueError) as error:
         raise RunError(
             f"checkpoint {loaded['path']}: the env refuses its env_kwargs: {error}"
@@ -111,7 +110,7 @@ def run(argv: list[str] | None) -> int:
         policies["learned"] = (factory, kwargs)
     records = {}
     for label, (factory, kwargs) in policies.items():
-        env = gym.make("PegInHole-v3", **kwargs)
+        env = envs.make(**kwargs)
         records[label] = run_episode(env, factory(env), seed, keep_traces=True)
         dt, task = env.unwrapped.dt, env.unwrapped.task_config
         env.close()
