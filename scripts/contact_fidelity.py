@@ -2,7 +2,8 @@
 with a known force and slid down it, through the env's compiled model with its actuators set
 directly (no controller, no cable, no joint friction). Prints, per coefficient, press and speed,
 the summed normal force (mean, largest overshoot in one physics step, steps with the contact
-open) and the friction over ``mu N``; ``tests/test_friction.py`` checks the same runs.
+open) and the friction over ``mu N``; then, pressed with 5 N, the peg pushed along the wall at a
+share of ``mu N``: its creep. ``tests/test_friction.py`` checks the same runs.
 
     python scripts/contact_fidelity.py
     python scripts/contact_fidelity.py --physics-timestep 0.0015625
@@ -83,6 +84,25 @@ def slide(
     return np.array(normals[skip:]), np.array(frictions[skip:])
 
 
+def creep(mu: float, press: float, share: float, seconds: float = 0.5) -> tuple[float, float]:
+    """Pressed with ``press`` against the +x wall, the peg pushed along the wall (+y, a direction
+    with no fillet: the contacts' normals are across it) by ``share`` of ``mu N``: its creep over
+    the last half of ``seconds`` (m/s) and how far it moved in all (m; the +y wall is 0.25-0.3 mm
+    away, where a sliding peg stops)."""
+    env, actuators = pressed_peg(mu, press)
+    model, data = env.model, env.data
+    model.actuator_gainprm[actuators[1], 0] = 0.0
+    model.actuator_biasprm[actuators[1], :3] = [share * mu * press, 0.0, 0.0]
+    start = env.robot.tip[1]
+    steps = int(seconds / model.opt.timestep)
+    y = []
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+        y.append(env.robot.tip[1])
+    half = seconds - (steps // 2 + 1) * model.opt.timestep  # s from y[steps // 2] to y[-1]
+    return (y[-1] - y[steps // 2]) / half, y[-1] - start
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--physics-timestep", type=float, default=0.003125, help="s")
@@ -103,6 +123,12 @@ def main(argv: list[str] | None = None) -> int:
                     f"{len(normals)} | {frictions.mean() / (mu * mean):.3f} |",
                     flush=True,
                 )
+    print("\n| mu | push along the wall | creep, last 0.25 s | moved in 0.5 s |")
+    print("|---|---|---|---|")
+    for mu in (0.1, 0.35, 0.6):
+        for share in (0.5, 0.9, 1.1, 1.5):
+            rate, moved = creep(mu, 5.0, share)
+            print(f"| {mu} | {share} mu N | {1e3 * rate:+.4f} mm/s | {1e3 * moved:.3f} mm |")
     return 0
 
 

@@ -7,14 +7,13 @@ from __future__ import annotations
 import dataclasses
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers the ids)
 from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig
 from envs.tasks.peg_in_hole.config import VERSIONS
-from scripts.contact_fidelity import pressed_peg, slide
+from scripts.contact_fidelity import creep, slide
 
 GRID = [(mu, press, speed) for mu in (0.1, 0.6) for press in (3.0, 10.0) for speed in (0.05, 0.2)]
 
@@ -39,21 +38,13 @@ def test_sliding_contact_keeps_its_press_and_coulomb_friction(mu, press, speed):
 
 
 @pytest.mark.parametrize("mu", [0.1, 0.6])
-def test_no_creep_at_half_the_friction_limit(mu):
-    """Held pressed with 5 N, the peg pushed along the wall at half ``mu N`` moves < 0.05 mm/s."""
-    press = 5.0
-    env, actuators = pressed_peg(mu, press)
-    model, data = env.model, env.data
-    model.actuator_gainprm[actuators[2], 0] = 0.0
-    model.actuator_biasprm[actuators[2], :3] = [-0.5 * mu * press, 0.0, 0.0]
-    steps = int(0.5 / model.opt.timestep)
-    for _ in range(steps):
-        mujoco.mj_step(model, data)
-    start = env.robot.tip[2]
-    for _ in range(steps):
-        mujoco.mj_step(model, data)
-    assert env.task.contact_load()[0] == pytest.approx(press, rel=0.05)
-    assert abs(env.robot.tip[2] - start) / 0.5 < 0.05e-3
+def test_no_creep_at_half_the_friction_limit_and_a_slide_above_it(mu):
+    """Pressed with 5 N, pushed along the wall at half ``mu N`` the peg creeps < 0.05 mm/s and
+    stays off the next wall; the control, 1.5 ``mu N``, slides it there (0.25-0.3 mm)."""
+    rate, moved = creep(mu, 5.0, 0.5)
+    assert abs(rate) < 0.05e-3 and moved < 0.15e-3
+    _, moved = creep(mu, 5.0, 1.5)
+    assert moved > 0.25e-3
 
 
 def test_v4_ids_add_friction_and_v3_stays_frictionless():
@@ -102,11 +93,18 @@ def test_summed_normal_force_limit_ends_the_episode():
 @pytest.mark.parametrize(
     ("field", "value"),
     [("friction", (0.6, 0.1)), ("friction", (-0.1, 0.2)), ("normal_force_limit", 0.0),
-     ("stall_seconds", 3.0), ("stall_seconds", float("nan"))],
+     ("stall_seconds", 3.0), ("stall_seconds", float("nan")), ("stall_progress", 0.0)],
 )
 def test_v4_fields_refuse_bad_values(field, value):
     with pytest.raises(ValueError, match=f"TaskConfig.{field}"):
-        TaskConfig(**{field: value})
+        TaskConfig(**{"friction": (0.1, 0.6), field: value})
+
+
+@pytest.mark.parametrize("field", ["normal_force_limit", "stall_seconds"])
+def test_v4_limits_need_the_frictional_contact(field):
+    """Both read v4's per-contact sensor, which only the frictional model has."""
+    with pytest.raises(ValueError, match=f"TaskConfig.{field} needs friction"):
+        TaskConfig(**{field: 0.5})
 
 
 def test_fuzzing_v4_finds_nothing_non_finite():

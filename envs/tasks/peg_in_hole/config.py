@@ -124,6 +124,14 @@ class TaskConfig(Task):
             value = getattr(self, name)
             if value is not None and not _positive_number(value):
                 raise ValueError(f"TaskConfig.{name} must be None or > 0, got {value!r}")
+        for name in ("normal_force_limit", "stall_seconds"):  # both read v4's contact sensor
+            if getattr(self, name) is not None and friction is None:
+                raise ValueError(
+                    f"TaskConfig.{name} needs friction (v4's contacts): give TaskConfig.friction, "
+                    f"or {name}=None"
+                )
+        if not _positive_number(self.stall_progress):
+            raise ValueError(f"TaskConfig.stall_progress must be > 0, got {self.stall_progress!r}")
         if self.stall_seconds is not None and self.stall_seconds >= self.episode_seconds:
             raise ValueError(
                 f"TaskConfig.stall_seconds ({self.stall_seconds}) must be shorter than "

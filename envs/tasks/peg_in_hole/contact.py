@@ -27,7 +27,7 @@ NOSLIP_ITERATIONS = 5  # MuJoCo's no-slip pass: sticking without creep
 
 PEG_BODY, PART_BODY = "peg", "hole"
 CONTACT_SENSOR = "peg_contacts"  # per-contact force (normal first) of up to MAX_CONTACTS
-MAX_CONTACTS = 16
+MAX_CONTACTS = 32  # the expert reached 18 at mu 0.6; a stiff push in a tilted hole 16+
 
 
 def _collides(first: mujoco.MjsGeom, second: mujoco.MjsGeom) -> bool:

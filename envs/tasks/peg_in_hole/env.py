@@ -103,9 +103,10 @@ class PegInHoleEnv(ImpedanceEnv):
       (``info["normal_force"]``, what squeezes the part; a wedge's opposite forces cancel in the
       net force) above ``normal_force_limit`` (60 N);
     - v4 only, failure ``"stall"`` (checked at every control step): less than ``stall_progress`` (0.1 mm) of depth over
-      ``stall_seconds`` (0.5 s) of control steps that each end pushing against the part's
-      friction (the reference 1 mm deeper than the tip, summed normal force above 1 N, friction
-      above 0.8 ``mu N``: ``info["friction_use"]``): a jam or a peg held on the entry;
+      ``stall_seconds`` (0.5 s: 10 control steps) that each end pushing against the part's
+      friction with the peg held (the reference 1 mm deeper than the tip, summed normal force above
+      1 N, friction above 0.8 ``mu N``: ``info["friction_use"]``, the tip slower than 5 mm/s): a
+      jam or a peg held on the entry;
     - truncation: the time limit ``TaskConfig.episode_seconds`` (this env owns it; the registered
       ids add no ``TimeLimit``), or a physics blow-up (``info["physics_unstable"]``).
 
@@ -214,7 +215,7 @@ class PegInHoleEnv(ImpedanceEnv):
         self.data.xfrc_applied[self.robot.tool_id, :3] = episode.tether_force
         self._depth = self.task.depth(self.robot.tip)
         if self._stall is not None:
-            self._stall.reset()
+            self._stall.reset(self._depth)
         self._last_obs = self._get_obs()
         return self._last_obs
 
@@ -242,7 +243,8 @@ class PegInHoleEnv(ImpedanceEnv):
         normal, friction_use = self.task.contact_load()
         if self._stall is not None and not unstable and not success and failure is None:
             lag = self.task.depth(self._reference[self._k()]) - depth
-            pushing = self._stall.pushing(lag, normal, friction_use)
+            speed = float(np.linalg.norm(self.robot.tip_velocity()))
+            pushing = self._stall.pushing(lag, normal, friction_use, speed)
             if self._stall.update(depth, pushing):
                 failure = "stall"
         reward, terms = self._get_rew(
