@@ -134,3 +134,30 @@ def test_a_v4_run_records_its_task_in_its_env_kwargs():
     assert run_config(Args(version="v4", robot="arm"), kwargs, None)["env_id"] == "PegInHoleArm-v4"
     with pytest.raises(ValueError, match="version must be one of"):
         version_overrides("v9")
+
+
+def test_the_stall_needs_its_whole_window_of_held_pushing_without_depth():
+    """0.5 s at 50 ms: the 10th consecutive held push with < 0.1 mm of depth since the step before
+    the first stalls; a step that does not push, or 0.1 mm of depth, starts the count again."""
+    from envs.tasks.peg_in_hole.stall import StallCheck
+
+    check = StallCheck(VERSIONS["v4"], 0.05)
+    assert check.window == 10
+    check.reset(0.001)
+    assert not any(check.update(0.001, True) for _ in range(9))
+    assert check.update(0.001 + 0.99e-4, True)  # the 10th: 0.099 mm in 0.5 s
+    check.reset(0.001)
+    for _ in range(9):
+        check.update(0.001, True)
+    check.update(0.001, False)  # released: the count starts again
+    assert not any(check.update(0.001, True) for _ in range(9))
+    assert check.update(0.001, True)
+    check.reset(0.0)
+    depths = 0.0101e-3 * np.arange(1, 11)  # 0.101 mm over the window: progress, not a stall
+    assert not any(check.update(d, True) for d in depths)
+    # held: a sliding peg (the cable dragging it across the top face) is not stalled
+    assert StallCheck.pushing(2e-3, 5.0, 1.0, 1e-3)
+    assert not StallCheck.pushing(2e-3, 5.0, 1.0, 20e-3)
+    assert not StallCheck.pushing(0.5e-3, 5.0, 1.0, 1e-3)  # no push
+    assert not StallCheck.pushing(2e-3, 0.5, 1.0, 1e-3)  # no contact to speak of
+    assert not StallCheck.pushing(2e-3, 5.0, 0.5, 1e-3)  # friction not what holds it

@@ -8,7 +8,8 @@ Per episode, from ``reset(seed=...)``:
   one knows), the clearance;
 * a cable that pulls the peg sideways with a constant force (magnitude and direction per episode),
   felt by the operator and by the wrist sensor: it must be held against until the part takes it;
-* the robot's joint friction (what resists the push once the peg is in: the part is frictionless);
+* the robot's joint friction (what resists the push once the peg is in: in v3 the part is
+  frictionless); in v4 the part's friction coefficient (``contact.py``);
 * the operator (``human_prior.strategy``): a person, their style, and their demonstration on this
   very part: the reference path, ``K_hat(t)`` (the arm model from their posture and EMG) and
   ``K_star(t)`` (their true stiffness). Human stiffness reaches the robot multiplied by
@@ -17,9 +18,11 @@ Per episode, from ``reset(seed=...)``:
 The physics decides the outcome, at every physics step and identically in every action mode:
 success when the peg tip is ``success_depth`` inside the hole; failure when the net contact force
 on the peg exceeds ``force_limit`` or its side load (the part across the hole's axis) exceeds
-``lateral_force_limit``.
+``lateral_force_limit``; in v4 also when the contacts' summed normal force exceeds
+``normal_force_limit`` or the insertion stalls (``stall.py``).
 
-The task's files: ``config.py`` (``TaskConfig``, the geometry read from the MJCF), ``episodes.py``
+The task's files: ``config.py`` (``TaskConfig``, the geometry read from the MJCF, the versions),
+``contact.py`` (v4's frictional contact pairs), ``stall.py`` (v4's stall), ``episodes.py``
 (what is drawn per episode), ``task.py`` (``PegInHoleTask``: the task bound to a compiled model,
 the rules checked at every physics step) and ``env.py`` (``PegInHoleEnv``, the task's env on the
 generic ``envs.impedance_env.ImpedanceEnv``).

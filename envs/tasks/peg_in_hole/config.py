@@ -72,9 +72,9 @@ class TaskConfig(Task):
     # (failure "normal_force"); None: not checked
     normal_force_limit: float | None = None
     # v4: s, an insertion that makes less than stall_progress (m) of depth over this long while
-    # it pushes (the reference STALL_LAG deeper than the tip) against the part's friction (summed
-    # normal force above STALL_NORMAL, friction used above STALL_FRICTION_USE of mu N) has
-    # stalled: failure "stall"; None: not checked
+    # it pushes against the part's friction with the peg held (stall.py: the reference 1 mm
+    # deeper than the tip, summed normal force above 1 N, friction above 0.8 mu N, the tip slower
+    # than 5 mm/s) has stalled: failure "stall"; None: not checked
     stall_seconds: float | None = None
     stall_progress: float = 1e-4
 
