@@ -28,8 +28,10 @@ TIMESTEPS = (0.003125, 0.0015625, 0.00078125)  # s: the env's, then halved (16, 
 
 def best_constant(robot: str, version: str, path: str | None) -> np.ndarray:
     """The constant compared: ``--constant`` (a stiffness map's best_constant.json), else the
-    robot's published (v3) best constant."""
-    file = Path(path) if path else Path("train/best_constants") / f"{robot}.json"
+    version's stored best constant (``train/best_constants/v4/<robot>.json``; v3's at the top)."""
+    stored = Path("train/best_constants")
+    own = stored / version / f"{robot}.json"
+    file = Path(path) if path else own if own.is_file() else stored / f"{robot}.json"
     record = json.loads(file.read_text())
     if record.get("version", "v3") != version:
         print(f"(the constant is {file}'s, a {record.get('version', 'v3')} map's)")
@@ -42,7 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
     parser.add_argument("--episodes", type=int, default=200, help="calibration episodes")
     parser.add_argument("--finest", type=int, default=2, help="timesteps compared (2 or 3)")
-    parser.add_argument("--constant", default=None, help="a best_constant.json (default: v3's)")
+    parser.add_argument(
+        "--constant", default=None, help="a best_constant.json (default: the version's stored one)"
+    )
     args = parser.parse_args(argv)
     if args.finest not in (2, 3):
         parser.error(f"--finest must be 2 or 3, got {args.finest}")
