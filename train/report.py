@@ -12,28 +12,30 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import (
     EvaluationSummary,
-    evaluate,
     evaluate_model,
     evaluation_seeds,
     write_results,
 )
-from agents.policies import ExpertReplayPolicy, PureModelPolicy
+from agents.stiffness_choices import MapEntry, evaluate_entries
 from train.cli import signal_name
 from train.run import env_choice, env_kwargs_of
+
+RUN_REFERENCES = (
+    MapEntry("pure model (K_hat)", "prior", mode="residual"),
+    MapEntry("expert replay (K_star)", "expert"),
+)
+"""A run's reference rows, named as its table prints them."""
 
 
 def reference_summaries(
     seeds: list[int], env_kwargs: dict[str, Any] | None = None
 ) -> list[EvaluationSummary]:
     """The pure model (residual mode, a = 0: exact) and the expert replay (scratch mode, which
-    represents ``K_star`` exactly) on the given evaluation episodes, with a run's robot and
-    stiffness source (``env_kwargs``; the defaults when absent)."""
-    same = env_choice(env_kwargs or {})
-    pure, _ = evaluate(PureModelPolicy, {"mode": "residual"} | same, seeds, "pure model (K_hat)")
-    expert, _ = evaluate(
-        ExpertReplayPolicy, {"mode": "scratch"} | same, seeds, "expert replay (K_star)"
-    )
-    return [pure, expert]
+    represents ``K_star`` exactly) on the given evaluation episodes, with a run's robot, stiffness
+    source and task (``env_kwargs``; the defaults when absent): the stiffness map's rows
+    (``agents.stiffness_choices``), computed the way the study's reference rows are."""
+    return evaluate_entries(list(RUN_REFERENCES), seeds, 1, env_choice(env_kwargs or {}))
+
 
 
 def evaluate_run(
