@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -185,6 +186,11 @@ def evaluate_model(
     return summary
 
 
+def outcomes_text(outcomes: Mapping[str, int], leave_out: tuple[str, ...] = ()) -> str:
+    """An outcome count as the tables print it, by name: ``"force 2, side_load 5, success 93"``."""
+    return ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()) if k not in leave_out)
+
+
 def results_table(summaries: list[EvaluationSummary]) -> str:
     """Markdown table of evaluation summaries."""
     lines = [
@@ -194,7 +200,7 @@ def results_table(summaries: list[EvaluationSummary]) -> str:
     ]
     for s in summaries:
         time = f"{s.time_to_insert:.2f}" if s.time_to_insert is not None else "-"
-        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(s.outcomes.items()))
+        outcomes = outcomes_text(s.outcomes)
         lines.append(
             f"| {s.policy} | {100 * s.success_rate:.0f}% ({100 * s.success_ci_low:.0f}-"
             f"{100 * s.success_ci_high:.0f}) | {time} | {s.peak_force:.1f} | "
@@ -212,7 +218,7 @@ def fresh_set_table(summaries: list[EvaluationSummary], fresh: list[EvaluationSu
 
     lines = ["| policy | success | fresh set | fresh-set outcomes |", "|---|---|---|---|"]
     for s, f in zip(summaries, fresh, strict=True):
-        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(f.outcomes.items()))
+        outcomes = outcomes_text(f.outcomes)
         lines.append(f"| {s.policy} | {cell(s)} | {cell(f)} | {outcomes} |")
     return "\n".join(lines)
 

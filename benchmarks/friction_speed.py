@@ -19,7 +19,7 @@ import sys
 import gymnasium as gym
 import numpy as np
 
-import envs  # noqa: F401  (registers the ids)
+import envs
 from benchmarks.env_speed import env_episode, make_policy
 from envs.robots import ROBOTS
 
@@ -46,8 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1 or args.repeats < 1:
         parser.error("--episodes and --repeats must be positive")
     mode = "residual" if args.policy == "prior" else "scratch"
-    robot = "Arm" if args.robot == "arm" else ""
-    made = {v: gym.make(f"PegInHole{robot}-{v}", mode=mode) for v in VERSIONS}
+    made = {v: gym.make(envs.env_id(v, args.robot), mode=mode) for v in VERSIONS}
     policies = {v: make_policy(args.policy, env) for v, env in made.items()}
     seeds = range(10_000, 10_000 + args.episodes)
     for version, env in made.items():  # warm up: numba, the population mean, the demonstrations

@@ -18,12 +18,17 @@ from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig  # noqa: E402
 from envs.tasks.peg_in_hole.config import VERSIONS  # noqa: E402
 
 
+def env_id(version: str, robot: str = "floating_peg") -> str:
+    """The registered id of a task version on a robot, in its default mode (``PegInHoleArm-v4``)."""
+    return f"PegInHole{'' if robot == 'floating_peg' else robot.title()}-{version}"
+
+
 def _version_ids(version: str) -> dict[str, dict]:
     task = {} if version == "v3" else {"task": VERSIONS[version]}  # v3: the env's own default
     return {
-        f"PegInHole-{version}": {**task},
+        env_id(version): {**task},
         **{f"PegInHole{name.title()}-{version}": {"mode": name, **task} for name in MODES},
-        f"PegInHoleArm-{version}": {"robot": "arm", **task},
+        env_id(version, "arm"): {"robot": "arm", **task},
     }
 
 
@@ -35,7 +40,6 @@ for _env_id, _kwargs in ENV_IDS.items():
         register(id=_env_id, entry_point="envs.tasks.peg_in_hole.env:PegInHoleEnv", kwargs=_kwargs)
 
 
-
 def make(**env_kwargs) -> gym.Env:
     """``gym.make`` of the env of a run's ``env_kwargs`` (a task version other than v3 is in them
     as its overrides): from the default id's spec, so that Gymnasium does not call the id out of
@@ -43,4 +47,4 @@ def make(**env_kwargs) -> gym.Env:
     return gym.make(registry[DEFAULT_ID], **env_kwargs)
 
 
-__all__ = ["DEFAULT_ID", "ENV_IDS", "PegInHoleEnv", "TaskConfig", "make"]
+__all__ = ["DEFAULT_ID", "ENV_IDS", "PegInHoleEnv", "TaskConfig", "env_id", "make"]

@@ -27,7 +27,7 @@ import sys
 import mujoco
 import numpy as np
 
-from agents.evaluation import evaluation_seeds
+from agents.evaluation import evaluation_seeds, outcomes_text
 from agents.stiffness_choices import evaluate_entries
 from envs.config import override
 from envs.robots import ROBOTS
@@ -144,9 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         overrides = {"robot": args.robot, "task": task}
         summaries = evaluate_entries(entries, seeds, workers, overrides)
         cells = [
-            f"{100 * s.success_rate:.0f}% ("
-            + ", ".join(f"{k} {v}" for k, v in sorted(s.outcomes.items()) if k != "success")
-            + ")"
+            f"{100 * s.success_rate:.0f}% ({outcomes_text(s.outcomes, ('success',))})"
             for s in summaries
         ]
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)

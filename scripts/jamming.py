@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
-from agents.evaluation import evaluation_seeds, run_episode
+from agents.evaluation import evaluation_seeds, outcomes_text, run_episode
 from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy
 from envs.tasks.peg_in_hole.config import VERSIONS
 
@@ -48,8 +48,7 @@ def outcomes(policy, wrist: float, mu: float, seeds: list[int], task) -> Counter
 
 
 def cell(counts: Counter, n: int) -> str:
-    rest = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if k != "success")
-    return f"{100 * counts['success'] / n:.0f}% ({rest})"
+    return f"{100 * counts['success'] / n:.0f}% ({outcomes_text(counts, ('success',))})"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,7 +27,7 @@ import sys
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
-from agents.evaluation import evaluate, evaluation_seeds
+from agents.evaluation import evaluate, evaluation_seeds, outcomes_text
 from agents.policies import (
     ConstantStiffnessPolicy,
     ExpertReplayPolicy,
@@ -292,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         if "constant_stiffness" in env_kwargs:  # the robot's own best constant
             env_kwargs["constant_stiffness"] = BEST_CONSTANTS[args.robot]
         summary, _ = evaluate(ExpertReplayPolicy, env_kwargs, seeds, name)
-        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(summary.outcomes.items()))
+        outcomes = outcomes_text(summary.outcomes)
         base = "—"
         if env_kwargs["mode"] == "residual":  # the prior in use, uncorrected
             base = success_cell(evaluate(PureModelPolicy, env_kwargs, seeds, name)[0])

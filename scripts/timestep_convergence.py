@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.evaluation import evaluate, evaluation_seeds
+from agents.evaluation import evaluate, evaluation_seeds, outcomes_text
 from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
                 changed = f"{n} ({100 * n / len(seeds):.1f}%)"
             print(
                 f"| {name} | {1e3 * coarse:g} | {100 * counts['success'] / len(seeds):.1f}% | "
-                + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if k != "success")
+                + outcomes_text(counts, ("success",))
                 + f" | {changed} |",
                 flush=True,
             )

@@ -11,7 +11,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from envs import PegInHoleEnv
+from envs import PegInHoleEnv, env_id
 from envs.config import to_dict
 
 PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
@@ -48,13 +48,11 @@ def git_state() -> dict[str, Any]:
 def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None) -> dict[str, Any]:
     """``config.json``: everything needed to repeat the run (``train/ppo.py --config``), and the
     env's config tree it ran (``envs.config``)."""
-    version = getattr(args, "version", "v3")
-    robot = env_kwargs.get("robot", "floating_peg")
     return {
         "args": json.loads(json.dumps(asdict(args))),  # as JSON reads it back (lists)
         # the registered id of the run's task version and robot (its env_kwargs hold the version's
         # overrides, so that an evaluation of the run builds the same task)
-        "env_id": f"PegInHole{'Arm' if robot == 'arm' else ''}-{version}",
+        "env_id": env_id(getattr(args, "version", "v3"), env_kwargs.get("robot", "floating_peg")),
         "env_kwargs": env_kwargs,
         "env_config": to_dict(PegInHoleEnv.resolve_config(**env_kwargs)),  # the env's whole tree
         "ppo": ppo,

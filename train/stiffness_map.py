@@ -19,6 +19,7 @@ import sys
 import time
 from dataclasses import asdict
 
+from envs.tasks.peg_in_hole.config import VERSIONS
 from train.cli import Parser, output_folder, positive_integers, run_cli
 
 # The map's best constant, as the study reads it (its copy: train/best_constants/<robot>.json).
@@ -54,7 +55,7 @@ def run(argv: list[str] | None) -> int:
     parser.add_argument(
         "--version",
         default="v3",
-        choices=("v3", "v4"),
+        choices=tuple(VERSIONS),
         help="the task version mapped (v4: the part with friction, docs/friction.md)",
     )
     parser.add_argument("--out", default="results/stiffness_map", help="output folder")
@@ -73,8 +74,6 @@ def run(argv: list[str] | None) -> int:
         search_constant,
         stiffness_from_parameters,
     )
-    from envs.tasks.peg_in_hole.config import VERSIONS
-
     started = time.time()
     overrides = {"robot": args.robot, "task": VERSIONS[args.version]}
     search = search_constant(

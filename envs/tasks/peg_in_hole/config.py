@@ -104,10 +104,7 @@ class TaskConfig(Task):
 
     def _check_v4(self) -> None:
         """The friction range and the v4 limits: each None (v3) or valid."""
-        friction = self.friction
-        if isinstance(friction, list):
-            friction = tuple(friction)
-            object.__setattr__(self, "friction", friction)
+        friction = self.friction  # a JSON list is a tuple by now (check_config_ranges)
         if friction is not None:
             valid = (
                 isinstance(friction, tuple)

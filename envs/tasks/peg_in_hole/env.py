@@ -240,12 +240,11 @@ class PegInHoleEnv(ImpedanceEnv):
         else:
             obs, depth = self._get_obs(), physics.depth
             success, failure = physics.success, physics.failure
-        normal, friction_use = self.task.contact_load()
-        if self._stall is not None and not unstable and not success and failure is None:
-            lag = self.task.depth(self._reference[self._k()]) - depth
-            speed = float(np.linalg.norm(self.robot.tip_velocity()))
-            pushing = self._stall.pushing(lag, normal, friction_use, speed)
-            if self._stall.update(depth, pushing):
+        frictional = self.task_config.friction is not None  # v4: its contacts' load, its stall
+        if frictional:
+            normal, friction_use = self.task.contact_load()
+            ended = unstable or success or failure is not None
+            if self._stall is not None and not ended and self._stalled(depth, normal, friction_use):
                 failure = "stall"
         reward, terms = self._get_rew(
             depth, physics.peak_force, success, failure, eigenvalues, axes
@@ -260,7 +259,7 @@ class PegInHoleEnv(ImpedanceEnv):
         info["physics_unstable"] = unstable
         info["contact_force"] = physics.peak_force
         info["lateral_force"] = physics.peak_lateral
-        if self.task_config.friction is not None:  # v4's keys (v3's info stays v3's)
+        if frictional:  # v4's keys (v3's info stays v3's)
             info["normal_force"] = physics.peak_normal
             info["friction_coefficient"] = self.task.friction_coefficient
             info["friction_use"] = friction_use
@@ -268,6 +267,13 @@ class PegInHoleEnv(ImpedanceEnv):
         info["torque_saturated"] = physics.saturated_substeps > 0
         info["joint_speed_ratio"] = robot.joint_speed_ratio()
         return obs, reward, terminated, truncated, info
+
+    def _stalled(self, depth: float, normal: float, friction_use: float) -> bool:
+        """The stall check of a control step's end (``StallCheck``): the push is the reference's
+        depth beyond the tip's, the peg held when its tip is slower than the check's bound."""
+        lag = self.task.depth(self._reference[self._k()]) - depth
+        speed = float(np.linalg.norm(self.robot.tip_velocity()))
+        return self._stall.update(depth, self._stall.pushing(lag, normal, friction_use, speed))
 
     def _get_rew(self, depth, force, success, failure, eigenvalues, axes):
         config, distance = self.task_config, None
