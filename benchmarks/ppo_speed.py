@@ -7,6 +7,7 @@ thread, as a study run has (two runs share the 2 cores).
     python benchmarks/ppo_speed.py
     python benchmarks/ppo_speed.py --ablate   # and each learner change undone on its own
     python benchmarks/ppo_speed.py --ablate --changes sb3_policy --rounds 4   # one of them
+    python benchmarks/ppo_speed.py --versions --rounds 3   # PPO on v4 against v3, side by side
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from agents.ppo import (
     normalise,
 )
 from agents.training_policy import use_sb3_policy
+from envs.tasks.peg_in_hole.config import version_overrides
 
 
 class NullEnv(gym.Env):
@@ -84,8 +86,9 @@ def frames_per_second(venv, steps: int, undo: str | None = None) -> float:
     return rate
 
 
-def venvs(n_envs: int, undo: str | None = None) -> tuple[VecEnv, VecEnv]:
-    """The training envs of a run and a null env with the same spaces and vec env."""
+def venvs(n_envs: int, undo: str | None = None, version: str = "v3") -> tuple[VecEnv, VecEnv]:
+    """The training envs of a run (on the task ``version``) and a null env with the same spaces
+    and vec env."""
     if undo == "four_envs":
         n_envs = 4
     if undo == "deep_copied_infos":
@@ -93,15 +96,32 @@ def venvs(n_envs: int, undo: str | None = None) -> tuple[VecEnv, VecEnv]:
             make_vec_env("envs:PegInHole-v3", n_envs, 0, env_kwargs={"mode": "residual"})
         )
     else:
-        real = make_training_env({"mode": "residual"}, n_envs, seed=0)
+        overrides = version_overrides(version)
+        kwargs = {"mode": "residual"} | ({"overrides": overrides} if overrides else {})
+        real = make_training_env(kwargs, n_envs, seed=0)
     vec_env = DummyVecEnv if undo == "deep_copied_infos" else FreshInfoDummyVecEnv
     spaces = (real.observation_space, real.action_space)
     return real, normalise(vec_env([lambda: NullEnv(*spaces)] * n_envs))
 
 
-def measure(steps: int, n_envs: int, undo: str | None = None) -> tuple[float, float]:
-    real, null = venvs(n_envs, undo)
+def measure(
+    steps: int, n_envs: int, undo: str | None = None, version: str = "v3"
+) -> tuple[float, float]:
+    real, null = venvs(n_envs, undo, version)
     return frames_per_second(real, steps, undo), frames_per_second(null, steps, undo)
+
+
+def version_rates(steps: int, n_envs: int, rounds: int) -> list[tuple[float, float]]:
+    """PPO frames/s on ``v3`` and on ``v4`` (friction), measured back to back in alternating
+    order, ``rounds`` times: ``[(v3, v4), ...]``, one pair a round."""
+    pairs = []
+    for round_ in range(rounds):
+        order = ("v3", "v4") if round_ % 2 == 0 else ("v4", "v3")
+        rate = {
+            version: frames_per_second(venvs(n_envs, None, version)[0], steps) for version in order
+        }
+        pairs.append((rate["v3"], rate["v4"]))
+    return pairs
 
 
 def ablation(
@@ -163,12 +183,24 @@ def main(argv: list[str] | None = None) -> int:
         help="--ablate only these changes (default: all)",
     )
     parser.add_argument(
-        "--rounds", type=int, default=2, help="--ablate: alternating rounds per change"
+        "--rounds", type=int, default=2, help="--ablate, --versions: alternating rounds"
+    )
+    parser.add_argument(
+        "--versions", action="store_true", help="only PPO on v4 against v3, side by side"
     )
     args = parser.parse_args(argv)
     if args.steps < 1 or args.n_envs < 1 or args.rounds < 1:
         parser.error("--steps, --n-envs and --rounds must be positive")
     torch.set_num_threads(1)
+    if args.versions:
+        pairs = version_rates(args.steps, args.n_envs, args.rounds)
+        print("| round | v3 frames/s | v4 frames/s | v3 / v4 (time per frame, v4 over v3) |")
+        print("|---|---|---|---|")
+        for i, (v3, v4) in enumerate(pairs):
+            print(f"| {i} | {v3:,.0f} | {v4:,.0f} | {v3 / v4:.2f} |")
+        median = statistics.median(v3 / v4 for v3, v4 in pairs)
+        print(f"\nv4's training time per frame over v3's: {median:.2f} (median of {len(pairs)})")
+        return 0
     fps_real, fps_null = measure(args.steps, args.n_envs)
     print(f"PPO on PegInHole-v3 ({args.n_envs} envs): {fps_real:,.0f} frames/s")
     print(f"PPO on a null env, same spaces:   {fps_null:,.0f} frames/s")

@@ -16,6 +16,8 @@ import os
 import mujoco
 import numpy as np
 
+from envs import pair_broadphase
+
 NO_END, SUCCESS, FORCE, SIDE_LOAD, NORMAL_FORCE = 0, 1, 2, 3, 4
 
 # ``frame`` (``hole_frame``): the hole's position, then its rotation matrix row-major, whose
@@ -64,15 +66,17 @@ def _advance(
     torque_limit,
     ctrl,
     ctrl_step,
+    pairs,
 ):
     """``contact``: the net contact force on the peg (a view of its sensor); ``contacts``: each
     contact's force in its contact frame, normal first (a view of a per-contact sensor, 3 values a
     contact; empty: the summed normal force is not read); ``frame``: the hole's pose
-    (``hole_frame``); ``limits``: the end's limits (``end_limits``);
-    ``torque``: the joint torques the actuators apply (a view, empty for a robot without torque
-    limits) and their ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view)
-    and ``ctrl_step`` what to add to them after every physics step (the reference moving at its
-    velocity; empty: the reference is held over the control step). Returns ``(substeps, end,
+    (``hole_frame``); ``limits``: the end's limits (``end_limits``); ``torque``: the joint torques
+    the actuators apply (a view, empty for a robot without torque limits) and their
+    ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view) and ``ctrl_step`` what
+    to add to them after every physics step (the reference moving at its velocity; empty: the
+    reference is held over the control step); ``pairs``: the explicit contact pairs' broad phase
+    (``pair_arrays``; an empty table: every pair collided). Returns ``(substeps, end,
     peak_force_sq, peak_side_sq, peak_normal_sum, depth, saturated)``: the depth of the tip along
     the hole's axis at the last step and the number of steps in which MuJoCo clamped a joint
     torque at its limit."""
@@ -85,7 +89,9 @@ def _advance(
     normal_peak = 0.0
     depth = 0.0
     saturated = 0
+    end, substeps = NO_END, nstep
     for substep in range(1, nstep + 1):
+        pair_broadphase.prune(pairs[0], pairs[1], pairs[2], pairs[3], pairs[4], pairs[5], pairs[6])
         _mj_step(model_ref, data_ref)
         for i in range(ctrl_step.shape[0]):
             ctrl[i] += ctrl_step[i]
@@ -111,17 +117,21 @@ def _advance(
         dx, dy, dz = tip[0] - hole_x, tip[1] - hole_y, tip[2] - hole_z
         depth = -(dx * frame[N_X] + dy * frame[N_Y] + dz * frame[N_Z])
         if total > force_sq:
-            return substep, FORCE, peak, side_peak, normal_peak, depth, saturated
-        if side > side_sq_limit:
-            return substep, SIDE_LOAD, peak, side_peak, normal_peak, depth, saturated
-        if normal > normal_limit:
-            return substep, NORMAL_FORCE, peak, side_peak, normal_peak, depth, saturated
-        if depth >= success_depth:
+            end = FORCE
+        elif side > side_sq_limit:
+            end = SIDE_LOAD
+        elif normal > normal_limit:
+            end = NORMAL_FORCE
+        elif depth >= success_depth:
             u = dx * frame[U_X] + dy * frame[U_Y] + dz * frame[U_Z]
             v = dx * frame[V_X] + dy * frame[V_Y] + dz * frame[V_Z]
             if abs(u) < half_width and abs(v) < half_width:
-                return substep, SUCCESS, peak, side_peak, normal_peak, depth, saturated
-    return nstep, NO_END, peak, side_peak, normal_peak, depth, saturated
+                end = SUCCESS
+        if end != NO_END:
+            substeps = substep
+            break
+    pair_broadphase.restore(pairs[0], pairs[5])  # the model as it was, outside the loop
+    return substeps, end, peak, side_peak, normal_peak, depth, saturated
 
 
 advance = numba.njit(nogil=True)(_advance) if COMPILED else _advance
@@ -130,6 +140,12 @@ advance = numba.njit(nogil=True)(_advance) if COMPILED else _advance
 def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
     """How ``advance`` addresses the model and the data: raw pointers for the compiled loop."""
     return (model._address, data._address) if COMPILED else (model, data)
+
+
+def pair_arrays(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
+    """The explicit pairs' broad phase for ``advance`` (``envs.pair_broadphase``); the plain-Python
+    loop gets none, where it would cost more than the collisions it saves."""
+    return pair_broadphase.arrays(model, data, active=COMPILED)
 
 
 def hole_frame(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:

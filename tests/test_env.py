@@ -674,6 +674,7 @@ def test_limits_are_checked_at_every_physics_step():
             env.robot.torque_limit,
             env.controller.ctrl,
             env.controller.ctrl_step,
+            task.loop_pairs,
         )
         mujoco.mj_setState(env.model, env.data, state, spec)
         forces = []

@@ -271,6 +271,8 @@ class PegInHoleEnv(ImpedanceEnv):
     def _stalled(self, depth: float, normal: float, friction_use: float) -> bool:
         """The stall check of a control step's end (``StallCheck``): the push is the reference's
         depth beyond the tip's, the peg held when its tip is slower than the check's bound."""
+        if not self._stall.held(normal, friction_use):  # most steps: the rest is not needed
+            return self._stall.update(depth, False)
         lag = self.task.depth(self._reference[self._k()]) - depth
         speed = float(np.linalg.norm(self.robot.tip_velocity()))
         return self._stall.update(depth, self._stall.pushing(lag, normal, friction_use, speed))

@@ -38,16 +38,17 @@ class StallCheck:
         self._pushing = 0
 
     @staticmethod
+    def held(normal: float, friction_use: float) -> bool:
+        """Whether the part's friction holds the peg: the summed normal force ``normal`` (N) and
+        the friction used as a share of ``mu N``, both over their bounds."""
+        return normal > STALL_NORMAL and friction_use > STALL_FRICTION_USE
+
+    @staticmethod
     def pushing(lag: float, normal: float, friction_use: float, speed: float) -> bool:
         """Whether a control step ends pushing against the part's friction with the peg held: the
         reference ``lag`` (m) deeper than the tip, the summed normal force ``normal`` (N), the
         friction used as a share of ``mu N`` and the tip's ``speed`` (m/s)."""
-        return (
-            lag > STALL_LAG
-            and normal > STALL_NORMAL
-            and friction_use > STALL_FRICTION_USE
-            and speed < STALL_SPEED
-        )
+        return StallCheck.held(normal, friction_use) and lag > STALL_LAG and speed < STALL_SPEED
 
     def update(self, depth: float, pushing: bool) -> bool:
         """Record a control step's end (the tip's ``depth``, m, and ``pushing``); whether the

@@ -75,6 +75,7 @@ class PegInHoleTask:
             adr, dim = model.sensor_adr[per_contact], model.sensor_dim[per_contact]
             self._contacts = data.sensordata[adr : adr + dim]
         self._addresses = physics_loop.addresses(model, data)
+        self._pairs = physics_loop.pair_arrays(model, data)  # v4's pairs' broad phase
         self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
         self._limits = physics_loop.end_limits(
             config.force_limit,
@@ -129,6 +130,7 @@ class PegInHoleTask:
             torque_limit,
             ctrl,
             ctrl_step,
+            self._pairs,
         )
         return PhysicsOutcome(
             peak_force=math.sqrt(peak_sq),
@@ -164,6 +166,11 @@ class PegInHoleTask:
     def loop_addresses(self) -> tuple:
         """The model and data as ``physics_loop.advance`` addresses them, for tests to run it."""
         return self._addresses
+
+    @property
+    def loop_pairs(self) -> tuple:
+        """The explicit pairs' broad phase as ``physics_loop.advance`` takes it, for tests."""
+        return self._pairs
 
     @property
     def contact_force(self) -> np.ndarray:
