@@ -51,13 +51,21 @@ def _is_number(value: Any, positive: bool) -> bool:
     return number and math.isfinite(value) and (not positive or value > 0)
 
 
+def field_name(part: Any, name: str) -> str:
+    """How an error names a part's field: ``Part.field`` (``ModeConfig.beta``), or its path where
+    the part's class says where it sits in its tree (``config_path = "budget"``:
+    ``budget.total_timesteps``; ``""``: the tree's top)."""
+    prefix = getattr(type(part), "config_path", type(part).__name__)
+    return f"{prefix}.{name}" if prefix else name
+
+
 def _check_numbers(part: Any, names: tuple[str, ...], positive: bool = False) -> None:
     """Each field in ``names`` a finite real number (``positive``: above zero), by name."""
     for name in names:
         value = getattr(part, name)
         if not _is_number(value, positive):
             kind = "a positive number" if positive else "a finite number"
-            raise ValueError(f"{type(part).__name__}.{name} must be {kind}, got {value!r}")
+            raise ValueError(f"{field_name(part, name)} must be {kind}, got {value!r}")
 
 
 def _check_pair(part: Any, name: str) -> None:
@@ -65,15 +73,13 @@ def _check_pair(part: Any, name: str) -> None:
     value = getattr(part, name)
     pair = isinstance(value, tuple) and len(value) == 2
     if not pair or not all(_is_number(v, positive=True) for v in value):
-        raise ValueError(
-            f"{type(part).__name__}.{name} must be two positive numbers, got {value!r}"
-        )
+        raise ValueError(f"{field_name(part, name)} must be two positive numbers, got {value!r}")
 
 
 def _check_choice(part: Any, name: str, choices: tuple) -> None:
     value = getattr(part, name)
     if value not in choices:
-        raise ValueError(f"{type(part).__name__}.{name} must be one of {choices}, got {value!r}")
+        raise ValueError(f"{field_name(part, name)} must be one of {choices}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -281,7 +287,8 @@ def override(
     """``config`` with each dotted path of ``changes`` set (``{"mode.residual_frame": "task"}``;
     a path to a part, ``"task"``, sets the whole part). ``ValueError`` names an unknown path and
     the fields there; the parts check their values as they are built, and their errors name the
-    path (or ``names[path]``, the caller's name for it)."""
+    path (or ``names[path]``, the caller's name for it) unless they start with it already (a part
+    that names its fields by path, ``field_name``)."""
     if not isinstance(changes, Mapping):
         raise ValueError(f"overrides must be a dict of dotted paths, got {changes!r}")
     for path, value in changes.items():
@@ -290,7 +297,10 @@ def override(
         except ValueError as error:  # a part's check: say which value, as the caller named it
             if str(error).startswith(("unknown config path", "config path")):
                 raise
-            raise ValueError(f"{(names or {}).get(path, path)}: {error}") from None
+            shown = (names or {}).get(path, path)
+            if str(error).startswith(f"{shown} "):
+                raise
+            raise ValueError(f"{shown}: {error}") from None
     return config
 
 
