@@ -41,7 +41,7 @@ from train.cli import (
     write_json_atomic,
 )
 from train.learners import LEARNERS, STUDY, in_group
-from train.run import BUDGET, CURVE_EPISODES, CURVE_INTERVAL
+from train.run_config import DEFAULTS
 from train.stored import DEFAULT_ROBOT
 from train.study import RunSpec, execute
 from train.tuned_choices import tuned_on, tuned_where_stored
@@ -70,21 +70,26 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=5,
         help="seeds of the experiments (" + ", ".join(EXTRA) + ")",
     )
-    parser.add_argument("--budget", type=int, default=BUDGET, help="env steps per run")
+    parser.add_argument(
+        "--budget", type=int, default=DEFAULTS.budget.total_timesteps, help="env steps per run"
+    )
     parser.add_argument(
         "--eval-interval",
         type=int,
-        default=CURVE_INTERVAL,
+        default=DEFAULTS.evaluation.curve_interval,
         help="env steps between curve evaluations",
     )
     parser.add_argument(
         "--eval-episodes",
         type=int,
-        default=CURVE_EPISODES,
+        default=DEFAULTS.evaluation.curve_episodes,
         help="fixed evaluation episodes per curve point",
     )
     parser.add_argument(
-        "--final-episodes", type=int, default=200, help="fixed evaluation episodes at the end"
+        "--final-episodes",
+        type=int,
+        default=DEFAULTS.evaluation.final_episodes,
+        help="fixed evaluation episodes at the end",
     )
     parser.add_argument(
         "--workers",
@@ -102,7 +107,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--tuned",
         action=argparse.BooleanOptionalAction,
-        default=True,
+        default=DEFAULTS.tuning.tuned,
         help="run each learner at its tuned PPO setting (train/tuned/<robot>.json, from "
         "train/tune.py) where the tuning's robot has one for it, its runs tagged tuned; the "
         "others at the equal defaults of agents.ppo, untagged (as train/ppo.py); --no-tuned: "

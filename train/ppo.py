@@ -5,8 +5,9 @@
     python train/ppo.py --resume runs/ppo-residual-s0/checkpoints/latest.zip
     python train/ppo.py --config runs/ppo-residual-s0/config.json --out runs/repeat
 
-The run writes under ``--out``: ``config.json`` (everything needed to repeat it: the arguments, the
-env's and PPO's settings, package versions and the git commit), ``model.zip`` with
+The flags are a view of the run's config tree (``train.run_config``: each flag's path and default).
+The run writes under ``--out``: ``config.json`` (everything needed to repeat it: the tree, the
+arguments, the env's tree, package versions and the git commit), ``model.zip`` with
 ``model.vecnormalize.pkl`` and ``model.json``, ``checkpoints/`` (periodic, and ``interrupted.zip``
 on Ctrl-C or SIGTERM), ``evaluations.json`` (periodic evaluation on the fixed evaluation
 episodes), TensorBoard logs in ``tb/``, and the final ``results.{json,md,csv}``: the learned policy
@@ -26,37 +27,29 @@ from pathlib import Path
 from typing import Any
 
 from agents.evaluation import EVAL_SEED_OFFSET, results_table
-from agents.ppo import N_ENVS, ppo_settings
+from agents.ppo import ppo_settings
 from envs import PegInHoleEnv
 from envs.config import FLAT_PATHS, action_mode
-from envs.modes import (
-    EIGEN_OPTIONS,
-    MODE_DEFAULTS,
-    MODES,
-    RESIDUAL_FRAMES,
-    RESIDUAL_PARAMETERIZATIONS,
-)
+from envs.modes import EIGEN_OPTIONS
 from envs.robots import ROBOTS
-from envs.schedules import CONSTANT_SOURCES, STIFFNESS_SOURCES
-from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS
-from envs.tasks.peg_in_hole.env import DEFAULT
+from envs.schedules import CONSTANT_SOURCES
 from train.checkpoints import load_checkpoint
 from train.cli import (
     Parser,
     RunError,
     StopRequest,
-    checked_ppo,
     flag,
     output_folder,
     positive,
     positive_integers,
-    read_json,
     run_cli,
     signal_exit_code,
     signal_name,
 )
 from train.report import evaluate_run
-from train.run import BUDGET, CURVE_INTERVAL, env_kwargs_of, env_overrides, train_with_checkpoints
+from train.run import env_kwargs_of, env_overrides, train_with_checkpoints
+from train.run_config import CHOICES, DEFAULTS, arg_default, from_args
+from train.run_config import read_config as read_run_config
 
 
 def option(default: Any, help_text: str) -> Any:
@@ -70,38 +63,47 @@ class Args:
     and ``config.json`` records them all so that ``--config`` can repeat the run."""
 
     mode: str = option(
-        DEFAULT.mode.name,
+        arg_default("mode"),
         "action mode: residual (fine-tune the human prior), prior (full authority, pulled towards "
         "the prior), scratch (no prior) or diagonal (task-frame diagonal gains)",
     )
-    robot: str = option(DEFAULT.robot, "the robot that holds the peg: " + " or ".join(ROBOTS))
-    version: str = option(DEFAULT_VERSION, "the task version (v4: with friction, docs/friction.md)")
+    robot: str = option(
+        arg_default("robot"), "the robot that holds the peg: " + " or ".join(ROBOTS)
+    )
+    version: str = option(
+        arg_default("version"), "the task version (v4: with friction, docs/friction.md)"
+    )
     stiffness_source: str = option(
-        DEFAULT.prior.stiffness_source,
+        arg_default("stiffness_source"),
         "the schedules the prior and the expert come from: the episode's own, another episode's "
         "(shuffled) or the population mean (mean); or, with the episode's own expert, a constant "
         "prior (constant), the own prior's time-average (flattened) or its time course on a "
         "constant's level (recentred): the information controls",
     )
-    total_timesteps: int = option(BUDGET, "environment steps to train for (all envs together)")
+    total_timesteps: int = option(
+        arg_default("total_timesteps"), "environment steps to train for (all envs together)"
+    )
     seed: int = option(
-        0, "seed of the training episodes, the network initialisation and PPO's sampling"
+        arg_default("seed"),
+        "seed of the training episodes, the network initialisation and PPO's sampling",
     )
     n_envs: int = option(
-        N_ENVS,
+        arg_default("n_envs"),
         "parallel training envs (in this process; --subprocess for one process each); a rollout "
         "is n_envs x the PPO setting n_steps (16 x 128 = 2048 frames by default)",
     )
     subprocess: bool = option(False, "run each training env in its own process (SubprocVecEnv)")
     eval_episodes: int = option(
-        100,
+        arg_default("eval_episodes"),
         "fixed evaluation episodes for the final table (seeds 1000000 + i, never used in training)",
     )
     eval_freq: int = option(
-        CURVE_INTERVAL,
+        arg_default("eval_freq"),
         "evaluate every this many env steps during training (on min(eval_episodes, 50) episodes)",
     )
-    checkpoint_freq: int = option(50_000, "save a checkpoint every this many env steps")
+    checkpoint_freq: int = option(
+        arg_default("checkpoint_freq"), "save a checkpoint every this many env steps"
+    )
     out: str = option(
         "",
         "output folder (default runs/ppo-<mode>-s<seed>); an existing complete run is not "
@@ -115,65 +117,50 @@ class Args:
         False, "allow writing into an output folder that already holds a finished run"
     )
     residual_parameterization: str = option(
-        MODE_DEFAULTS["residual_parameterization"],
+        arg_default("residual_parameterization"),
         "residual mode: log_euclidean (a bounded correction of log K_hat) or eigen (v2's "
         "eigenvalue factors and axis rotation)",
     )
     residual_frame: str = option(
-        MODE_DEFAULTS["residual_frame"],
+        arg_default("residual_frame"),
         "log_euclidean residual: the correction's frame, the prior's axes or task",
     )
     residual_rotation: bool = option(
-        MODE_DEFAULTS["residual_rotation"],
+        arg_default("residual_rotation"),
         "eigen residual: may also turn the prior's principal axes (bounded rotation)",
     )
     beta: float = option(
-        MODE_DEFAULTS["beta"], "eigen residual: eigenvalue factors span [exp(-beta), exp(beta)]"
+        arg_default("beta"), "eigen residual: eigenvalue factors span [exp(-beta), exp(beta)]"
     )
     max_rotation: float = option(
-        MODE_DEFAULTS["max_rotation"],
+        arg_default("max_rotation"),
         "eigen residual: bound (rad) of each component of the axis rotation vector",
     )
     env_set: tuple[str, ...] = option(
-        (),
+        arg_default("env_set"),
         "dotted overrides of the env's config tree (envs.config), PATH=VALUE each, the value "
         "read as JSON where it parses (task.stiffness_gain=2.2 mode.residual_bounds=[2.0,1.5] "
         "reward.force_weight=1); the paths the flags above set are theirs",
     )
     tuned: bool = option(
-        True,
+        arg_default("tuned"),
         "start from the tuned PPO setting (initial noise and learning rate, chosen by "
         "train/tune.py, train/tuned/<robot>.json) of the study's learner that trains on this "
         "run's env, where it has one; --no-tuned for the equal defaults of agents.ppo",
     )
     tuned_on: str = option(
-        "",
+        arg_default("tuned_on"),
         "the robot whose tuning --tuned takes (default: the run's own --robot; a robot "
         "without a stored tuning runs at the equal defaults)",
     )
     progress_bar: bool = option(True, "show a progress bar")
 
 
-CONFIG_KEYS = (
-    "args",
-    "env_id",
-    "env_kwargs",
-    "env_config",
-    "ppo",
-    "versions",
-    "git_commit",
-    "git_dirty",
-    "resumed_from",
-)
-"""The keys of a run's ``config.json``: ``args`` and ``ppo`` are read back by ``--config``, the
-others record what the run was (they follow from ``args`` or describe the machine and code)."""
-
-
 def build_parser() -> Parser:
     """The CLI from the :class:`Args` fields and their help texts. Flags default to "not given"
     so that only the flags on the command line override a ``--config``."""
     parser = Parser(__doc__)
-    choices = choice_sets()
+    choices = CHOICES
     parser.add_argument(
         "--config",
         default=argparse.SUPPRESS,
@@ -195,61 +182,9 @@ def build_parser() -> Parser:
     return parser
 
 
-def choice_sets() -> dict[str, tuple[str, ...]]:
-    """The values each choice flag takes, from the registries that define them."""
-    return {
-        "mode": tuple(MODES),
-        "robot": tuple(ROBOTS),
-        "version": tuple(VERSIONS),
-        "stiffness_source": tuple(STIFFNESS_SOURCES),
-        "residual_parameterization": tuple(RESIDUAL_PARAMETERIZATIONS),
-        "residual_frame": tuple(RESIDUAL_FRAMES),
-        "tuned_on": tuple(ROBOTS),
-    }
-
-
-def check_section(path: Path, name: str, values: Any, defaults: dict[str, Any]) -> dict[str, Any]:
-    """``values`` must be an object whose keys are among ``defaults`` and whose values have the
-    defaults' types (an int may stand for a float)."""
-    if not isinstance(values, dict):
-        raise RunError(f"config {path}: {name} must be an object, got {values!r}")
-    for key, value in values.items():
-        if key not in defaults:
-            raise RunError(
-                f"config {path}: unknown key {name}.{key} (known: {', '.join(sorted(defaults))})"
-            )
-        expected = type(defaults[key])
-        number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if expected is tuple:  # JSON's list
-            ok = isinstance(value, list) and all(isinstance(item, str) for item in value)
-        else:
-            ok = number if expected is float else type(value) is expected
-        if not ok:
-            raise RunError(
-                f"config {path}: {name}.{key} must be of type {expected.__name__}, got {value!r}"
-            )
-    return values
-
-
 def read_config(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The ``args`` and ``ppo`` sections of a run's ``config.json``, checked key by key. A
-    config never grants ``--force``: repeating a run into a finished run's folder (its own
-    ``out``, say) takes the flag on the command line."""
-    config = read_json(path, "config")
-    if not isinstance(config, dict):
-        raise RunError(f"corrupt config {path}: not a JSON object")
-    for key in config:
-        if key not in CONFIG_KEYS:
-            raise RunError(f"config {path}: unknown key {key} (known: {', '.join(CONFIG_KEYS)})")
-    defaults = {item.name: item.default for item in fields(Args)}
-    args = check_section(path, "args", config.get("args", {}), defaults)
-    if args.get("mode", "residual") == "residual" and "residual_parameterization" not in args:
-        args["residual_parameterization"] = "eigen"  # a run before v3: the eigen residual
-    if "version" not in args and "git_commit" in config:  # a run's own config, before versions
-        env_id = str(config.get("env_id", ""))
-        args["version"] = next((v for v in VERSIONS if env_id.endswith(f"-{v}")), "v3")
-    ppo = checked_ppo(path, check_section(path, "ppo", config.get("ppo") or {}, ppo_settings()))
-    return {key: value for key, value in args.items() if key != "force"}, ppo
+    """The flags and PPO settings a run's ``config.json`` records (``train.run_config``)."""
+    return read_run_config(path, {item.name: item.default for item in fields(Args)})
 
 
 def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
@@ -312,7 +247,7 @@ def settings_origin(args: Args) -> str:
 
 
 def validate(args: Args) -> None:
-    for name, choices in choice_sets().items():
+    for name, choices in CHOICES.items():
         value = getattr(args, name)
         if value not in choices and not (name == "tuned_on" and value == ""):
             raise RunError(f"{flag(name)} must be one of {', '.join(choices)}, got {value!r}")
@@ -352,14 +287,18 @@ def validate(args: Args) -> None:
             f"(seeds seed x n_envs + i) never reuse the evaluation seeds ({EVAL_SEED_OFFSET} and "
             f"up), got {args.seed}"
         )
+    try:  # the run's tree (train.run_config) refuses what the checks above let through
+        from_args(args)
+    except ValueError as error:
+        raise RunError(str(error)) from None
 
 
 def default_out(args: Args) -> str:
     """``runs/ppo-<mode>[-<robot>][-<stiffness source>]-s<seed>``: the defaults left out."""
-    parts = [args.mode]
-    parts += [args.robot] if args.robot != DEFAULT.robot else []
-    parts += [args.version] if args.version != DEFAULT_VERSION else []
-    parts += [args.stiffness_source] if args.stiffness_source != "own" else []
+    parts, defaults = [args.mode], DEFAULTS.env
+    parts += [args.robot] if args.robot != defaults.robot else []
+    parts += [args.version] if args.version != defaults.version else []
+    parts += [args.stiffness_source] if args.stiffness_source != defaults.stiffness_source else []
     return f"runs/ppo-{'-'.join(parts)}-s{args.seed}"
 
 

@@ -13,6 +13,7 @@ from typing import Any
 
 from envs import PegInHoleEnv, env_id
 from envs.config import to_dict
+from train.run_config import from_args
 from train.stored import DEFAULT_ROBOT
 
 PACKAGES = ("numpy", "torch", "gymnasium", "mujoco", "stable_baselines3")
@@ -47,10 +48,12 @@ def git_state() -> dict[str, Any]:
 
 
 def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None) -> dict[str, Any]:
-    """``config.json``: everything needed to repeat the run (``train/ppo.py --config``), and the
-    env's config tree it ran (``envs.config``)."""
+    """``config.json``: everything needed to repeat the run (``train/ppo.py --config``): its
+    config tree (``train.run_config``; none where the PPO settings are unknown, a checkpoint's of
+    before they were recorded), and the env's config tree it ran (``envs.config``)."""
     return {
         "args": json.loads(json.dumps(asdict(args))),  # as JSON reads it back (lists)
+        "run_config": None if ppo is None else to_dict(from_args(args, ppo)),
         # the registered id of the run's task version and robot (its env_kwargs hold the version's
         # overrides, so that an evaluation of the run builds the same task)
         "env_id": env_id(getattr(args, "version", "v3"), env_kwargs.get("robot", DEFAULT_ROBOT)),

@@ -29,17 +29,11 @@ from train.callbacks import (
 from train.checkpoints import attach_normalizer, save_checkpoint
 from train.cli import RunError, StopRequest, flag, signal_name, write_json_atomic
 from train.provenance import run_config
-from train.stored import DEFAULT_ROBOT
+from train.run_config import DEFAULTS
 
-ENV_DEFAULTS = (("robot", DEFAULT_ROBOT), ("stiffness_source", "own"))
-"""The run arguments that choose the env's robot and schedules, with their defaults."""
-
-# A run's budget and its learning curve, written once: train/ppo.py's --total-timesteps,
-# --eval-freq and curve episodes, and the study's --budget, --eval-interval, --eval-episodes (the
-# tuning runs its own shorter budget on the same curve).
-BUDGET = 300_000  # env steps per run
-CURVE_INTERVAL = 25_000  # env steps between the learning curve's evaluations
-CURVE_EPISODES = 50  # fixed episodes per curve point (a run: at most its final episodes)
+ENV_DEFAULTS = tuple((name, getattr(DEFAULTS.env, name)) for name in ("robot", "stiffness_source"))
+"""The run arguments that choose the env's robot and schedules, with their defaults (the run
+config tree's)."""
 
 
 def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -226,7 +220,7 @@ def train_with_checkpoints(
         evaluation = FixedEpisodeEvaluation(
             args.eval_freq,
             env_kwargs,
-            min(args.eval_episodes, CURVE_EPISODES),
+            min(args.eval_episodes, DEFAULTS.evaluation.curve_episodes),
             out / "evaluations.json",
             curve,
         )

@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 
-from agents.ppo import EXPLORATION, PPO_DEFAULTS
 from train.cli import (
     Parser,
     RunError,
@@ -50,24 +49,33 @@ from train.cli import (
     write_json_atomic,
 )
 from train.learners import LEARNERS, TUNED_LEARNERS
-from train.run import CURVE_EPISODES, CURVE_INTERVAL
+from train.run_config import DEFAULTS, override
 from train.study import RunSpec, execute
 
 TUNING_SEED0 = 1000
 """Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 999) shares their episode streams."""
-ROTATION_SHARE = EXPLORATION["noise_rotation"] / EXPLORATION["noise_log_stiffness"]
+ROTATION_SHARE = DEFAULTS.ppo.noise_rotation / DEFAULTS.ppo.noise_log_stiffness
 """The rotation's (or the couplings') initial noise per unit of the log-stiffness noise."""
 SCORED_POINTS = 2
 """How many curve evaluations, one interval apart and the last at the end, score a run."""
 
 
+def setting_overrides(noise: float, learning_rate: float) -> dict[str, float]:
+    """A tuning setting as dotted ``ppo.*`` overrides of the run config tree
+    (``train.run_config``), which refuses a bad value naming its path."""
+    changes = {
+        "ppo.noise_log_stiffness": noise,
+        "ppo.noise_rotation": round(ROTATION_SHARE * noise, 6),
+        "ppo.learning_rate": learning_rate,
+    }
+    override(DEFAULTS, changes)
+    return changes
+
+
 def setting(noise: float, learning_rate: float) -> tuple[str, tuple]:
-    """A tuning setting's tag and its PPO settings."""
-    ppo = (
-        ("noise_log_stiffness", noise),
-        ("noise_rotation", round(ROTATION_SHARE * noise, 6)),
-        ("learning_rate", learning_rate),
-    )
+    """A tuning setting's tag and its PPO settings, as a run's spec holds them."""
+    changes = setting_overrides(noise, learning_rate)
+    ppo = tuple((path.removeprefix("ppo."), value) for path, value in changes.items())
     return f"n{noise:g}-lr{learning_rate:g}", ppo
 
 
@@ -111,9 +119,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--seeds", type=int, default=3, help="tuning seeds per setting")
     parser.add_argument("--budget", type=int, default=150_000, help="env steps per run")
-    parser.add_argument("--eval-interval", type=int, default=CURVE_INTERVAL)
+    parser.add_argument("--eval-interval", type=int, default=DEFAULTS.evaluation.curve_interval)
     parser.add_argument(
-        "--eval-episodes", type=int, default=CURVE_EPISODES, help="calibration episodes"
+        "--eval-episodes",
+        type=int,
+        default=DEFAULTS.evaluation.curve_episodes,
+        help="calibration episodes",
     )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_robot_argument()
@@ -228,7 +239,7 @@ def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     out = output_folder(args.out)
     started = time.time()
-    default_lr = PPO_DEFAULTS["learning_rate"]
+    default_lr = DEFAULTS.ppo.learning_rate
     first = stage(
         args, out, {learner: [(n, default_lr) for n in args.noise] for learner in args.learners}
     )
