@@ -32,27 +32,31 @@ from typing import Any
 import torch
 
 from agents.evaluation import EPISODE_SETS, evaluate_model, evaluation_seeds
-from agents.ppo import N_ENVS
 from train.callbacks import ClippedSamples, FixedEpisodeEvaluation
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 from train.learners import LEARNERS
-from train.run import learn, start_training
+from train.run import env_kwargs_of, learn, start_training
+from train.run_config import DEFAULTS, STUDY_VERSION, RunConfig, env_of, override
 from train.stored import DEFAULT_ROBOT
 
 
 @dataclass(frozen=True)
 class RunSpec:
+    """One run of the study or the tuning, in the form its curve records (``settings``; the
+    form ``is_complete`` compares): a view of the run config tree it trains with
+    (``run_config``), whose defaults it takes."""
+
     learner: str
     seed: int
     budget: int  # env steps
     eval_interval: int  # env steps between the learning curve's evaluations
     eval_episodes: int  # episodes of each learning-curve evaluation
-    final_episodes: int = 200  # episodes of the final evaluation (0: none, as in tuning runs)
-    n_envs: int = N_ENVS
-    robot: str = DEFAULT_ROBOT
+    final_episodes: int = DEFAULTS.evaluation.final_episodes  # 0: none, as in tuning runs
+    n_envs: int = DEFAULTS.budget.n_envs
+    robot: str = DEFAULTS.env.robot
     ppo: tuple = ()  # (key, value) PPO settings over the learner's own: a tuning setting
     tag: str = ""  # names ``ppo`` in the run's key
-    eval_set: str = "evaluation"  # the curve's episodes (tuning runs: "calibration")
+    eval_set: str = DEFAULTS.evaluation.episode_set  # the curve's (tuning runs: "calibration")
 
     def __post_init__(self) -> None:
         if self.learner not in LEARNERS:
@@ -71,6 +75,10 @@ class RunSpec:
                 f"learner {self.learner!r} builds on {DEFAULT_ROBOT}'s best constant; it is not "
                 f"defined for robot {self.robot!r}"
             )
+        try:  # the tree's checks, naming the value's path
+            self.run_config()
+        except ValueError as error:
+            raise RunError(f"run {self.key}: {error}") from None
 
     def env_kwargs(self) -> dict[str, Any]:
         return LEARNERS[self.learner].env_kwargs() | {"robot": self.robot}
@@ -79,6 +87,26 @@ class RunSpec:
         """The run's PPO settings over :func:`agents.ppo.ppo_settings`: the learner's, then the
         spec's own."""
         return dict(LEARNERS[self.learner].ppo) | dict(self.ppo)
+
+    def run_config(self) -> RunConfig:
+        """The run config tree the run trains with (``train_and_evaluate``): its learner's env
+        on the study's task version and robot, its PPO settings, budget, curve, final evaluation
+        and seed; its tuning source as its tag names it (``tuned``, ``tuned-<robot>``)."""
+        tuned_on = self.tag.removeprefix("tuned-") if self.tag.startswith("tuned-") else ""
+        changes = {
+            "env": env_of(self.env_kwargs(), STUDY_VERSION),
+            "ppo": self.ppo_overrides(),
+            "evaluation.curve_interval": self.eval_interval,
+            "evaluation.curve_episodes": self.eval_episodes,
+            "evaluation.final_episodes": self.final_episodes,
+            "evaluation.episode_set": self.eval_set,
+            "budget.total_timesteps": self.budget,
+            "budget.n_envs": self.n_envs,
+            "seed": self.seed,
+            "tuning.tuned": self.tag == "tuned" or bool(tuned_on),
+            "tuning.tuned_on": tuned_on,
+        }
+        return override(DEFAULTS, changes)
 
     @property
     def key(self) -> str:
@@ -161,28 +189,28 @@ def train_and_evaluate(
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     started = time.time()
-    env_kwargs = spec.env_kwargs()
-    model, venv = start_training(env_kwargs, spec.n_envs, spec.seed, spec.ppo_overrides())
+    config = spec.run_config()
+    env_kwargs, curve, budget = env_kwargs_of(config.env), config.evaluation, config.budget
+    model, venv = start_training(env_kwargs, budget.n_envs, config.seed, config.ppo.settings())
     evaluation = FixedEpisodeEvaluation(
-        spec.eval_interval,
+        curve.curve_interval,
         env_kwargs,
-        spec.eval_episodes,
+        curve.curve_episodes,
         folder / "progress.json",
-        episode_set=spec.eval_set,
+        episode_set=curve.episode_set,
     )
     evaluation.init_callback(model)
     evaluation.evaluate_now()  # the starting point (the pure model in residual mode)
     clipped = ClippedSamples()
-    learn(model, [evaluation, clipped], spec.budget, stop_requested or (lambda: False))
-    finished = model.num_timesteps >= spec.budget  # not stopped on request
+    learn(model, [evaluation, clipped], budget.total_timesteps, stop_requested or (lambda: False))
+    finished = model.num_timesteps >= budget.total_timesteps  # not stopped on request
     if finished and evaluation.curve.timesteps[-1] < model.num_timesteps:
         evaluation.evaluate_now()
     venv.close()
     if not finished:
         return None
-    final = (
-        final_evaluation(model, env_kwargs, spec.final_episodes) if spec.final_episodes else None
-    )
+    episodes = curve.final_episodes
+    final = final_evaluation(model, env_kwargs, episodes) if episodes else None
     record = {
         "spec": spec.settings(),
         **evaluation.curve.to_json(),  # the curve's one shape, as evaluations.json holds it
