@@ -8,6 +8,7 @@ episodes' total time is printed beside them.
     python benchmarks/friction_speed.py                   # floating peg, expert replay
     python benchmarks/friction_speed.py --robot arm
     python benchmarks/friction_speed.py --policy random
+    python benchmarks/friction_speed.py --every-pair      # and v4 without its pairs' broad phase
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ import numpy as np
 
 import envs
 from benchmarks.env_speed import env_episode, make_policy
+from envs import pair_broadphase
 from envs.robots import ROBOTS
 
 VERSIONS = ("v3", "v4")
+EVERY_PAIR = "v4, every pair collided"  # --every-pair: envs.pair_broadphase off, the control
 
 
 def measure(env: gym.Env, policy, seeds: range) -> tuple[int, float]:
@@ -42,19 +45,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policy", choices=("expert", "prior", "random"), default="expert")
     parser.add_argument("--episodes", type=int, default=50, help="episodes per timed pass")
     parser.add_argument("--repeats", type=int, default=5, help="alternating v3/v4 passes")
+    parser.add_argument(
+        "--every-pair",
+        action="store_true",
+        help="also v4 with every explicit pair collided at every step (no broad phase)",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.repeats < 1:
         parser.error("--episodes and --repeats must be positive")
     mode = "residual" if args.policy == "prior" else "scratch"
     made = {v: gym.make(envs.env_id(v, args.robot), mode=mode) for v in VERSIONS}
+    if args.every_pair:  # the broad phase is chosen when the env is built
+        pair_broadphase.ENABLED = False
+        made[EVERY_PAIR] = gym.make(envs.env_id("v4", args.robot), mode=mode)
+        pair_broadphase.ENABLED = True
     policies = {v: make_policy(args.policy, env) for v, env in made.items()}
     seeds = range(10_000, 10_000 + args.episodes)
     for version, env in made.items():  # warm up: numba, the population mean, the demonstrations
         measure(env, policies[version], range(2))
-    rates: dict[str, list[float]] = {v: [] for v in VERSIONS}
-    totals: dict[str, list[float]] = {v: [] for v in VERSIONS}
+    rates: dict[str, list[float]] = {v: [] for v in made}
+    totals: dict[str, list[float]] = {v: [] for v in made}
     for _ in range(args.repeats):
-        for version in VERSIONS:
+        for version in made:
             steps, seconds = measure(made[version], policies[version], seeds)
             rates[version].append(steps / seconds)
             totals[version].append(seconds)
@@ -62,13 +74,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.robot}, {args.policy} policy, {args.episodes} episodes x {args.repeats} passes\n")
     print("| version | env steps/s (median) | the episodes' time (s, median) |")
     print("|---|---|---|")
-    for version in VERSIONS:
+    for version in made:
         rate, total = statistics.median(rates[version]), statistics.median(totals[version])
         print(f"| `{version}` | {rate:,.0f} | {total:.2f} |")
     print(
         f"\nv4 / v3 steps per second: {statistics.median(ratios):.2f} (passes {min(ratios):.2f}"
         f"-{max(ratios):.2f})"
     )
+    if args.every_pair:
+        gains = [a / b for a, b in zip(rates["v4"], rates[EVERY_PAIR], strict=True)]
+        print(
+            f"v4 / v4 with every pair collided: {statistics.median(gains):.2f} (passes "
+            f"{min(gains):.2f}-{max(gains):.2f})"
+        )
     for env in made.values():
         env.close()
     return 0

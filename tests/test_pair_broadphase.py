@@ -4,6 +4,8 @@ found it, and it does drop most of the pairs the narrow phase would otherwise co
 
 from __future__ import annotations
 
+import re
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -108,3 +110,19 @@ def test_a_first_step_or_a_moving_pair_is_never_dropped():
     pair_broadphase.prune(*arrays)
     assert np.array_equal(model.pair_margin, table[:, pair_broadphase.MARGIN])
     pair_broadphase.restore(table, arrays[5])
+
+
+def test_pair_counts_tables_the_pairs_each_phase_passes(capsys):
+    from scripts import pair_counts
+
+    assert pair_counts.main(["--episodes", "1"]) == 0
+    out = capsys.readouterr().out
+    sphere, kept, touching = map(
+        float,
+        re.search(
+            r"\| mean \(max\) \| ([0-9.]+) \(\d+\) \| ([0-9.]+) \(\d+\) \| ([0-9.]+) \(\d+\) \|",
+            out,
+        ).groups(),
+    )
+    assert touching <= kept < sphere <= 45
+    assert re.search(r"mj_collision: [0-9.]+ us with every pair, [0-9.]+ us with the far", out)

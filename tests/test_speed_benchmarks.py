@@ -1,6 +1,6 @@
 """The speed benchmarks run end to end: ``env_speed.py``'s ratio and breakdown, ``ppo_speed.py``'s
-ratio are measured figures (not asserted fast: timings belong to the benchmarks, not to the
-tests)."""
+and ``friction_speed.py``'s ratios are measured figures (not asserted fast: timings belong to the
+benchmarks, not to the tests)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from benchmarks import env_speed, ppo_speed, study_speed
+from benchmarks import env_speed, friction_speed, ppo_speed, study_speed
 
 
 @pytest.mark.parametrize(
@@ -54,6 +54,27 @@ def test_ppo_speed_compares_the_env_with_a_null_env(capsys):
     ratio = float(re.search(r"ratio env / null: ([0-9.]+)", out).group(1))
     assert env > 0 and null > 0
     assert ratio == pytest.approx(env / null, abs=0.01)  # the ratio of the two printed rates
+
+
+def test_ppo_speed_times_v4_against_v3_side_by_side(capsys):
+    arguments = ["--steps", "256", "--n-envs", "2", "--versions", "--rounds", "2"]
+    assert ppo_speed.main(arguments) == 0
+    out = capsys.readouterr().out
+    rows = re.findall(r"\| (\d) \| ([0-9,]+) \| ([0-9,]+) \| ([0-9.]+) \|", out)
+    assert [row[0] for row in rows] == ["0", "1"]
+    ratios = [float(row[3]) for row in rows]
+    median = float(re.search(r"over v3's: ([0-9.]+) \(median of 2\)", out).group(1))
+    assert median == pytest.approx(sum(ratios) / 2, abs=0.01)
+
+
+def test_friction_speed_times_v3_v4_and_v4_with_every_pair(capsys):
+    arguments = ["--episodes", "1", "--repeats", "1", "--every-pair"]
+    assert friction_speed.main(arguments) == 0
+    out = capsys.readouterr().out
+    for version in ("`v3`", "`v4`", f"`{friction_speed.EVERY_PAIR}`"):
+        assert f"| {version} | " in out
+    assert re.search(r"v4 / v3 steps per second: [0-9.]+", out)
+    assert re.search(r"v4 / v4 with every pair collided: [0-9.]+", out)
 
 
 @pytest.mark.slow
