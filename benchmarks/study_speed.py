@@ -3,8 +3,8 @@ them), for this checkout's code and, with ``--old``, another checkout's (a ``git
 older commit, with the Python that has its pinned packages), measured in the same sitting and
 printed as ratios.
 
-A run is ``train.study.train_and_evaluate`` with the study's settings (``RunSpec``'s defaults and
-``train/benchmark.py``'s: 300k steps, a curve point every 25k steps on 50 episodes, 200 final
+A run is ``train.study_runs.train_and_evaluate`` with the study's settings (``RunSpec``'s defaults
+and ``train/benchmark.py``'s: 300k steps, a curve point every 25k steps on 50 episodes, 200 final
 episodes), each in a fresh process (a study's pool reuses its workers, so the processes'
 start-up, printed apart, is a study's once per worker). Both codes run the same
 learner and seeds; the old and the new are interleaved (old alone, new alone, old pair, new pair,
@@ -32,7 +32,10 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
 import json, sys
 sys.path.insert(0, {root!r})
-from train.study import RunSpec, train_and_evaluate
+try:
+    from train.study_runs import RunSpec, train_and_evaluate
+except ImportError:  # a checkout from before train/study.py was named study_runs.py
+    from train.study import RunSpec, train_and_evaluate
 spec = RunSpec({learner!r}, {seed}, {budget}, {eval_interval}, {eval_episodes}, {final_episodes})
 record = train_and_evaluate(spec, {out!r})
 print(json.dumps({{"run_s": record["wall_time_s"], "success": record["final"]["success_rate"],
@@ -115,8 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("budget", "eval_interval", "eval_episodes", "final_episodes", "repeats"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be a positive integer")
-    if args.old is not None and not (args.old / "train" / "study.py").is_file():
-        parser.error(f"--old {args.old}: no train/study.py there (a checkout of this project?)")
+    studies = ("study_runs.py", "study.py")  # the module's name, and its name before
+    if args.old is not None and not any((args.old / "train" / n).is_file() for n in studies):
+        parser.error(f"--old {args.old}: no train/study_runs.py there (a checkout of this?)")
     trees = {"new": (sys.executable, ROOT)}
     if args.old is not None:
         trees = {"old": (args.old_python, args.old.resolve()), **trees}

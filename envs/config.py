@@ -59,7 +59,7 @@ def field_name(part: Any, name: str) -> str:
     return f"{prefix}.{name}" if prefix else name
 
 
-def _check_numbers(part: Any, names: tuple[str, ...], positive: bool = False) -> None:
+def check_numbers(part: Any, names: tuple[str, ...], positive: bool = False) -> None:
     """Each field in ``names`` a finite real number (``positive``: above zero), by name."""
     for name in names:
         value = getattr(part, name)
@@ -76,7 +76,7 @@ def _check_pair(part: Any, name: str) -> None:
         raise ValueError(f"{field_name(part, name)} must be two positive numbers, got {value!r}")
 
 
-def _check_choice(part: Any, name: str, choices: tuple) -> None:
+def check_choice(part: Any, name: str, choices: tuple) -> None:
     value = getattr(part, name)
     if value not in choices:
         raise ValueError(f"{field_name(part, name)} must be one of {choices}, got {value!r}")
@@ -97,11 +97,11 @@ class ModeConfig:
     origin_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: scratch's a = 0
 
     def __post_init__(self) -> None:  # each value alone; make_mode checks how they combine
-        _check_choice(self, "name", tuple(MODES))
-        _check_choice(self, "residual_parameterization", RESIDUAL_PARAMETERIZATIONS)
-        _check_choice(self, "residual_frame", RESIDUAL_FRAMES)
-        _check_choice(self, "residual_rotation", (True, False))
-        _check_numbers(self, ("beta", "max_rotation"), positive=True)
+        check_choice(self, "name", tuple(MODES))
+        check_choice(self, "residual_parameterization", RESIDUAL_PARAMETERIZATIONS)
+        check_choice(self, "residual_frame", RESIDUAL_FRAMES)
+        check_choice(self, "residual_rotation", (True, False))
+        check_numbers(self, ("beta", "max_rotation"), positive=True)
         _check_pair(self, "residual_bounds")
         _check_pair(self, "stiffness_range")
         low, high = self.stiffness_range
@@ -137,7 +137,7 @@ class ControllerConfig:
     physics_timestep: float = XML_TIMESTEP
 
     def __post_init__(self) -> None:
-        _check_numbers(self, ("damping_ratio", "control_dt", "physics_timestep"), positive=True)
+        check_numbers(self, ("damping_ratio", "control_dt", "physics_timestep"), positive=True)
 
     @property
     def frame_skip(self) -> int:
@@ -166,7 +166,7 @@ class RewardConfig:
     prior_weight: float = 0.1
 
     def __post_init__(self) -> None:
-        _check_numbers(self, tuple(f.name for f in dataclasses.fields(self)))
+        check_numbers(self, tuple(f.name for f in dataclasses.fields(self)))
 
 
 @dataclass(frozen=True)
@@ -178,8 +178,8 @@ class PriorConfig:
     constant_stiffness: tuple[tuple[float, ...], ...] | None = None  # 3x3 N/m: "constant"'s
 
     def __post_init__(self) -> None:  # the values' kinds; check_combination how they combine
-        _check_choice(self, "stiffness_source", STIFFNESS_SOURCES)
-        _check_choice(self, "observed_prior", (None, "none", *STIFFNESS_SOURCES))
+        check_choice(self, "stiffness_source", STIFFNESS_SOURCES)
+        check_choice(self, "observed_prior", (None, "none", *STIFFNESS_SOURCES))
         if self.constant_stiffness is not None:  # held as a symmetric 3x3 of float tuples
             constant = _spd(self, "constant_stiffness")
             object.__setattr__(self, "constant_stiffness", tuple(map(tuple, constant.tolist())))

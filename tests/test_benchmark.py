@@ -15,8 +15,8 @@ from tests.conftest import start_script
 from train import benchmark
 from train.analysis import analyse, probability_of_improvement, steps_to_target
 from train.cli import RunError
-from train.study import RunSpec, curve_path, execute, is_complete
 from train.study_report import late_gain
+from train.study_runs import RunSpec, curve_path, execute, is_complete
 
 TINY = dict(budget=1024, eval_interval=512, eval_episodes=3, final_episodes=4, n_envs=2)
 
@@ -207,7 +207,7 @@ def test_a_study_run_trains_in_its_process_and_writes_its_curve(tmp_path):
     import torch
 
     from train.callbacks import LearningCurve
-    from train.study import train_and_evaluate
+    from train.study_runs import train_and_evaluate
 
     spec = RunSpec("residual", 0, **TINY)
     threads = torch.get_num_threads()

@@ -31,7 +31,7 @@ from train.run_config import (
     to_dict,
     value_at,
 )
-from train.study import RunSpec
+from train.study_runs import RunSpec
 
 
 def test_defaults_are_the_sources_defaults():

@@ -69,7 +69,7 @@ def test_ppo_speed_undoes_each_learner_change_on_its_own(capsys):
 @pytest.mark.integration
 @pytest.mark.slow
 def test_study_speed_times_runs_alone_and_in_pairs_against_another_checkout(capsys, tmp_path):
-    """``--old`` here is this very checkout (any tree with ``train/study.py`` will do)."""
+    """``--old`` here is this very checkout (any tree with ``train/study_runs.py`` will do)."""
     root = study_speed.ROOT
     arguments = ["--old", str(root), "--budget", "512", "--eval-interval", "512"]
     arguments += ["--eval-episodes", "1", "--final-episodes", "1"]

@@ -8,7 +8,7 @@ from agents.evaluation import CALIBRATION_SEED_OFFSET, SET_SIZE
 from train import benchmark, tune
 from train.cli import RunError
 from train.learners import LEARNERS
-from train.study import RunSpec, is_complete
+from train.study_runs import RunSpec, is_complete
 from train.tuned_choices import read_tuned, tuned_settings
 
 

@@ -2,13 +2,13 @@
 says what a study runs and writes what it found.
 
 Its learners (the four modes, the controls that separate what the prior informs from where it
-starts a learner, two experiments) x seeds x a fixed budget of env steps, run by ``train.study``
-(each run's learning curve on fixed evaluation episodes and its final evaluation on more of them);
-the non-learned rows (pure model, expert replay, another episode's and the population-mean expert
-schedule, the best constant, a scripted force-triggered switch) on the same final episodes;
-statistics with rliable (``train.analysis``: IQM, stratified bootstrap CIs, probability of
-improvement for the pairs that answer a question, sample-efficiency curves, steps to 50% and 80%
-success) and the report (``train.study_report``).
+starts a learner, two experiments) x seeds x a fixed budget of env steps, run by
+``train.study_runs`` (each run's learning curve on fixed evaluation episodes and its final
+evaluation on more of them); the non-learned rows (pure model, expert replay, another episode's
+and the population-mean expert schedule, the best constant, a scripted force-triggered switch) on
+the same final episodes; statistics with rliable (``train.analysis``: IQM, stratified bootstrap
+CIs, probability of improvement for the pairs that answer a question, sample-efficiency curves,
+steps to 50% and 80% success) and the report (``train.study_report``).
 
     python train/benchmark.py --out results/benchmark            # the whole study (README)
     python train/benchmark.py --learners residual scratch --seeds 2 --seeds-extra 1 \
@@ -43,7 +43,7 @@ from train.cli import (
 from train.learners import LEARNERS, STUDY, in_group
 from train.run_config import DEFAULTS
 from train.stored import DEFAULT_ROBOT
-from train.study import RunSpec, execute
+from train.study_runs import RunSpec, execute
 from train.tuned_choices import tuned_on, tuned_where_stored
 
 MAIN, CONTROLS, EXTRA = (in_group(group) for group in ("main", "control", "extra"))

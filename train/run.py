@@ -1,4 +1,4 @@
-"""The one training run, used by ``train/ppo.py`` and the study (``train.study``): a run's env
+"""The one training run, used by ``train/ppo.py`` and the study (``train.study_runs``): a run's env
 kwargs from its arguments, a fresh or resumed model with its training envs, and ``learn`` ended
 at the next env step by Ctrl-C, SIGTERM or the study's stop; ``train_with_checkpoints`` adds what
 a single run keeps (``config.json``, checkpoints on a schedule, the checkpoint at a stop)."""

@@ -32,8 +32,8 @@ from envs.config import (
     EnvConfig,
     ModeConfig,
     PriorConfig,
-    _check_choice,
-    _check_numbers,
+    check_choice,
+    check_numbers,
     field_name,
     to_dict,
 )
@@ -76,14 +76,14 @@ class EnvRunConfig:
     env_set: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:  # each value alone; train/ppo.py's validate the combination
-        _check_choice(self, "version", tuple(VERSIONS))
-        _check_choice(self, "robot", tuple(ROBOTS))
-        _check_choice(self, "mode", tuple(MODES))
-        _check_choice(self, "stiffness_source", tuple(STIFFNESS_SOURCES))
-        _check_choice(self, "residual_parameterization", tuple(RESIDUAL_PARAMETERIZATIONS))
-        _check_choice(self, "residual_frame", tuple(RESIDUAL_FRAMES))
-        _check_choice(self, "residual_rotation", (True, False))
-        _check_numbers(self, ("beta", "max_rotation"), positive=True)
+        check_choice(self, "version", tuple(VERSIONS))
+        check_choice(self, "robot", tuple(ROBOTS))
+        check_choice(self, "mode", tuple(MODES))
+        check_choice(self, "stiffness_source", tuple(STIFFNESS_SOURCES))
+        check_choice(self, "residual_parameterization", tuple(RESIDUAL_PARAMETERIZATIONS))
+        check_choice(self, "residual_frame", tuple(RESIDUAL_FRAMES))
+        check_choice(self, "residual_rotation", (True, False))
+        check_numbers(self, ("beta", "max_rotation"), positive=True)
         items = self.env_set
         if not isinstance(items, tuple) or not all(
             isinstance(item, str) and item.partition("=")[0] and "=" in item for item in items
@@ -139,7 +139,7 @@ class EvaluationConfig:
     def __post_init__(self) -> None:
         _check_integers(self, ("eval_episodes", "curve_interval", "curve_episodes"))
         _check_integers(self, ("final_episodes",), minimum=0)
-        _check_choice(self, "episode_set", tuple(EPISODE_SETS))
+        check_choice(self, "episode_set", tuple(EPISODE_SETS))
 
 
 @dataclass(frozen=True)
@@ -167,8 +167,8 @@ class TuningConfig:
     tuned_on: str = ""
 
     def __post_init__(self) -> None:
-        _check_choice(self, "tuned", (True, False))
-        _check_choice(self, "tuned_on", ("", *ROBOTS))
+        check_choice(self, "tuned", (True, False))
+        check_choice(self, "tuned_on", ("", *ROBOTS))
 
 
 @dataclass(frozen=True)

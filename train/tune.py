@@ -50,7 +50,7 @@ from train.cli import (
 )
 from train.learners import LEARNERS, TUNED_LEARNERS
 from train.run_config import DEFAULTS, override
-from train.study import RunSpec, execute
+from train.study_runs import RunSpec, execute
 
 TUNING_SEED0 = 1000
 """Tuning seeds are ``TUNING_SEED0 + i``: no study seed (0 .. 999) shares their episode streams."""

@@ -1,8 +1,9 @@
-"""The study's runs and their executors: one PPO training per (learner, seed), evaluated at regular
-intervals on the fixed evaluation episodes (the learning curve) and once at the end on more of
-them, executed in a local process pool or as Ray tasks (``execute``). ``train/benchmark.py`` (the
-command line) says which runs a study has; ``train/tune.py`` runs its settings through here too.
-A run is a learner (``train.learners.LEARNERS``: an action mode with env and PPO options), a seed
+"""The study's runs: their spec (``RunSpec``), their training and their executors. One PPO
+training per (learner, seed), evaluated at regular intervals on the fixed evaluation episodes (the
+learning curve) and once at the end on more of them, executed in a local process pool or as Ray
+tasks (``execute``). ``train/benchmark.py`` (the command line) says which runs a study has;
+``train/tune.py`` runs its settings through here too. A run is a learner
+(``train.learners.LEARNERS``: an action mode with env and PPO options), a seed
 and a budget (``RunSpec``), trained by the one training run of ``train.run``.
 
 Results folder semantics (the same for both executors): a run's curve is written atomically to
