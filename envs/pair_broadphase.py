@@ -4,19 +4,25 @@ MuJoCo sends the geoms of dynamic contacts through a broad and a mid phase (boun
 oriented box tests), so only geoms that nearly touch reach the narrow phase. An explicit pair
 (``<contact><pair>``, what ``v4``'s friction needs for its ``solreffriction``) skips both: only
 a bounding-sphere test stands before the narrow phase, and the part's walls are large boxes whose
-spheres always overlap the peg's. On ``v4`` 36 of its 45 pairs passed that test in an average
-physics step while 2.6 touched, and the collision took 13-15 us of the step's 30
-(``docs/friction.md``, "Speed").
+spheres always overlap the peg's. On ``v4`` 36 of its 45 pairs pass that test in an average
+control step while 2-3 touch, and a collision pass takes 13 us instead of 4
+(``scripts/pair_counts.py``; ``docs/friction.md``, "Speed").
 
-``prune`` is that missing phase, run by the physics loop before each ``mj_step``: a pair whose
-geoms' oriented bounding boxes (``geom_aabb`` in their frames) lie more than ``REACH`` apart, and
-which moved less than half of it over the last physics step, cannot touch in the next one, so its
-``pair_margin`` is set to what makes MuJoCo's own bounding-sphere test drop it (the radii's sum,
-negated: a bound of zero); every other pair keeps its margin. ``restore`` puts every margin back
-when the loop returns, so nothing outside the loop sees a changed model. The positions it reads
-are the last step's (``mj_step`` computes them before integrating), hence the motion's allowance;
-a pair it drops would have given no contact, so the rollout is bit-identical to colliding every
-pair (``tests/test_friction.py`` checks it on both robots).
+``prune`` is the missing phase, run by the physics loop before each ``mj_step`` on the poses that
+step is about to collide (the loop computes them first with ``mj_kinematics``; ``mj_step``
+computes the same ones again): a pair whose geoms' oriented bounding boxes (``geom_aabb`` in
+their frames) are separated by more than its own margin plus ``SLACK`` along one of their face
+normals (the test of MuJoCo's own mid phase, ``mj_collideOBB``) has geoms farther apart than its
+margin, so the narrow phase would give it no contact. Its ``pair_margin`` is set, for that step,
+to the bounding radii's sum negated, which makes MuJoCo's sphere test drop it (a bound of zero);
+the other pairs keep their margins. The loop remembers the margins it found (``remember``) and
+puts them back when it returns (``restore``), so nothing outside it sees a changed model. A
+dropped pair gives no contact, so a rollout is the same with and without it, bit for bit
+(``tests/test_pair_broadphase.py``).
+
+The model is written while it steps: two ``MjData`` stepping one ``MjModel`` at once (threads)
+would see each other's dropped pairs; every env here has a model of its own. With MuJoCo's
+override flag (``mjENBL_OVERRIDE``: one margin for all contacts) there is no broad phase.
 """
 
 from __future__ import annotations
@@ -24,50 +30,32 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-REACH = 0.002  # m: a pair is dropped only if its boxes lie this far apart ...
-MOVED = 0.5 * REACH  # ... and its geoms moved less than this over the last physics step
+SLACK = 1e-4  # m: boxes this much farther apart than the pair's margin are dropped
 ENABLED = True  # False: every pair collided at every step (the reference the tests compare to)
-
-GEOM1, GEOM2, MARGIN, DROPPED = 0, 1, 2, 3  # the columns of ``table``
 
 
 def table(model: mujoco.MjModel, active: bool = True) -> np.ndarray:
-    """Each explicit pair's geoms, its own margin and the margin that drops it (one row each;
-    no rows without pairs, with ``ENABLED`` off or not ``active``)."""
-    if not (ENABLED and active) or model.npair == 0:
-        return np.empty((0, 4))
-    rows = np.empty((model.npair, 4))
-    rows[:, GEOM1], rows[:, GEOM2] = model.pair_geom1, model.pair_geom2
-    rows[:, MARGIN] = model.pair_margin
-    rows[:, DROPPED] = -(model.geom_rbound[model.pair_geom1] + model.geom_rbound[model.pair_geom2])
-    return rows
+    """Each explicit pair's two geoms (one row each, as integers); no rows without pairs, with
+    ``ENABLED`` off, not ``active`` or with MuJoCo's override flag on."""
+    override = model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_OVERRIDE
+    if not (ENABLED and active) or model.npair == 0 or override:
+        return np.empty((0, 2), dtype=np.int64)
+    return np.stack((model.pair_geom1, model.pair_geom2), axis=1).astype(np.int64)
 
 
 def arrays(model: mujoco.MjModel, data: mujoco.MjData, active: bool = True) -> tuple:
-    """What ``prune`` reads and writes: the pair table, live views of the geoms' poses, their
-    local boxes and bounding radii, of ``pair_margin``, and the last step's poses (scratch)."""
-    last = np.full((model.ngeom, 12), np.inf)  # inf: the first step moves "far", prunes nothing
+    """What ``prune`` reads and writes: the pairs, live views of the geoms' poses, their local
+    boxes and bounding radii and of ``pair_margin``, and room for the margins as found."""
+    pairs = table(model, active)
     return (
-        table(model, active),
+        pairs,
         data.geom_xpos,
         data.geom_xmat,
         model.geom_aabb,
         model.geom_rbound,
         model.pair_margin,
-        last,
+        np.zeros(model.npair),
     )
-
-
-def _moved(g: int, xpos, xmat, rbound, last) -> float:
-    """How far any point of geom ``g`` moved since the last step, at most: its centre's shift
-    plus its radius times a bound on the rotation's change (3 x the largest entry's)."""
-    shift = 0.0
-    for i in range(3):
-        shift += (xpos[g, i] - last[g, i]) ** 2
-    turn = 0.0
-    for i in range(9):
-        turn = max(turn, abs(xmat[g, i] - last[g, 3 + i]))
-    return np.sqrt(shift) + 3.0 * rbound[g] * turn
 
 
 def _apart(g1: int, g2: int, xpos, xmat, aabb, gap: float) -> bool:
@@ -96,25 +84,25 @@ def _apart(g1: int, g2: int, xpos, xmat, aabb, gap: float) -> bool:
     return False
 
 
-def prune(pairs, xpos, xmat, aabb, rbound, margin, last) -> None:
-    """Drop, for the next physics step, each pair that cannot touch in it (module docstring)."""
-    for p in range(pairs.shape[0]):
-        g1, g2 = int(pairs[p, GEOM1]), int(pairs[p, GEOM2])
-        still = _moved(g1, xpos, xmat, rbound, last) + _moved(g2, xpos, xmat, rbound, last)
-        far = still < MOVED and _apart(g1, g2, xpos, xmat, aabb, REACH)
-        margin[p] = pairs[p, DROPPED] if far else pairs[p, MARGIN]
-    if pairs.shape[0]:
-        for g in range(xpos.shape[0]):
-            for i in range(3):
-                last[g, i] = xpos[g, i]
-            for i in range(9):
-                last[g, 3 + i] = xmat[g, i]
+def remember(margin, own) -> None:
+    """Keep the pairs' margins as the loop found them (``own``)."""
+    for p in range(margin.shape[0]):
+        own[p] = margin[p]
 
 
-def restore(pairs, margin) -> None:
-    """Every pair's own margin back."""
+def prune(pairs, xpos, xmat, aabb, rbound, margin, own) -> None:
+    """Drop, for the coming physics step, each pair whose boxes lie too far apart to touch
+    (module docstring); ``xpos`` and ``xmat`` must be that step's poses."""
     for p in range(pairs.shape[0]):
-        margin[p] = pairs[p, MARGIN]
+        g1, g2 = pairs[p, 0], pairs[p, 1]
+        far = _apart(g1, g2, xpos, xmat, aabb, max(own[p], 0.0) + SLACK)
+        margin[p] = -(rbound[g1] + rbound[g2]) if far else own[p]
+
+
+def restore(margin, own) -> None:
+    """Every pair's margin as the loop found it."""
+    for p in range(margin.shape[0]):
+        margin[p] = own[p]
 
 
 try:
@@ -122,7 +110,7 @@ try:
 except ImportError:  # optional, as in envs.physics_loop (which then passes no pairs)
     numba = None
 if numba is not None:  # compiled in order: each function finds the compiled ones it calls
-    _moved = numba.njit(nogil=True)(_moved)
     _apart = numba.njit(nogil=True)(_apart)
+    remember = numba.njit(nogil=True)(remember)
     prune = numba.njit(nogil=True)(prune)
     restore = numba.njit(nogil=True)(restore)

@@ -31,12 +31,13 @@ N_X, N_Y, N_Z = 5, 8, 11
 FORCE_SQ, SIDE_LOAD_SQ, SUCCESS_DEPTH, HALF_WIDTH, NORMAL_SUM = 0, 1, 2, 3, 4
 
 
-def _load_mj_step():
-    """MuJoCo's own ``mj_step`` from the library the bindings use (same process, same symbols)."""
+def _load(name: str):
+    """A function of MuJoCo's taking ``(model, data)`` (``mj_step``, ``mj_kinematics``) from the
+    library the bindings use (same process, same symbols)."""
     folder = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(glob.glob(os.path.join(folder, pattern))):
-            function = ctypes.CDLL(path).mj_step
+            function = getattr(ctypes.CDLL(path), name)
             function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
             function.restype = None
             return function
@@ -48,9 +49,10 @@ try:
 except ImportError:  # optional: the same loop then runs as plain Python
     numba = None
 
-_ctypes_step = _load_mj_step()
-COMPILED = numba is not None and _ctypes_step is not None
+_ctypes_step, _ctypes_kinematics = _load("mj_step"), _load("mj_kinematics")
+COMPILED = numba is not None and _ctypes_step is not None and _ctypes_kinematics is not None
 _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
+_mj_kinematics = _ctypes_kinematics if COMPILED else mujoco.mj_kinematics
 
 
 def _advance(
@@ -66,7 +68,7 @@ def _advance(
     torque_limit,
     ctrl,
     ctrl_step,
-    pairs,
+    broadphase,
 ):
     """``contact``: the net contact force on the peg (a view of its sensor); ``contacts``: each
     contact's force in its contact frame, normal first (a view of a per-contact sensor, 3 values a
@@ -75,8 +77,8 @@ def _advance(
     the actuators apply (a view, empty for a robot without torque limits) and their
     ``torque_limit``; ``ctrl``: the impedance actuators' controls (a view) and ``ctrl_step`` what
     to add to them after every physics step (the reference moving at its velocity; empty: the
-    reference is held over the control step); ``pairs``: the explicit contact pairs' broad phase
-    (``pair_arrays``; an empty table: every pair collided). Returns ``(substeps, end,
+    reference is held over the control step); ``broadphase``: the explicit contact pairs' broad
+    phase (``pair_arrays``; an empty table: every pair collided). Returns ``(substeps, end,
     peak_force_sq, peak_side_sq, peak_normal_sum, depth, saturated)``: the depth of the tip along
     the hole's axis at the last step and the number of steps in which MuJoCo clamped a joint
     torque at its limit."""
@@ -90,8 +92,16 @@ def _advance(
     depth = 0.0
     saturated = 0
     end, substeps = NO_END, nstep
+    pairs, geom_xpos, geom_xmat, geom_aabb, geom_rbound, pair_margin, own_margin = broadphase
+    pruning = pairs.shape[0] > 0
+    if pruning:
+        pair_broadphase.remember(pair_margin, own_margin)  # the margins as the loop found them
     for substep in range(1, nstep + 1):
-        pair_broadphase.prune(pairs[0], pairs[1], pairs[2], pairs[3], pairs[4], pairs[5], pairs[6])
+        if pruning:  # the poses about to be collided (mj_step computes the same ones again)
+            _mj_kinematics(model_ref, data_ref)
+            pair_broadphase.prune(
+                pairs, geom_xpos, geom_xmat, geom_aabb, geom_rbound, pair_margin, own_margin
+            )
         _mj_step(model_ref, data_ref)
         for i in range(ctrl_step.shape[0]):
             ctrl[i] += ctrl_step[i]
@@ -130,7 +140,8 @@ def _advance(
         if end != NO_END:
             substeps = substep
             break
-    pair_broadphase.restore(pairs[0], pairs[5])  # the model as it was, outside the loop
+    if pruning:
+        pair_broadphase.restore(pair_margin, own_margin)  # the model as it was, outside the loop
     return substeps, end, peak, side_peak, normal_peak, depth, saturated
 
 

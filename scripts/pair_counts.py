@@ -2,9 +2,9 @@
 pairs' broad phase (``envs.pair_broadphase``), and how long a collision pass takes each way.
 
 At the end of every control step of expert episodes: the pairs that pass MuJoCo's own
-bounding-sphere test (all an explicit pair gets), the pairs whose oriented boxes lie within the
-broad phase's reach (what it keeps of a pair that moved little), the pairs with a contact, and
-``mj_collision``'s time with every pair and with the far ones dropped (same state, same contacts).
+bounding-sphere test (all an explicit pair gets), the pairs the broad phase keeps (their oriented
+boxes within the pair's margin and its slack), the pairs with a contact, and ``mj_collision``'s
+time with every pair and with the far ones dropped (the same poses; the contacts checked equal).
 
     python scripts/pair_counts.py
     python scripts/pair_counts.py --robot arm --episodes 10
@@ -23,6 +23,7 @@ import numpy as np
 import envs
 from envs import pair_broadphase
 from envs.robots import ROBOTS
+from train.stored import DEFAULT_ROBOT
 
 
 def _touching(data: mujoco.MjData) -> set[tuple[int, int]]:
@@ -38,7 +39,7 @@ def _collision_us(model: mujoco.MjModel, data: mujoco.MjData, repeats: int = 20)
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--robot", choices=sorted(ROBOTS), default="floating_peg")
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default=DEFAULT_ROBOT)
     parser.add_argument("--episodes", type=int, default=8)
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -46,8 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     env = gym.make(envs.env_id("v4", args.robot), mode="scratch")
     model, data = env.unwrapped.model, env.unwrapped.data
     pairs = pair_broadphase.table(model)
-    geoms = pairs[:, :2].astype(int)
-    own = pairs[:, pair_broadphase.MARGIN]
+    own = model.pair_margin.copy()
     rows = []
     for seed in range(args.episodes):
         env.reset(seed=seed)
@@ -55,23 +55,21 @@ def main(argv: list[str] | None = None) -> int:
         while not done:
             _, _, terminated, truncated, _ = env.step(env.unwrapped.reference_action("expert"))
             done = terminated or truncated
-            mujoco.mj_collision(model, data)  # the contacts of the poses in data
-            distance = np.linalg.norm(
-                data.geom_xpos[geoms[:, 0]] - data.geom_xpos[geoms[:, 1]], axis=1
-            )
-            sphere = distance <= model.geom_rbound[geoms].sum(axis=1) + own
-            arrays = pair_broadphase.arrays(model, data)
-            pair_broadphase.prune(*arrays)
-            pair_broadphase.prune(*arrays)  # the same poses: as a pair that did not move
-            kept = model.pair_margin != pairs[:, pair_broadphase.DROPPED]
-            pruned_us = _collision_us(model, data)
-            pruned_contacts = _touching(data)
-            pair_broadphase.restore(arrays[0], arrays[5])
+            mujoco.mj_kinematics(model, data)  # the poses the next physics step collides
+            centres = data.geom_xpos[pairs[:, 0]] - data.geom_xpos[pairs[:, 1]]
+            sphere = np.linalg.norm(centres, axis=1) <= model.geom_rbound[pairs].sum(axis=1) + own
             every_us = _collision_us(model, data)
-            if pruned_contacts != _touching(data):
+            every = _touching(data)
+            arrays = pair_broadphase.arrays(model, data)
+            pair_broadphase.remember(model.pair_margin, arrays[-1])
+            pair_broadphase.prune(*arrays)
+            kept = model.pair_margin == own
+            pruned_us = _collision_us(model, data)
+            pruned = _touching(data)
+            pair_broadphase.restore(model.pair_margin, arrays[-1])
+            if pruned != every:
                 raise AssertionError("the broad phase dropped a pair with a contact")
-            touching = len(_touching(data))
-            rows.append((sphere.sum(), kept.sum(), touching, every_us, pruned_us))
+            rows.append((sphere.sum(), kept.sum(), len(every), every_us, pruned_us))
     mean = np.mean(rows, axis=0)
     print(
         f"{args.robot}, {args.episodes} expert episodes, {len(rows)} control steps, "

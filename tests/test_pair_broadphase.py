@@ -1,6 +1,8 @@
-"""The explicit pairs' broad phase (``envs.pair_broadphase``): it drops only pairs that give no
-contact, so ``v4``'s rollouts are bit-identical with it and without it, it leaves the model as it
-found it, and it does drop most of the pairs the narrow phase would otherwise collide."""
+"""The explicit pairs' broad phase (``envs.pair_broadphase``): on the poses about to be collided it
+drops only pairs whose geoms lie farther apart than their margin, so ``v4``'s rollouts are
+bit-identical with it and without it (at the task's timestep and a coarser one, in every action
+mode, under impacts), the margins the loop found are the ones it leaves, and it does drop most
+of the pairs the narrow phase would otherwise collide."""
 
 from __future__ import annotations
 
@@ -14,102 +16,117 @@ import pytest
 import envs
 from envs import pair_broadphase, physics_loop
 
+compiled = pytest.mark.skipif(
+    not physics_loop.COMPILED, reason="the plain-Python loop collides every pair"
+)
 
-def _rollout(robot: str, policy: str, episodes: int) -> np.ndarray:
-    env = gym.make(envs.env_id("v4", robot), mode="scratch")
-    unwrapped, rng = env.unwrapped, np.random.default_rng(3)
+
+def _actions(env, policy: str, rng: np.random.Generator, step: int) -> np.ndarray:
     low, high = env.action_space.low, env.action_space.high
+    if policy == "expert":
+        return env.unwrapped.reference_action("expert")
+    if policy == "uniform":
+        return rng.uniform(low, high).astype(np.float32)
+    if policy == "corners":
+        return np.where(rng.random(low.shape) < 0.5, low, high).astype(np.float32)
+    # "bang": 4 control steps at the box's low end, 4 at its high end (an impact a switch)
+    return (low if step // 4 % 2 == 0 else high).astype(np.float32)
+
+
+def _rollout(robot: str, mode: str, policy: str, episodes: int, **kwargs) -> np.ndarray:
+    env = gym.make(envs.env_id("v4", robot), mode=mode, **kwargs)
+    unwrapped, rng = env.unwrapped, np.random.default_rng(3)
     rows = []
     for seed in range(episodes):
         env.reset(seed=seed)
-        done = False
+        done, step = False, 0
         while not done:
-            if policy == "expert":
-                action = unwrapped.reference_action("expert")
-            elif policy == "uniform":
-                action = rng.uniform(low, high).astype(np.float32)
-            else:  # the box's corners
-                action = np.where(rng.random(low.shape) < 0.5, low, high).astype(np.float32)
-            obs, reward, terminated, truncated, info = env.step(action)
-            rows.append(np.concatenate([obs, [reward, info["normal_force"]], unwrapped.data.qpos]))
-            done = terminated or truncated
+            obs, reward, terminated, truncated, info = env.step(_actions(env, policy, rng, step))
+            data = unwrapped.data
+            rows.append(np.concatenate([obs, [reward, info["normal_force"]], data.qpos, data.qvel]))
+            done, step = terminated or truncated, step + 1
     return np.array(rows)
 
 
-@pytest.mark.skipif(not physics_loop.COMPILED, reason="the plain-Python loop collides every pair")
-@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
-@pytest.mark.parametrize("policy", ["expert", "uniform", "corners"])
-def test_v4_rollouts_are_bit_identical_with_and_without_it(robot, policy, monkeypatch):
-    pruned = _rollout(robot, policy, 3)
+@compiled
+@pytest.mark.parametrize(
+    "robot, mode, policy, kwargs",
+    [
+        ("floating_peg", "scratch", "expert", {}),
+        ("floating_peg", "residual", "bang", {}),
+        ("floating_peg", "residual", "corners", {"physics_timestep": 0.00625}),
+        ("arm", "scratch", "uniform", {}),
+        ("arm", "diagonal", "bang", {"physics_timestep": 0.00625}),
+    ],
+)
+def test_v4_rollouts_are_bit_identical_with_and_without_it(
+    robot, mode, policy, kwargs, monkeypatch
+):
+    pruned = _rollout(robot, mode, policy, 4, **kwargs)
     monkeypatch.setattr(pair_broadphase, "ENABLED", False)
-    every_pair = _rollout(robot, policy, 3)
+    every_pair = _rollout(robot, mode, policy, 4, **kwargs)
     assert pruned.shape == every_pair.shape
     assert np.array_equal(pruned, every_pair)
 
 
-def test_the_model_keeps_its_margins_outside_the_loop():
+def _touching(data: mujoco.MjData) -> set[tuple[int, int]]:
+    return {tuple(sorted(int(g) for g in c.geom)) for c in data.contact[: data.ncon]}
+
+
+@pytest.mark.parametrize("policy", ["expert", "bang"])
+def test_a_dropped_pair_lies_beyond_its_margin_and_the_contacts_are_the_same(policy):
+    """At every control step's end of a few episodes, on the next step's poses: each dropped
+    pair's geoms lie farther apart than its margin (MuJoCo's own distance), the contacts with
+    the far pairs dropped are those with every pair, and most pairs are dropped."""
+    env = gym.make("PegInHole-v4", mode="residual")
+    model, data = env.unwrapped.model, env.unwrapped.data
+    rng, kept, touched = np.random.default_rng(0), [], 0
+    for seed in range(5):
+        env.reset(seed=seed)
+        done, step = False, 0
+        while not done:
+            *_, terminated, truncated, _ = env.step(_actions(env, policy, rng, step))
+            done, step = terminated or truncated, step + 1
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_collision(model, data)
+            every = _touching(data)
+            arrays = pair_broadphase.arrays(model, data)
+            pair_broadphase.remember(model.pair_margin, arrays[-1])
+            pair_broadphase.prune(*arrays)
+            dropped = model.pair_margin != arrays[-1]
+            mujoco.mj_collision(model, data)
+            assert _touching(data) == every
+            pair_broadphase.restore(model.pair_margin, arrays[-1])
+            for p in np.flatnonzero(dropped):
+                g1, g2 = model.pair_geom1[p], model.pair_geom2[p]
+                distance = mujoco.mj_geomDistance(model, data, g1, g2, 0.01, None)
+                assert distance > model.pair_margin[p]
+            kept.append(np.count_nonzero(~dropped))
+            touched += bool(every)
+    assert touched >= 5  # the episodes reached the part
+    assert np.mean(kept) < 0.25 * model.npair
+
+
+def test_the_loop_leaves_the_margins_it_found():
+    """A caller's own pair margins are kept: used by the pairs the broad phase keeps, and
+    the model's after every step (not the ones the env was built with)."""
     env = gym.make("PegInHole-v4", mode="scratch")
     model = env.unwrapped.model
-    before = model.pair_margin.copy()
     env.reset(seed=0)
+    model.pair_margin[:] = 5e-4
     for _ in range(10):
         env.step(env.unwrapped.reference_action("expert"))
-        assert np.array_equal(model.pair_margin, before)
+        assert np.all(model.pair_margin == 5e-4)
 
 
-def _pruned_margins(env) -> tuple[np.ndarray, np.ndarray]:
-    """A step's pruning run twice on the same state (the first sees no last step and keeps all):
-    the margins it set, and its table."""
-    model, data = env.unwrapped.model, env.unwrapped.data
-    arrays = pair_broadphase.arrays(model, data)
-    pair_broadphase.prune(*arrays)
-    pair_broadphase.prune(*arrays)  # the same poses: nothing moved
-    margins = model.pair_margin.copy()
-    pair_broadphase.restore(arrays[0], arrays[5])
-    return margins, arrays[0]
-
-
-def test_it_keeps_every_touching_pair_and_drops_most_others():
-    """Over an expert episode: every pair with a contact keeps its margin, far pairs are dropped
-    (MuJoCo's bounding-sphere test then refuses them: no contact from a dropped pair), and on
-    average most of the 45 pairs are dropped."""
-    env = gym.make("PegInHole-v4", mode="scratch")
-    model, data = env.unwrapped.model, env.unwrapped.data
-    env.reset(seed=2)
-    kept, touching_steps = [], 0
-    for _ in range(40):
-        margins, table = _pruned_margins(env)
-        dropped = margins == table[:, pair_broadphase.DROPPED]
-        touching = {tuple(sorted(c.geom)) for c in data.contact[: data.ncon]}
-        pairs = [tuple(sorted(p)) for p in table[:, :2].astype(int)]
-        assert not any(dropped[i] for i, p in enumerate(pairs) if p in touching)
-        touching_steps += bool(touching)
-        model.pair_margin[:] = margins  # collide with the pruned margins: the same contacts
-        mujoco.mj_collision(model, data)
-        assert {tuple(sorted(c.geom)) for c in data.contact[: data.ncon]} == touching
-        model.pair_margin[:] = table[:, pair_broadphase.MARGIN]
-        kept.append(np.count_nonzero(~dropped))
-        _, _, terminated, truncated, _ = env.step(env.unwrapped.reference_action("expert"))
-        if terminated or truncated:
-            break
-    assert touching_steps > 5  # the episode reached the part
-    assert np.mean(kept) < 0.5 * model.npair
-
-
-def test_a_first_step_or_a_moving_pair_is_never_dropped():
-    """With no last step to compare with (``last`` at infinity), or geoms that moved more than
-    half the reach since it, every pair keeps its margin."""
-    env = gym.make("PegInHole-v4", mode="scratch")
-    env.reset(seed=0)
-    model, data = env.unwrapped.model, env.unwrapped.data
-    arrays = pair_broadphase.arrays(model, data)
-    table = arrays[0]
-    pair_broadphase.prune(*arrays)
-    assert np.array_equal(model.pair_margin, table[:, pair_broadphase.MARGIN])
-    arrays[6][:, :3] -= pair_broadphase.MOVED  # every geom moved sqrt(3) x half the reach
-    pair_broadphase.prune(*arrays)
-    assert np.array_equal(model.pair_margin, table[:, pair_broadphase.MARGIN])
-    pair_broadphase.restore(table, arrays[5])
+def test_the_override_flag_or_enabled_off_leaves_no_pairs_to_prune(monkeypatch):
+    model = gym.make("PegInHole-v4").unwrapped.model
+    assert pair_broadphase.table(model).shape == (model.npair, 2)
+    model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_OVERRIDE
+    assert pair_broadphase.table(model).shape == (0, 2)
+    model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_OVERRIDE)
+    monkeypatch.setattr(pair_broadphase, "ENABLED", False)
+    assert pair_broadphase.table(model).shape == (0, 2)
 
 
 def test_pair_counts_tables_the_pairs_each_phase_passes(capsys):
@@ -117,12 +134,7 @@ def test_pair_counts_tables_the_pairs_each_phase_passes(capsys):
 
     assert pair_counts.main(["--episodes", "1"]) == 0
     out = capsys.readouterr().out
-    sphere, kept, touching = map(
-        float,
-        re.search(
-            r"\| mean \(max\) \| ([0-9.]+) \(\d+\) \| ([0-9.]+) \(\d+\) \| ([0-9.]+) \(\d+\) \|",
-            out,
-        ).groups(),
-    )
+    row = r"\| mean \(max\) \| ([0-9.]+) \(\d+\) \| ([0-9.]+) \(\d+\) \| ([0-9.]+) \(\d+\) \|"
+    sphere, kept, touching = map(float, re.search(row, out).groups())
     assert touching <= kept < sphere <= 45
     assert re.search(r"mj_collision: [0-9.]+ us with every pair, [0-9.]+ us with the far", out)
