@@ -39,6 +39,7 @@ import numpy as np
 import envs
 from envs import kernels, physics_loop
 from envs.robots import ROBOTS
+from train.stored import DEFAULT_ROBOT
 
 SEED0 = 2_000_000
 
@@ -228,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         help="pure model (a = 0, residual mode), random residual actions, or expert replay "
         "(scratch mode; its eigen-decomposition per step runs between the timed calls)",
     )
-    parser.add_argument("--robot", choices=sorted(ROBOTS), default="floating_peg")
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default=DEFAULT_ROBOT)
     parser.add_argument("--episodes", type=int, default=100, help="episodes per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="alternating env/raw pairs")
     parser.add_argument("--vector", type=int, default=0, help="also time make_vec async")

@@ -24,6 +24,7 @@ import envs
 from benchmarks.env_speed import env_episode, make_policy
 from envs import pair_broadphase
 from envs.robots import ROBOTS
+from train.stored import DEFAULT_ROBOT
 
 VERSIONS = ("v3", "v4")
 EVERY_PAIR = "v4, every pair collided"  # --every-pair: envs.pair_broadphase off, the control
@@ -41,7 +42,7 @@ def measure(env: gym.Env, policy, seeds: range) -> tuple[int, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--robot", choices=sorted(ROBOTS), default="floating_peg")
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default=DEFAULT_ROBOT)
     parser.add_argument("--policy", choices=("expert", "prior", "random"), default="expert")
     parser.add_argument("--episodes", type=int, default=50, help="episodes per timed pass")
     parser.add_argument("--repeats", type=int, default=5, help="alternating v3/v4 passes")

@@ -2,10 +2,13 @@
 to a naive per-sample loop with scipy.linalg.logm, measured side by side in one run.
 
     python benchmarks/human_prior_speed.py
+    python benchmarks/human_prior_speed.py --configurations 100000 --naive-samples 200
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 import time
 import warnings
 
@@ -47,10 +50,26 @@ def naive_identify(l, r, p, K_measured):
     return minimize(cost, [1000.0, 100.0, 0.25, 2.5], method="L-BFGS-B", bounds=bounds).x
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument(
+        "--configurations", type=int, default=1_000_000, help="arm configurations, batched"
+    )
+    parser.add_argument(
+        "--naive-samples", type=int, default=2000, help="configurations of the naive loop"
+    )
+    parser.add_argument(
+        "--naive-identification",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also time the naive identification (about a minute and a half)",
+    )
+    args = parser.parse_args(argv)
+    if min(args.configurations, args.naive_samples) < 1:
+        parser.error("--configurations and --naive-samples must be positive")
     warnings.filterwarnings("ignore", message="logm result may be inaccurate")
     rng = np.random.default_rng(0)
-    n = 1_000_000
+    n = args.configurations
     hands = rng.uniform([0.2, -0.25, -0.3], [0.4, 0.05, 0.0], size=(n, 3))  # within reach
     elbows = elbow_position(hands, 0.30, 0.34, rng.uniform(-1.0, 0.0, n))
     p = rng.uniform(0.0, 1.0, n)
@@ -59,7 +78,7 @@ def main() -> None:
     start = time.perf_counter()
     endpoint_stiffness(hands, elbows, p, params)
     batched_rate = n / (time.perf_counter() - start)
-    m = 2000
+    m = min(args.naive_samples, n)
     start = time.perf_counter()
     for i in range(m):
         scipy.linalg.logm(naive_stiffness(hands[i], elbows[i], p[i], params))
@@ -69,20 +88,23 @@ def main() -> None:
     print(f"ratio: {batched_rate / naive_rate:,.0f}x")
 
     data = synthetic_subject("A", np.random.default_rng(1))
-    args = (data.l[0], data.r[0], data.p[0], data.K_measured[0])
-    identify(*args)  # warm-up
+    sample = (data.l[0], data.r[0], data.p[0], data.K_measured[0])
+    identify(*sample)  # warm-up
     start = time.perf_counter()
-    result = identify(*args)
+    result = identify(*sample)
     fast = time.perf_counter() - start
-    start = time.perf_counter()
-    naive_theta = naive_identify(*args)
-    slow = time.perf_counter() - start
     print(f"identify (42 samples, 8 starts):      {fast * 1000:.1f} ms  -> {result.params}")
+    if not args.naive_identification:
+        return 0
+    start = time.perf_counter()
+    naive_theta = naive_identify(*sample)
+    slow = time.perf_counter() - start
     print(
         f"naive identification (logm, 1 start): {slow * 1000:.1f} ms  -> {np.round(naive_theta, 3)}"
     )
     print(f"ratio: {slow / fast:,.1f}x")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

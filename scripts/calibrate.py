@@ -35,6 +35,7 @@ from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS
 from train.cli import parse_setting
 from train.learners import non_learned_entries
+from train.stored import DEFAULT_ROBOT
 
 V1_LEAN = (0.06, 0.14)  # rad
 V1_MOUNT = 12000.0  # N/m, the arm's tool mount across
@@ -93,7 +94,7 @@ ORIGINAL_INIT = PegInHoleEnv.__init__
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--episodes", type=int, default=200, help="calibration episodes")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--gain", type=float, action="append", default=[], help="a gain to try")

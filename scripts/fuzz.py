@@ -20,6 +20,7 @@ import envs  # noqa: F401  (registers the ids)
 from envs.modes import MODES
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
+from train.stored import DEFAULT_ROBOT
 
 KINDS = ("uniform", "corner", "zero")
 
@@ -73,7 +74,7 @@ def fuzz(version: str, robot: str, steps: int, seed: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

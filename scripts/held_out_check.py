@@ -19,12 +19,12 @@ from agents.evaluation import SET_SIZE, evaluation_seeds, results_table
 from agents.stiffness_choices import constant_entry, evaluate_entries, reference_entries
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS
-from train.stored import best_constant_path
+from train.stored import DEFAULT_ROBOT, best_constant_path
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--version", default=DEFAULT_VERSION, choices=tuple(VERSIONS))
     parser.add_argument("--first", type=int, default=300, help="the first fresh-set index used")
     parser.add_argument("--episodes", type=int, default=300)

@@ -25,6 +25,7 @@ from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy
 from envs import env_id
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
+from train.stored import DEFAULT_ROBOT
 
 # N m/rad: the rotational stiffnesses tried per robot (the task's: floating peg 100, arm 150)
 WRIST = {"floating_peg": (2.0, 20.0, 100.0, 500.0), "arm": (2.0, 20.0, 150.0, 500.0)}
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=100, help="calibration episodes per cell")
     parser.add_argument("--hole-tilt", default=None, help="low,high rad (default: the task's)")
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     args = parser.parse_args(argv)
     task = VERSIONS["v4"]
     if args.hole_tilt:

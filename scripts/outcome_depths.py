@@ -17,6 +17,7 @@ from agents.evaluation import evaluate, evaluation_seeds
 from agents.policies import ExpertReplayPolicy, PureModelPolicy
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
+from train.stored import DEFAULT_ROBOT
 
 FILLET = 3e-3  # m, the entry's rounded edge (envs/assets/tasks/peg_in_hole.xml)
 POLICIES = {"pure model": (PureModelPolicy, "residual"), "expert": (ExpertReplayPolicy, "scratch")}
@@ -24,7 +25,7 @@ POLICIES = {"pure model": (PureModelPolicy, "residual"), "expert": (ExpertReplay
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
     parser.add_argument("--episodes", type=int, default=100, help="calibration episodes")
     args = parser.parse_args(argv)

@@ -31,6 +31,7 @@ from human_prior.strategy import (
     prior_expert_gap,
     prior_features,
 )
+from train.stored import DEFAULT_ROBOT
 
 PAPER = {
     "model_error": "20.7% (13.3-30.8)",
@@ -45,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--replayed-episodes", type=int, default=200)
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     args = parser.parse_args(argv)
     if args.episodes < 10 or args.replayed_episodes < 1:
         print("error: --episodes must be >= 10, --replayed-episodes >= 1", file=sys.stderr)

@@ -35,6 +35,7 @@ from agents.policies import (
     ScheduleReplayPolicy,
 )
 from envs.modes import RESIDUAL_FRAMES, LogEuclideanResidualMode
+from envs.robots import ROBOTS
 from envs.schedules import (
     CONSTANT_SOURCES,
     STIFFNESS_SOURCES,
@@ -46,6 +47,7 @@ from envs.schedules import (
 from envs.tasks.peg_in_hole import PegInHoleEnv
 from human_prior.metrics import spd_log
 from train.learners import BEST_CONSTANT, BEST_CONSTANTS
+from train.stored import DEFAULT_ROBOT
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
 EIGEN = {"mode": "residual", "residual_parameterization": "eigen"}
@@ -245,7 +247,7 @@ def success_cell(summary) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=200)
-    parser.add_argument("--robot", default="floating_peg", choices=("floating_peg", "arm"))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--bounds", action="store_true", help="measure the correction first")
     parser.add_argument(
         "--sources", action="store_true", help="each prior's gap to the own K_star first"

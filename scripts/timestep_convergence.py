@@ -22,7 +22,7 @@ from agents.evaluation import evaluate, evaluation_seeds, outcomes_text
 from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
-from train.stored import best_constant_path
+from train.stored import DEFAULT_ROBOT, best_constant_path
 
 TIMESTEPS = (0.003125, 0.0015625, 0.00078125)  # s: the env's, then halved (16, 32, 64 per step)
 
@@ -39,7 +39,7 @@ def best_constant(robot: str, version: str, path: str | None) -> np.ndarray:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--robot", default="floating_peg", choices=sorted(ROBOTS))
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
     parser.add_argument("--episodes", type=int, default=200, help="calibration episodes")
     parser.add_argument("--finest", type=int, default=2, help="timesteps compared (2 or 3)")

@@ -182,6 +182,16 @@ def test_a_new_runs_config_reads_back_the_same_args(tmp_path):
     path.write_text(json.dumps(record))
     with pytest.raises(ppo.RunError, match="run_config: budget.n_envs must be a positive"):
         ppo.parse_args(["--config", str(path)])
+    record["run_config"]["budget"]["n_envs"] = record["args"]["n_envs"]
+    for section, key, value in [
+        ("evaluation", "curve_episodes", 1),
+        ("evaluation", "final_episodes", 7),
+    ]:
+        edited = json.loads(json.dumps(record))
+        edited["run_config"][section][key] = value  # a value no flag of ppo.py sets: refused
+        path.write_text(json.dumps(edited))
+        with pytest.raises(ppo.RunError, match=f"run_config's {section}.{key} is {value}, but"):
+            ppo.parse_args(["--config", str(path)])
 
 
 @pytest.mark.parametrize(

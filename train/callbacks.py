@@ -15,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents.evaluation import EvaluationSummary, evaluate_model, evaluation_seeds
 from train.checkpoints import save_checkpoint
 from train.cli import RunError, read_json, write_json_atomic
+from train.run_config import DEFAULTS
 
 CURVE_COLUMNS = ("timesteps", "success_rate", "stiffness_error", "peak_force", "mean_return")
 """What each point of a learning curve holds: its step and its evaluation's scores."""
@@ -140,7 +141,7 @@ class FixedEpisodeEvaluation(EveryNSteps):
         n_episodes: int,
         path: Path,
         curve: LearningCurve | None = None,
-        episode_set: str = "evaluation",
+        episode_set: str = DEFAULTS.evaluation.episode_set,
     ):
         super().__init__(every)
         self.env_kwargs, self.path = env_kwargs, path

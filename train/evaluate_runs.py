@@ -28,6 +28,7 @@ from train.checkpoints import attach_normalizer, load_checkpoint
 from train.cli import Parser, RunError, output_folder, run_cli
 from train.report import reference_summaries
 from train.run import env_choice
+from train.run_config import DEFAULTS
 
 
 def load_run(path_text: str):
@@ -54,7 +55,12 @@ def load_run(path_text: str):
 def parse_args(argv: list[str] | None):
     parser = Parser(__doc__)
     parser.add_argument("runs", nargs="*", help="run folders or checkpoint .zip files")
-    parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=DEFAULTS.evaluation.eval_episodes,
+        help="evaluation episodes (a run's results table's number by default)",
+    )
     parser.add_argument("--out", default="results/eval", help="output folder")
     parser.add_argument(
         "--version",

@@ -48,7 +48,7 @@ from train.cli import (
 )
 from train.report import evaluate_run
 from train.run import env_kwargs_of, env_overrides, train_with_checkpoints
-from train.run_config import CHOICES, DEFAULTS, arg_default, from_args
+from train.run_config import CHOICES, DEFAULTS, STUDY_VERSION, arg_default, from_args
 from train.run_config import read_config as read_run_config
 
 
@@ -99,7 +99,8 @@ class Args:
     )
     eval_freq: int = option(
         arg_default("eval_freq"),
-        "evaluate every this many env steps during training (on min(eval_episodes, 50) episodes)",
+        "evaluate every this many env steps during training (on min(eval_episodes, "
+        f"{DEFAULTS.evaluation.curve_episodes}) episodes)",
     )
     checkpoint_freq: int = option(
         arg_default("checkpoint_freq"), "save a checkpoint every this many env steps"
@@ -234,8 +235,11 @@ def settings_origin(args: Args) -> str:
 
     robot = tuning_robot(args)
     learner = tuned_learner(args)
-    if learner is not None:  # every stored tuning was made on v3
-        on = "" if args.version == "v3" else f"; tuned on v3, this run is {args.version}"
+    if learner is not None:  # every stored tuning was made on the study's version
+        tuned_on = STUDY_VERSION
+        on = (
+            "" if args.version == tuned_on else f"; tuned on {tuned_on}, this run is {args.version}"
+        )
         return f"tuned for {learner} on {robot} (train/tuned/{robot}.json{on})"
     if not args.tuned:
         why = "--no-tuned"

@@ -56,7 +56,7 @@ def run_config(args: Any, env_kwargs: dict[str, Any], ppo: dict[str, Any] | None
         "run_config": None if ppo is None else to_dict(from_args(args, ppo)),
         # the registered id of the run's task version and robot (its env_kwargs hold the version's
         # overrides, so that an evaluation of the run builds the same task)
-        "env_id": env_id(getattr(args, "version", "v3"), env_kwargs.get("robot", DEFAULT_ROBOT)),
+        "env_id": env_id(args.version, env_kwargs.get("robot", DEFAULT_ROBOT)),
         "env_kwargs": env_kwargs,
         "env_config": to_dict(PegInHoleEnv.resolve_config(**env_kwargs)),  # the env's whole tree
         "ppo": ppo,

@@ -65,7 +65,7 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
         )
     elif args.mode == "residual":
         kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
-    overrides = version_overrides(getattr(args, "version", "v3"))  # the task version's own
+    overrides = version_overrides(args.version)  # the task version's own
     overrides |= env_overrides(getattr(args, "env_set", ()))
     if overrides:
         kwargs["overrides"] = overrides

@@ -359,13 +359,22 @@ def _with_tree(
     path: Path, data: Any, args: dict[str, Any], ppo: dict[str, Any]
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """A config's flags and PPO settings from its tree; ``RunError`` where the tree is bad or its
-    ``args`` or ``ppo`` section says otherwise (an edit of one but not the other)."""
+    ``args`` or ``ppo`` section says otherwise (an edit of one but not the other), or where it
+    sets a value that no flag of ``train/ppo.py`` sets (a run of it would not keep it)."""
     if not isinstance(data, dict):
         raise RunError(f"config {path}: run_config must be an object, got {data!r}")
     try:
         tree = from_dict(data)
     except ValueError as error:
         raise RunError(f"config {path}: run_config: {error}") from None
+    flagged = set(ARG_PATHS.values())
+    for where in _dotted(DEFAULTS, to_dict(DEFAULTS)):
+        held, default = value_at(tree, where), value_at(DEFAULTS, where)
+        if where not in flagged and not where.startswith("ppo.") and held != default:
+            raise RunError(
+                f"config {path}: run_config's {where} is {held!r}, but a train/ppo.py run has "
+                f"{default!r} there (no flag sets it; the study's runs do: train/benchmark.py)"
+            )
     values, settings = arg_values(tree), tree.ppo.settings()
     recorded = {f"args.{k}": v for k, v in args.items()} | {f"ppo.{k}": v for k, v in ppo.items()}
     for key, value in recorded.items():

@@ -1,0 +1,73 @@
+"""The docs' one-off measurement scripts that no other test runs, end to end on a few episodes:
+each prints its table with the rows it promises (the figures themselves are the docs', measured
+on their full episode sets)."""
+
+from __future__ import annotations
+
+import re
+
+from benchmarks import human_prior_speed
+from scripts import (
+    jamming,
+    outcome_depths,
+    prior_information,
+    render_episode,
+    sensitivity,
+    timestep_convergence,
+)
+
+
+def test_jamming_tables_each_rotational_stiffness(capsys):
+    assert jamming.main(["--episodes", "1"]) == 0
+    out = capsys.readouterr().out
+    for stiffness in jamming.WRIST["floating_peg"]:
+        assert re.search(rf"\| {stiffness:g} \| \d+% ", out)
+
+
+def test_outcome_depths_tables_each_outcome_of_each_policy(capsys):
+    assert outcome_depths.main(["--episodes", "2"]) == 0
+    rows = re.findall(r"\| (pure model|expert) \| (\w+) \| (\d+) \|", capsys.readouterr().out)
+    counts = {policy: 0 for policy, *_ in rows}
+    for policy, _, episodes in rows:
+        counts[policy] += int(episodes)
+    assert counts == {"pure model": 2, "expert": 2}
+
+
+def test_prior_information_refuses_too_few_episodes_and_runs_on_ten(capsys):
+    assert prior_information.main(["--episodes", "4"]) == 2
+    assert "--episodes must be >= 10" in capsys.readouterr().err
+    assert prior_information.main(["--episodes", "10", "--replayed-episodes", "1"]) == 0
+    assert "|" in capsys.readouterr().out
+
+
+def test_sensitivity_tables_the_references_under_each_variation(capsys):
+    assert sensitivity.main(["--episodes", "2", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    for row in ("pure model K_hat", "expert replay K_star", "best constant"):
+        assert re.search(rf"\| {row} \| \d+% \(\d+-\d+\)", out)
+
+
+def test_timestep_convergence_compares_each_policy_at_two_timesteps(capsys):
+    assert timestep_convergence.main(["--episodes", "2"]) == 0
+    out = capsys.readouterr().out
+    for policy in ("expert replay", "best constant"):
+        assert re.search(rf"\| {policy} \| 3.125 \| [0-9.]+% \|.*\| \d+ \([0-9.]+%\) \|", out)
+        assert re.search(rf"\| {policy} \| 1.5625 \| [0-9.]+% \|.*\| - \|", out)
+
+
+def test_render_episode_writes_a_strip_of_three_frames(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "strip.png"
+    argv = ["--robot", "floating_peg", "--width", "64", "--height", "48", "--out", str(out)]
+    assert render_episode.main(argv) == 0
+    assert Image.open(out).size == (3 * 64, 48)
+    assert re.search(r"frames \[0, \d+, \d+\] of \d+", capsys.readouterr().out)
+
+
+def test_human_prior_speed_prints_its_ratios(capsys):
+    argv = ["--configurations", "2000", "--naive-samples", "20", "--no-naive-identification"]
+    assert human_prior_speed.main(argv) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"ratio: [0-9,]+x", out)
+    assert re.search(r"identify \(42 samples, 8 starts\): +[0-9.]+ ms", out)
