@@ -5,7 +5,7 @@ oriented box tests), so only geoms that nearly touch reach the narrow phase. An 
 (``<contact><pair>``, what ``v4``'s friction needs for its ``solreffriction``) skips both: only
 a bounding-sphere test stands before the narrow phase, and the part's walls are large boxes whose
 spheres always overlap the peg's. On ``v4`` 36 of its 45 pairs pass that test in an average
-control step while 2-3 touch, and a collision pass takes 13 us instead of 4
+control step while 2-3 touch, and a collision pass takes 13-14 us instead of 3-4
 (``scripts/pair_counts.py``; ``docs/friction.md``, "Speed").
 
 ``prune`` is the missing phase, run by the physics loop before each ``mj_step`` on the poses that
