@@ -18,11 +18,15 @@ to the bounding radii's sum negated, which makes MuJoCo's sphere test drop it (a
 the other pairs keep their margins. The loop remembers the margins it found (``remember``) and
 puts them back when it returns (``restore``), so nothing outside it sees a changed model. A
 dropped pair gives no contact, so a rollout is the same with and without it, bit for bit
-(``tests/test_pair_broadphase.py``).
+(``tests/test_pair_broadphase.py``; MuJoCo's arena bookkeeping, ``maxuse_arena``, aside).
 
-The model is written while it steps: two ``MjData`` stepping one ``MjModel`` at once (threads)
-would see each other's dropped pairs; every env here has a model of its own. With MuJoCo's
-override flag (``mjENBL_OVERRIDE``: one margin for all contacts) there is no broad phase.
+It tests the poses at the step's start, which are the ones MuJoCo collides with its Euler and
+implicit integrators; RK4 collides at intermediate stages too, so with RK4 (and with MuJoCo's
+override flag, ``mjENBL_OVERRIDE``: one margin for all contacts) there is no broad phase
+(``usable``, checked at every control step). The boxes are the compiled model's ``geom_aabb``: a
+caller who changes a geom's size after compiling turns it off (``ENABLED``) before building the
+env. The model is written while it steps: two ``MjData`` stepping one ``MjModel`` at once
+(threads) would see each other's dropped pairs; every env here has a model of its own.
 """
 
 from __future__ import annotations
@@ -34,11 +38,17 @@ SLACK = 1e-4  # m: boxes this much farther apart than the pair's margin are drop
 ENABLED = True  # False: every pair collided at every step (the reference the tests compare to)
 
 
+def usable(model: mujoco.MjModel) -> bool:
+    """Whether the model's options leave the broad phase exact: an integrator that collides at
+    the step's start only (not RK4) and no override flag."""
+    override = model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_OVERRIDE
+    return model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4 and not override
+
+
 def table(model: mujoco.MjModel, active: bool = True) -> np.ndarray:
     """Each explicit pair's two geoms (one row each, as integers); no rows without pairs, with
-    ``ENABLED`` off, not ``active`` or with MuJoCo's override flag on."""
-    override = model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_OVERRIDE
-    if not (ENABLED and active) or model.npair == 0 or override:
+    ``ENABLED`` off or not ``active``."""
+    if not (ENABLED and active) or model.npair == 0:
         return np.empty((0, 2), dtype=np.int64)
     return np.stack((model.pair_geom1, model.pair_geom2), axis=1).astype(np.int64)
 

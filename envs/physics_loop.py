@@ -153,10 +153,11 @@ def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
     return (model._address, data._address) if COMPILED else (model, data)
 
 
-def pair_arrays(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
-    """The explicit pairs' broad phase for ``advance`` (``envs.pair_broadphase``); the plain-Python
-    loop gets none, where it would cost more than the collisions it saves."""
-    return pair_broadphase.arrays(model, data, active=COMPILED)
+def pair_arrays(model: mujoco.MjModel, data: mujoco.MjData, active: bool = True) -> tuple:
+    """The explicit pairs' broad phase for ``advance`` (``envs.pair_broadphase``; not ``active``:
+    none); the plain-Python loop gets none, where it would cost more than the collisions it
+    saves."""
+    return pair_broadphase.arrays(model, data, active=active and COMPILED)
 
 
 def hole_frame(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:

@@ -33,9 +33,13 @@ def _actions(env, policy: str, rng: np.random.Generator, step: int) -> np.ndarra
     return (low if step // 4 % 2 == 0 else high).astype(np.float32)
 
 
-def _rollout(robot: str, mode: str, policy: str, episodes: int, **kwargs) -> np.ndarray:
+def _rollout(
+    robot: str, mode: str, policy: str, episodes: int, integrator=None, **kwargs
+) -> np.ndarray:
     env = gym.make(envs.env_id("v4", robot), mode=mode, **kwargs)
     unwrapped, rng = env.unwrapped, np.random.default_rng(3)
+    if integrator is not None:  # a caller's change after the build
+        unwrapped.model.opt.integrator = integrator
     rows = []
     for seed in range(episodes):
         env.reset(seed=seed)
@@ -119,14 +123,28 @@ def test_the_loop_leaves_the_margins_it_found():
         assert np.all(model.pair_margin == 5e-4)
 
 
-def test_the_override_flag_or_enabled_off_leaves_no_pairs_to_prune(monkeypatch):
+def test_rk4_the_override_flag_or_enabled_off_leave_no_pairs_to_prune(monkeypatch):
+    """RK4 collides at its intermediate stages too, whose poses the broad phase never saw, and
+    the override flag replaces every margin: the broad phase stands aside for both, checked at
+    every control step (a caller may switch them after the build)."""
     model = gym.make("PegInHole-v4").unwrapped.model
+    assert pair_broadphase.usable(model)
     assert pair_broadphase.table(model).shape == (model.npair, 2)
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_OVERRIDE
-    assert pair_broadphase.table(model).shape == (0, 2)
+    assert not pair_broadphase.usable(model)
     model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_OVERRIDE)
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    assert not pair_broadphase.usable(model)
     monkeypatch.setattr(pair_broadphase, "ENABLED", False)
     assert pair_broadphase.table(model).shape == (0, 2)
+
+
+@compiled
+def test_an_rk4_rollout_is_the_same_with_and_without_it(monkeypatch):
+    rk4 = mujoco.mjtIntegrator.mjINT_RK4
+    pruned = _rollout("arm", "residual", "bang", 6, integrator=rk4)
+    monkeypatch.setattr(pair_broadphase, "ENABLED", False)
+    assert np.array_equal(pruned, _rollout("arm", "residual", "bang", 6, integrator=rk4))
 
 
 def test_pair_counts_tables_the_pairs_each_phase_passes(capsys):

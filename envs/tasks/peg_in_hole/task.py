@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from envs import physics_loop
+from envs import pair_broadphase, physics_loop
 from envs.tasks.peg_in_hole.config import NOMINAL_HALF_GAP, PEG_HALF_WIDTH, SIDES, TaskConfig
 from envs.tasks.peg_in_hole.contact import CONTACT_SENSOR
 from envs.tasks.peg_in_hole.episodes import Episode
@@ -76,6 +76,7 @@ class PegInHoleTask:
             self._contacts = data.sensordata[adr : adr + dim]
         self._addresses = physics_loop.addresses(model, data)
         self._pairs = physics_loop.pair_arrays(model, data)  # v4's pairs' broad phase
+        self._every_pair = physics_loop.pair_arrays(model, data, active=False)  # none
         self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
         self._limits = physics_loop.end_limits(
             config.force_limit,
@@ -130,7 +131,7 @@ class PegInHoleTask:
             torque_limit,
             ctrl,
             ctrl_step,
-            self._pairs,
+            self._pairs if pair_broadphase.usable(self.model) else self._every_pair,
         )
         return PhysicsOutcome(
             peak_force=math.sqrt(peak_sq),
