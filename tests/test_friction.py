@@ -159,7 +159,7 @@ def test_a_v4_run_records_its_task_in_its_env_kwargs():
     from envs.tasks.peg_in_hole.config import version_overrides
     from train.ppo import Args
     from train.provenance import run_config
-    from train.run import env_kwargs_of
+    from train.run_config import env_kwargs_of
 
     assert version_overrides("v3") == {}
     kwargs = json.loads(json.dumps(env_kwargs_of(Args(version="v4", robot="arm"))))

@@ -18,13 +18,13 @@ from envs.tasks.peg_in_hole.config import DEFAULT_VERSION
 from train import benchmark, ppo, tune
 from train.learners import LEARNERS
 from train.provenance import run_config as config_record
-from train.run import env_kwargs_of
 from train.run_config import (
     ARG_PATHS,
     DEFAULTS,
     STUDY_VERSION,
     RunConfig,
     arg_values,
+    env_kwargs_of,
     from_args,
     from_dict,
     override,
@@ -109,6 +109,9 @@ def test_a_dotted_override_sets_one_value_of_a_section(path, value):
         ("seed", -1, "seed must be a non-negative integer"),
         ("seed", 10**6, r"seed must lie in \[0, 62500\)"),
         ("ppo.lr", 1e-3, "unknown config path 'ppo.lr'"),
+        ("env.env_set", ("task.bogus=1",), "env: unknown config path 'task.bogus'"),
+        ("env.env_set", ("task.force_limit=-3",), "env: task.force_limit: TaskConfig.force_limit"),
+        ("env.stiffness_source", "constant", "env: .*constant_stiffness"),
     ],
 )
 def test_a_bad_value_is_refused_naming_its_path(path, value, message):

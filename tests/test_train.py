@@ -130,7 +130,7 @@ def test_a_config_of_a_run_before_the_versions_repeats_v3(tmp_path):
 
 def test_env_set_gives_the_env_dotted_overrides_and_a_config_repeats_them(tmp_path):
     from envs.tasks.peg_in_hole.config import DEFAULT_VERSION
-    from train.run import env_kwargs_of
+    from train.run_config import env_kwargs_of
 
     argv = ["--env-set", "mode.residual_bounds=[2.0,1.5]", "reward.force_weight=0.25"]
     args, _ = ppo.parse_args(argv)

@@ -46,10 +46,18 @@ from train.cli import (
     signal_exit_code,
     signal_name,
 )
+from train.config_file import read_config as read_run_config
 from train.report import evaluate_run
-from train.run import env_kwargs_of, env_overrides, train_with_checkpoints
-from train.run_config import CHOICES, DEFAULTS, STUDY_VERSION, arg_default, from_args
-from train.run_config import read_config as read_run_config
+from train.run import train_with_checkpoints
+from train.run_config import (
+    CHOICES,
+    DEFAULTS,
+    STUDY_VERSION,
+    arg_default,
+    env_kwargs_of,
+    env_overrides,
+    from_args,
+)
 
 
 def option(default: Any, help_text: str) -> Any:

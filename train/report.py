@@ -18,7 +18,8 @@ from agents.evaluation import (
 )
 from agents.stiffness_choices import MapEntry, evaluate_entries
 from train.cli import signal_name
-from train.run import env_choice, env_kwargs_of
+from train.run import env_choice
+from train.run_config import env_kwargs_of
 
 RUN_REFERENCES = (
     MapEntry("pure model (K_hat)", "prior", mode="residual"),

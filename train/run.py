@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 import signal
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +29,7 @@ from train.callbacks import (
 from train.checkpoints import attach_normalizer, save_checkpoint
 from train.cli import RunError, StopRequest, flag, signal_name, write_json_atomic
 from train.provenance import run_config
-from train.run_config import DEFAULTS
-
-ENV_DEFAULTS = tuple((name, getattr(DEFAULTS.env, name)) for name in ("robot", "stiffness_source"))
-"""The run arguments that choose the env's robot and schedules, with their defaults (the run
-config tree's)."""
+from train.run_config import DEFAULTS, ENV_DEFAULTS, env_kwargs_of
 
 
 def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -45,46 +41,6 @@ def env_choice(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     if env_kwargs.get("overrides"):  # --env-set: the references run on the same task
         chosen["overrides"] = env_kwargs["overrides"]
     return chosen
-
-
-def env_kwargs_of(args: Any) -> dict[str, Any]:
-    """The env's kwargs of a run: its mode, its robot and stiffness source where they are not the
-    defaults (a default run's kwargs stay those of earlier runs), and in residual mode its
-    bounds."""
-    kwargs: dict[str, Any] = {"mode": args.mode}
-    for name, default in ENV_DEFAULTS:
-        value = getattr(args, name, default)
-        if value != default:
-            kwargs[name] = value
-    if args.mode == "residual" and args.residual_parameterization == "eigen":
-        kwargs.update(
-            residual_parameterization="eigen",
-            residual_rotation=args.residual_rotation,
-            beta=args.beta,
-            max_rotation=args.max_rotation,
-        )
-    elif args.mode == "residual":
-        kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
-    overrides = version_overrides(args.version)  # the task version's own
-    overrides |= env_overrides(getattr(args, "env_set", ()))
-    if overrides:
-        kwargs["overrides"] = overrides
-    return kwargs
-
-
-def env_overrides(assignments: Iterable[str]) -> dict[str, Any]:
-    """``--env-set``'s ``PATH=VALUE`` items as the env's ``overrides`` (a value that parses as JSON
-    is read as JSON: ``2`` a number, ``[50,5000]`` a list; otherwise it is the string)."""
-    overrides: dict[str, Any] = {}
-    for item in assignments:
-        path, sep, text = item.partition("=")
-        if not sep or not path:
-            raise RunError(f"--env-set items must be PATH=VALUE, got {item!r}")
-        try:
-            overrides[path] = json.loads(text)
-        except json.JSONDecodeError:
-            overrides[path] = text
-    return overrides
 
 
 def start_training(

@@ -19,9 +19,8 @@ import dataclasses
 import functools
 import json
 import numbers
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any, ClassVar
 
 from agents.evaluation import EPISODE_SETS, EVAL_SEED_OFFSET
@@ -32,6 +31,7 @@ from envs.config import (
     EnvConfig,
     ModeConfig,
     PriorConfig,
+    action_mode,
     check_choice,
     check_numbers,
     field_name,
@@ -40,9 +40,9 @@ from envs.config import (
 from envs.modes import MODES, RESIDUAL_FRAMES, RESIDUAL_PARAMETERIZATIONS
 from envs.robots import ROBOTS
 from envs.schedules import STIFFNESS_SOURCES
-from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS
-from envs.tasks.peg_in_hole.env import DEFAULT
-from train.cli import RunError, checked_ppo, read_json
+from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS, version_overrides
+from envs.tasks.peg_in_hole.env import DEFAULT, PegInHoleEnv
+from train.cli import RunError
 
 __all__ = ["DEFAULTS", "RunConfig", "from_dict", "override", "to_dict"]
 
@@ -187,8 +187,15 @@ class RunConfig:
         _check_integers(self, ("seed",), minimum=0)
 
     def check_combination(self) -> None:
-        """The training episodes (seeds ``seed x n_envs + i``) stay below the evaluation seeds
-        (checked on the whole tree, as dotted overrides set one value at a time)."""
+        """What holds of values together (checked on the whole tree, as dotted overrides set one
+        value at a time): the env section makes an env (its ``env_set`` paths and values, a
+        constant source's stiffness, the mode's options: the env's own checks, under ``env``),
+        and the training episodes (seeds ``seed x n_envs + i``) stay below the evaluation
+        seeds."""
+        try:
+            action_mode(PegInHoleEnv.resolve_config(**env_kwargs_of(self.env)).mode)
+        except (ValueError, RunError) as error:
+            raise ValueError(f"env: {error}") from None
         limit = EVAL_SEED_OFFSET // self.budget.n_envs
         if self.seed >= limit:
             raise ValueError(
@@ -212,16 +219,16 @@ def override(config: RunConfig, changes: Mapping[str, Any]) -> RunConfig:
 def from_dict(data: Mapping[str, Any]) -> RunConfig:
     """The tree ``to_dict`` wrote (JSON's lists as the tree's tuples); a value it lacks (a
     field added since) at its default. Set value by value, so that an error names its path."""
-    return override(DEFAULTS, _dotted(DEFAULTS, data))
+    return override(DEFAULTS, dotted_paths(DEFAULTS, data))
 
 
-def _dotted(node: Any, data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def dotted_paths(node: Any, data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """A nested dict of the tree's sections as dotted paths (a dict-valued field stays whole)."""
     paths: dict[str, Any] = {}
     for key, value in data.items():
         part = getattr(node, key, None) if isinstance(key, str) else None
         if dataclasses.is_dataclass(part) and isinstance(value, Mapping):
-            paths |= _dotted(part, value, f"{prefix}{key}.")
+            paths |= dotted_paths(part, value, f"{prefix}{key}.")
         else:
             paths[f"{prefix}{key}"] = value
     return paths
@@ -291,100 +298,47 @@ CHOICES: dict[str, tuple[str, ...]] = {
 """The values each of ``train/ppo.py``'s choice flags takes, from the registries that define
 them."""
 
-CONFIG_KEYS = (
-    "args",
-    "run_config",
-    "env_id",
-    "env_kwargs",
-    "env_config",
-    "ppo",
-    "versions",
-    "git_commit",
-    "git_dirty",
-    "resumed_from",
-)
-"""The keys of a run's ``config.json``: ``run_config`` (the tree; absent in runs before it),
-``args`` (the flags) and ``ppo`` are read back by ``--config``, the others record what the run
-was (they follow from the tree or describe the machine and code)."""
+
+ENV_DEFAULTS = tuple((name, getattr(DEFAULTS.env, name)) for name in ("robot", "stiffness_source"))
+"""The run arguments that choose the env's robot and schedules, with their defaults (the run
+config tree's)."""
 
 
-def check_section(path: Path, name: str, values: Any, defaults: dict[str, Any]) -> dict[str, Any]:
-    """``values`` must be an object whose keys are among ``defaults`` and whose values have the
-    defaults' types (an int may stand for a float)."""
-    if not isinstance(values, dict):
-        raise RunError(f"config {path}: {name} must be an object, got {values!r}")
-    for key, value in values.items():
-        if key not in defaults:
-            raise RunError(
-                f"config {path}: unknown key {name}.{key} (known: {', '.join(sorted(defaults))})"
-            )
-        expected = type(defaults[key])
-        number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if expected is tuple:  # JSON's list
-            ok = isinstance(value, list) and all(isinstance(item, str) for item in value)
-        else:
-            ok = number if expected is float else type(value) is expected
-        if not ok:
-            raise RunError(
-                f"config {path}: {name}.{key} must be of type {expected.__name__}, got {value!r}"
-            )
-    return values
+def env_kwargs_of(args: Any) -> dict[str, Any]:
+    """The env's kwargs of a run: its mode, its robot and stiffness source where they are not the
+    defaults (a default run's kwargs stay those of earlier runs), and in residual mode its
+    bounds."""
+    kwargs: dict[str, Any] = {"mode": args.mode}
+    for name, default in ENV_DEFAULTS:
+        value = getattr(args, name, default)
+        if value != default:
+            kwargs[name] = value
+    if args.mode == "residual" and args.residual_parameterization == "eigen":
+        kwargs.update(
+            residual_parameterization="eigen",
+            residual_rotation=args.residual_rotation,
+            beta=args.beta,
+            max_rotation=args.max_rotation,
+        )
+    elif args.mode == "residual":
+        kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
+    overrides = version_overrides(args.version)  # the task version's own
+    overrides |= env_overrides(getattr(args, "env_set", ()))
+    if overrides:
+        kwargs["overrides"] = overrides
+    return kwargs
 
 
-def read_config(path: Path, defaults: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The flags (``defaults``: every flag's) and PPO settings of a run's ``config.json``: its
-    tree where it records one (its ``args`` and ``ppo`` must agree with it), else its ``args``
-    and ``ppo`` sections as older runs wrote them, checked key by key. A config never grants
-    ``--force``: repeating a run into a finished run's folder takes the flag on the command
-    line."""
-    config = read_json(path, "config")
-    if not isinstance(config, dict):
-        raise RunError(f"corrupt config {path}: not a JSON object")
-    for key in config:
-        if key not in CONFIG_KEYS:
-            raise RunError(f"config {path}: unknown key {key} (known: {', '.join(CONFIG_KEYS)})")
-    args = check_section(path, "args", config.get("args", {}), defaults)
-    ppo = checked_ppo(path, check_section(path, "ppo", config.get("ppo") or {}, ppo_settings()))
-    if config.get("run_config") is not None:
-        return _with_tree(path, config["run_config"], args, ppo)
-    if args.get("mode", "residual") == "residual" and "residual_parameterization" not in args:
-        args["residual_parameterization"] = "eigen"  # a run before v3: the eigen residual
-    if "version" not in args and "git_commit" in config:  # a run's own config, before versions
-        env_id = str(config.get("env_id", ""))
-        args["version"] = next((v for v in VERSIONS if env_id.endswith(f"-{v}")), "v3")
-    return {key: value for key, value in args.items() if key != "force"}, ppo
-
-
-def _with_tree(
-    path: Path, data: Any, args: dict[str, Any], ppo: dict[str, Any]
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    """A config's flags and PPO settings from its tree; ``RunError`` where the tree is bad or its
-    ``args`` or ``ppo`` section says otherwise (an edit of one but not the other), or where it
-    sets a value that no flag of ``train/ppo.py`` sets (a run of it would not keep it)."""
-    if not isinstance(data, dict):
-        raise RunError(f"config {path}: run_config must be an object, got {data!r}")
-    try:
-        tree = from_dict(data)
-    except ValueError as error:
-        raise RunError(f"config {path}: run_config: {error}") from None
-    flagged = set(ARG_PATHS.values())
-    for where in _dotted(DEFAULTS, to_dict(DEFAULTS)):
-        held, default = value_at(tree, where), value_at(DEFAULTS, where)
-        if where not in flagged and not where.startswith("ppo.") and held != default:
-            raise RunError(
-                f"config {path}: run_config's {where} is {held!r}, but a train/ppo.py run has "
-                f"{default!r} there (no flag sets it; the study's runs do: train/benchmark.py)"
-            )
-    values, settings = arg_values(tree), tree.ppo.settings()
-    recorded = {f"args.{k}": v for k, v in args.items()} | {f"ppo.{k}": v for k, v in ppo.items()}
-    for key, value in recorded.items():
-        name = key.partition(".")[2]
-        held = (values if key.startswith("args.") else settings).get(name, value)
-        if (list(held) if isinstance(held, tuple) else held) != value:
-            where = ARG_PATHS[name] if key.startswith("args.") else key
-            raise RunError(
-                f"config {path}: {key} is {value!r} but run_config's {where} is {held!r}; "
-                "edit both, or only run_config"
-            )
-    rest = {key: value for key, value in args.items() if key not in values and key != "force"}
-    return values | rest, settings
+def env_overrides(assignments: Iterable[str]) -> dict[str, Any]:
+    """``--env-set``'s ``PATH=VALUE`` items as the env's ``overrides`` (a value that parses as JSON
+    is read as JSON: ``2`` a number, ``[50,5000]`` a list; otherwise it is the string)."""
+    overrides: dict[str, Any] = {}
+    for item in assignments:
+        path, sep, text = item.partition("=")
+        if not sep or not path:
+            raise RunError(f"--env-set items must be PATH=VALUE, got {item!r}")
+        try:
+            overrides[path] = json.loads(text)
+        except json.JSONDecodeError:
+            overrides[path] = text
+    return overrides

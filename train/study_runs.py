@@ -36,8 +36,15 @@ from agents.evaluation import EPISODE_SETS, evaluate_model, evaluation_seeds
 from train.callbacks import ClippedSamples, FixedEpisodeEvaluation
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 from train.learners import LEARNERS
-from train.run import env_kwargs_of, learn, start_training
-from train.run_config import DEFAULTS, STUDY_VERSION, RunConfig, env_of, override
+from train.run import learn, start_training
+from train.run_config import (
+    DEFAULTS,
+    STUDY_VERSION,
+    RunConfig,
+    env_kwargs_of,
+    env_of,
+    override,
+)
 from train.stored import DEFAULT_ROBOT
 
 
