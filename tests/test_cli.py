@@ -90,7 +90,10 @@ PPO_CASES = {
     ),
     "no envs": lambda run, tmp: (["--n-envs", "0"], "--n-envs must be a positive integer"),
     "evaluation seed": lambda run, tmp: (["--seed", "1000000"], "--seed must lie in"),
-    "negative beta": lambda run, tmp: (["--beta", "-1"], "--beta must be positive, got -1.0"),
+    "negative beta": lambda run, tmp: (
+        ["--residual-parameterization", "eigen", "--beta", "-1"],
+        "--beta must be a positive number, got -1.0",
+    ),
     "eigen option on the log-Euclidean residual": lambda run, tmp: (
         ["--beta", "2"],
         "--beta is the eigen residual's option: it needs --residual-parameterization eigen",
@@ -104,7 +107,10 @@ PPO_CASES = {
         + ["--out", str(run)],
         "was trained with residual_frame 'prior'; resume it with --residual-frame prior",
     ),
-    "nan rotation": lambda run, tmp: (["--max-rotation", "nan"], "--max-rotation must be positive"),
+    "nan rotation": lambda run, tmp: (
+        ["--residual-parameterization", "eigen", "--max-rotation", "nan"],
+        "--max-rotation must be a positive number, got nan",
+    ),
     "not a number": lambda run, tmp: (["--total-timesteps", "many"], "invalid int value: 'many'"),
     "unknown flag": lambda run, tmp: (["--bogus"], "unrecognized arguments: --bogus"),
     "missing checkpoint": lambda run, tmp: (

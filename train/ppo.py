@@ -26,10 +26,9 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from agents.evaluation import EVAL_SEED_OFFSET, results_table
+from agents.evaluation import results_table
 from agents.ppo import ppo_settings
-from envs import PegInHoleEnv
-from envs.config import FLAT_PATHS, action_mode
+from envs.config import FLAT_PATHS
 from envs.modes import EIGEN_OPTIONS
 from envs.robots import ROBOTS
 from envs.schedules import CONSTANT_SOURCES
@@ -40,8 +39,6 @@ from train.cli import (
     StopRequest,
     flag,
     output_folder,
-    positive,
-    positive_integers,
     run_cli,
     signal_exit_code,
     signal_name,
@@ -50,6 +47,7 @@ from train.config_file import read_config as read_run_config
 from train.report import evaluate_run
 from train.run import train_with_checkpoints
 from train.run_config import (
+    ARG_PATHS,
     CHOICES,
     DEFAULTS,
     STUDY_VERSION,
@@ -259,15 +257,12 @@ def settings_origin(args: Args) -> str:
 
 
 def validate(args: Args) -> None:
-    for name, choices in CHOICES.items():
+    """What a run's flags must be: the tree's checks of every value (``train.run_config``), said
+    with the flags' names, after the checks of how the flags go together."""
+    for name, choices in CHOICES.items():  # first: the choices listed as the CLI lists them
         value = getattr(args, name)
         if value not in choices and not (name == "tuned_on" and value == ""):
             raise RunError(f"{flag(name)} must be one of {', '.join(choices)}, got {value!r}")
-    positive_integers(
-        args, "total_timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq"
-    )
-    for name in ("beta", "max_rotation"):
-        positive(name, getattr(args, name))
     defaults = Args()
     if args.mode == "residual" and args.residual_parameterization == "eigen":
         if args.residual_frame != defaults.residual_frame:
@@ -289,20 +284,19 @@ def validate(args: Args) -> None:
             f"--stiffness-source {args.stiffness_source} needs its stiffness: --env-set "
             "'prior.constant_stiffness=[[kxx, kxy, kxz], [kxy, kyy, kyz], [kxz, kyz, kzz]]' (N/m)"
         )
-    try:  # the env's own checks, before any work
-        action_mode(PegInHoleEnv.resolve_config(**env_kwargs_of(args)).mode)
-    except ValueError as error:
-        raise RunError(f"--env-set: {error}") from error
-    if not 0 <= args.seed < EVAL_SEED_OFFSET // args.n_envs:
-        raise RunError(
-            f"--seed must lie in [0, {EVAL_SEED_OFFSET // args.n_envs}) so that training episodes "
-            f"(seeds seed x n_envs + i) never reuse the evaluation seeds ({EVAL_SEED_OFFSET} and "
-            f"up), got {args.seed}"
-        )
-    try:  # the run's tree (train.run_config) refuses what the checks above let through
+    try:  # every value, the env it makes and the seeds, before any work
         from_args(args)
     except ValueError as error:
-        raise RunError(str(error)) from None
+        raise RunError(flag_named(str(error))) from None
+
+
+def flag_named(message: str) -> str:
+    """A tree's error as the CLI says it: a flag's path as the flag (``budget.total_timesteps``:
+    ``--total-timesteps``), the env section's errors as ``--env-set``'s."""
+    for name, path in ARG_PATHS.items():
+        if message.startswith(f"{path} "):
+            return flag(name) + message[len(path) :]
+    return message.replace("env: ", "--env-set: ", 1) if message.startswith("env: ") else message
 
 
 def default_out(args: Args) -> str:
