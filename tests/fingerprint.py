@@ -2,6 +2,7 @@
 leave unchanged (observations, rewards, terminations and the numeric infos of a few episodes).
 
     python -m tests.fingerprint          # rewrite tests/data/rollout_fingerprint.npz
+    python -m tests.fingerprint --new    # add the cases it lacks, the stored ones kept bit for bit
 
 Rewrite it only when a change is meant to move results, and say so in the commit.
 """
@@ -41,6 +42,10 @@ CASES = {
     "arm/residual": {"mode": "residual", "robot": "arm"},
     "arm/scratch": {"mode": "scratch", "robot": "arm"},
     "arm/diagonal": {"mode": "diagonal", "robot": "arm"},
+    # v4 (friction, the default task): its contact pairs, their broad phase, the stall, the limits
+    "floating_peg/v4-residual": {"mode": "residual", "task": "v4"},
+    "floating_peg/v4-scratch": {"mode": "scratch", "task": "v4"},
+    "arm/v4-residual": {"mode": "residual", "robot": "arm", "task": "v4"},
 }
 
 
@@ -48,7 +53,10 @@ def rollout(seed: int = 7, **env_kwargs) -> dict[str, np.ndarray]:
     """``EPISODES`` episodes from ``reset(seed=seed)`` (then unseeded resets, so the episodes
     drawn ahead are used), actions from a fixed generator, as arrays of one row per step."""
     from envs.tasks.peg_in_hole import PegInHoleEnv
+    from envs.tasks.peg_in_hole.config import VERSIONS
 
+    if "task" in env_kwargs:  # a task version by name, as its registered ids give it
+        env_kwargs = env_kwargs | {"task": VERSIONS[env_kwargs["task"]]}
     env = PegInHoleEnv(**env_kwargs)
     actions = np.random.default_rng(seed)
     rows: dict[str, list] = {"obs": [], "reward": [], "terminated": [], "truncated": []}
@@ -86,6 +94,15 @@ def fingerprints() -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
+    import sys
+
     FINGERPRINT.parent.mkdir(exist_ok=True)
-    np.savez_compressed(FINGERPRINT, **fingerprints())
+    if sys.argv[1:] == ["--new"]:  # the stored cases as they are, the cases it lacks added
+        stored = dict(np.load(FINGERPRINT))
+        done = {key.split(":", 1)[0] for key in stored}
+        for case in sorted(set(CASES) - done):
+            stored |= {f"{case}:{key}": value for key, value in rollout(**CASES[case]).items()}
+        np.savez_compressed(FINGERPRINT, **stored)
+    else:
+        np.savez_compressed(FINGERPRINT, **fingerprints())
     print(f"wrote {FINGERPRINT}")

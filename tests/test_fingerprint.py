@@ -1,7 +1,9 @@
 """No result moves: the rollouts of every action mode on both robots equal the stored fingerprint
 (``tests/fingerprint.py``; written from 4b90b4c, the code of the README's latest studies, whose
 compiled log-Euclidean kernel (67c0d67) moved the residual cases' last bits, up to 2e-9 relative,
-against the file before it; the comparison's tolerance is 1e-7 relative)."""
+against the file before it; the comparison's tolerance is 1e-7 relative). The ``v4`` cases, the
+default task's (its frictional pairs, their broad phase, the stall and the summed normal force),
+were added on 2026-12-24 by ``python -m tests.fingerprint --new``, the others kept bit for bit."""
 
 from __future__ import annotations
 
