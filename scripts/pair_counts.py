@@ -26,7 +26,8 @@ from envs.robots import ROBOTS
 from train.stored import DEFAULT_ROBOT
 
 
-def _touching(data: mujoco.MjData) -> set[tuple[int, int]]:
+def touching_pairs(data: mujoco.MjData) -> set[tuple[int, int]]:
+    """The geom pairs of the data's contacts (each sorted)."""
     return {tuple(sorted(int(g) for g in c.geom)) for c in data.contact[: data.ncon]}
 
 
@@ -59,13 +60,13 @@ def main(argv: list[str] | None = None) -> int:
             centres = data.geom_xpos[pairs[:, 0]] - data.geom_xpos[pairs[:, 1]]
             sphere = np.linalg.norm(centres, axis=1) <= model.geom_rbound[pairs].sum(axis=1) + own
             every_us = _collision_us(model, data)
-            every = _touching(data)
+            every = touching_pairs(data)
             arrays = pair_broadphase.arrays(model, data)
             pair_broadphase.remember(model.pair_margin, arrays[-1])
             pair_broadphase.prune(*arrays)
             kept = model.pair_margin == own
             pruned_us = _collision_us(model, data)
-            pruned = _touching(data)
+            pruned = touching_pairs(data)
             pair_broadphase.restore(model.pair_margin, arrays[-1])
             if pruned != every:
                 raise AssertionError("the broad phase dropped a pair with a contact")

@@ -15,6 +15,7 @@ import pytest
 
 import envs
 from envs import pair_broadphase, physics_loop
+from scripts.pair_counts import touching_pairs
 
 compiled = pytest.mark.skipif(
     not physics_loop.COMPILED, reason="the plain-Python loop collides every pair"
@@ -73,10 +74,6 @@ def test_v4_rollouts_are_bit_identical_with_and_without_it(
     assert np.array_equal(pruned, every_pair)
 
 
-def _touching(data: mujoco.MjData) -> set[tuple[int, int]]:
-    return {tuple(sorted(int(g) for g in c.geom)) for c in data.contact[: data.ncon]}
-
-
 @pytest.mark.parametrize("policy", ["expert", "bang"])
 def test_a_dropped_pair_lies_beyond_its_margin_and_the_contacts_are_the_same(policy):
     """At every control step's end of a few episodes, on the next step's poses: each dropped
@@ -93,13 +90,13 @@ def test_a_dropped_pair_lies_beyond_its_margin_and_the_contacts_are_the_same(pol
             done, step = terminated or truncated, step + 1
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
-            every = _touching(data)
+            every = touching_pairs(data)
             arrays = pair_broadphase.arrays(model, data)
             pair_broadphase.remember(model.pair_margin, arrays[-1])
             pair_broadphase.prune(*arrays)
             dropped = model.pair_margin != arrays[-1]
             mujoco.mj_collision(model, data)
-            assert _touching(data) == every
+            assert touching_pairs(data) == every
             pair_broadphase.restore(model.pair_margin, arrays[-1])
             for p in np.flatnonzero(dropped):
                 g1, g2 = model.pair_geom1[p], model.pair_geom2[p]

@@ -242,10 +242,8 @@ def settings_origin(args: Args) -> str:
     robot = tuning_robot(args)
     learner = tuned_learner(args)
     if learner is not None:  # every stored tuning was made on the study's version
-        tuned_on = STUDY_VERSION
-        on = (
-            "" if args.version == tuned_on else f"; tuned on {tuned_on}, this run is {args.version}"
-        )
+        same = args.version == STUDY_VERSION
+        on = "" if same else f"; tuned on {STUDY_VERSION}, this run is {args.version}"
         return f"tuned for {learner} on {robot} (train/tuned/{robot}.json{on})"
     if not args.tuned:
         why = "--no-tuned"

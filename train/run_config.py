@@ -47,6 +47,24 @@ from train.cli import RunError
 __all__ = ["DEFAULTS", "RunConfig", "from_dict", "override", "to_dict"]
 
 
+CHOICES: dict[str, tuple[str, ...]] = {
+    "mode": tuple(MODES),
+    "robot": tuple(ROBOTS),
+    "version": tuple(VERSIONS),
+    "stiffness_source": tuple(STIFFNESS_SOURCES),
+    "residual_parameterization": tuple(RESIDUAL_PARAMETERIZATIONS),
+    "residual_frame": tuple(RESIDUAL_FRAMES),
+    "tuned_on": tuple(ROBOTS),
+}
+"""The values each of ``train/ppo.py``'s choice flags takes, from the registries that define
+them."""
+
+
+def is_assignment(item: Any) -> bool:
+    """An ``env_set`` item: ``PATH=VALUE``, a string with a path before its ``=``."""
+    return isinstance(item, str) and "=" in item and bool(item.partition("=")[0])
+
+
 def _check_integers(part: Any, names: tuple[str, ...], minimum: int = 1) -> None:
     """Each field in ``names`` an integer (not a bool) of at least ``minimum`` (1 or 0)."""
     for name in names:
@@ -75,19 +93,14 @@ class EnvRunConfig:
     max_rotation: float = ModeConfig.max_rotation
     env_set: tuple[str, ...] = ()
 
-    def __post_init__(self) -> None:  # each value alone; train/ppo.py's validate the combination
-        check_choice(self, "version", tuple(VERSIONS))
-        check_choice(self, "robot", tuple(ROBOTS))
-        check_choice(self, "mode", tuple(MODES))
-        check_choice(self, "stiffness_source", tuple(STIFFNESS_SOURCES))
-        check_choice(self, "residual_parameterization", tuple(RESIDUAL_PARAMETERIZATIONS))
-        check_choice(self, "residual_frame", tuple(RESIDUAL_FRAMES))
+    def __post_init__(self) -> None:  # each value alone; RunConfig.check_combination the env
+        for name, choices in CHOICES.items():  # every choice flag but the tuning's
+            if name != "tuned_on":
+                check_choice(self, name, choices)
         check_choice(self, "residual_rotation", (True, False))
         check_numbers(self, ("beta", "max_rotation"), positive=True)
         items = self.env_set
-        if not isinstance(items, tuple) or not all(
-            isinstance(item, str) and item.partition("=")[0] and "=" in item for item in items
-        ):
+        if not isinstance(items, tuple) or not all(map(is_assignment, items)):
             raise ValueError(f"env.env_set must be PATH=VALUE strings, got {items!r}")
 
 
@@ -168,7 +181,7 @@ class TuningConfig:
 
     def __post_init__(self) -> None:
         check_choice(self, "tuned", (True, False))
-        check_choice(self, "tuned_on", ("", *ROBOTS))
+        check_choice(self, "tuned_on", ("", *CHOICES["tuned_on"]))
 
 
 @dataclass(frozen=True)
@@ -208,10 +221,13 @@ DEFAULTS = RunConfig()
 """The tree at every default: where ``train/``'s flags and specs take theirs."""
 
 
-def override(config: RunConfig, changes: Mapping[str, Any]) -> RunConfig:
+def override(
+    config: RunConfig, changes: Mapping[str, Any], names: Mapping[str, str] | None = None
+) -> RunConfig:
     """``config`` with each dotted path of ``changes`` set (``envs.config.override``: a path to a
-    section takes the section or a dict of its fields), checked whole."""
-    changed = env_tree.override(config, changes)
+    section takes the section or a dict of its fields; an error names the path, or
+    ``names[path]``, the caller's name for it, before it), checked whole."""
+    changed = env_tree.override(config, changes, names)
     changed.check_combination()
     return changed
 
@@ -286,18 +302,6 @@ def env_of(env_kwargs: Mapping[str, Any], version: str) -> EnvRunConfig:
 STUDY_VERSION = next(version for version, task in VERSIONS.items() if task == DEFAULT.task)
 """The task version the study and the tuning run: the env class's own default task (v3's)."""
 
-CHOICES: dict[str, tuple[str, ...]] = {
-    "mode": tuple(MODES),
-    "robot": tuple(ROBOTS),
-    "version": tuple(VERSIONS),
-    "stiffness_source": tuple(STIFFNESS_SOURCES),
-    "residual_parameterization": tuple(RESIDUAL_PARAMETERIZATIONS),
-    "residual_frame": tuple(RESIDUAL_FRAMES),
-    "tuned_on": tuple(ROBOTS),
-}
-"""The values each of ``train/ppo.py``'s choice flags takes, from the registries that define
-them."""
-
 
 ENV_DEFAULTS = tuple((name, getattr(DEFAULTS.env, name)) for name in ("robot", "stiffness_source"))
 """The run arguments that choose the env's robot and schedules, with their defaults (the run
@@ -310,7 +314,7 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
     bounds."""
     kwargs: dict[str, Any] = {"mode": args.mode}
     for name, default in ENV_DEFAULTS:
-        value = getattr(args, name, default)
+        value = getattr(args, name)
         if value != default:
             kwargs[name] = value
     if args.mode == "residual" and args.residual_parameterization == "eigen":
@@ -323,7 +327,7 @@ def env_kwargs_of(args: Any) -> dict[str, Any]:
     elif args.mode == "residual":
         kwargs.update(residual_parameterization="log_euclidean", residual_frame=args.residual_frame)
     overrides = version_overrides(args.version)  # the task version's own
-    overrides |= env_overrides(getattr(args, "env_set", ()))
+    overrides |= env_overrides(args.env_set)
     if overrides:
         kwargs["overrides"] = overrides
     return kwargs
@@ -334,9 +338,9 @@ def env_overrides(assignments: Iterable[str]) -> dict[str, Any]:
     is read as JSON: ``2`` a number, ``[50,5000]`` a list; otherwise it is the string)."""
     overrides: dict[str, Any] = {}
     for item in assignments:
-        path, sep, text = item.partition("=")
-        if not sep or not path:
+        if not is_assignment(item):
             raise RunError(f"--env-set items must be PATH=VALUE, got {item!r}")
+        path, _, text = item.partition("=")
         try:
             overrides[path] = json.loads(text)
         except json.JSONDecodeError:

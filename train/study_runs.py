@@ -32,7 +32,7 @@ from typing import Any
 
 import torch
 
-from agents.evaluation import EPISODE_SETS, evaluate_model, evaluation_seeds
+from agents.evaluation import evaluate_model, evaluation_seeds
 from train.callbacks import ClippedSamples, FixedEpisodeEvaluation
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
 from train.learners import LEARNERS
@@ -46,6 +46,17 @@ from train.run_config import (
     override,
 )
 from train.stored import DEFAULT_ROBOT
+
+SPEC_PATHS = {
+    "evaluation.curve_interval": "eval_interval",
+    "evaluation.curve_episodes": "eval_episodes",
+    "evaluation.final_episodes": "final_episodes",
+    "evaluation.episode_set": "eval_set",
+    "budget.total_timesteps": "budget",
+    "budget.n_envs": "n_envs",
+    "seed": "seed",
+}
+"""The run config tree's paths that a ``RunSpec`` field sets, and the field."""
 
 
 @dataclass(frozen=True)
@@ -69,10 +80,6 @@ class RunSpec:
     def __post_init__(self) -> None:
         if self.learner not in LEARNERS:
             raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {self.learner!r}")
-        if self.eval_set not in EPISODE_SETS:
-            raise RunError(f"eval_set must be one of {sorted(EPISODE_SETS)}, got {self.eval_set!r}")
-        if self.final_episodes < 0:
-            raise RunError(f"final_episodes must be >= 0, got {self.final_episodes}")
         if self.ppo and not self.tag:
             raise RunError(f"a run with PPO settings {self.ppo} needs a tag for its key")
         starts_at_the_constant = {"origin_stiffness", "constant_stiffness"} & set(
@@ -83,7 +90,7 @@ class RunSpec:
                 f"learner {self.learner!r} builds on {DEFAULT_ROBOT}'s best constant; it is not "
                 f"defined for robot {self.robot!r}"
             )
-        try:  # the tree's checks, naming the value's path
+        try:  # the tree's checks (the curve's episode set, the counts ...), naming the field
             self.run_config()
         except ValueError as error:
             raise RunError(f"run {self.key}: {error}") from None
@@ -104,17 +111,11 @@ class RunSpec:
         changes = {
             "env": env_of(self.env_kwargs(), STUDY_VERSION),
             "ppo": self.ppo_overrides(),
-            "evaluation.curve_interval": self.eval_interval,
-            "evaluation.curve_episodes": self.eval_episodes,
-            "evaluation.final_episodes": self.final_episodes,
-            "evaluation.episode_set": self.eval_set,
-            "budget.total_timesteps": self.budget,
-            "budget.n_envs": self.n_envs,
-            "seed": self.seed,
+            **{path: getattr(self, name) for path, name in SPEC_PATHS.items()},
             "tuning.tuned": self.tag == "tuned" or bool(tuned_on),
             "tuning.tuned_on": tuned_on,
         }
-        return override(DEFAULTS, changes)
+        return override(DEFAULTS, changes, names=SPEC_PATHS)  # errors name the spec's field
 
     @property
     def key(self) -> str:
