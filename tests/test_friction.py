@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers the ids)
-from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig
+from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig, contact
 from envs.tasks.peg_in_hole.config import VERSIONS
-from scripts.contact_fidelity import creep, slide
+from scripts.contact_fidelity import creep, main, slide
 
 GRID = [(mu, press, speed) for mu in (0.1, 0.6) for press in (3.0, 10.0) for speed in (0.05, 0.2)]
 
@@ -25,16 +25,43 @@ def test_sliding_contact_keeps_its_press_and_coulomb_friction(mu, press, speed):
     physics step above the press by more than max(20%, 1 N) and the contact open in at most 1% of
     them. At 0.1-0.2 m/s the contact still overshoots (by up to 56%) and opens for single steps
     (not the wrist's rocking: a rigid wrist does the same): the bound here is v3's artefact's
-    tenth, not the issue's max(20%, 1 N)."""
-    normals, frictions = slide(mu, press, speed)
+    tenth, not the issue's max(20%, 1 N). The friction is compared in the steps that slide with
+    the contact closed."""
+    normals, frictions, sliding = slide(mu, press, speed)
     assert normals.mean() == pytest.approx(press, rel=0.025)
-    assert frictions.mean() == pytest.approx(mu * normals.mean(), rel=0.02)
+    held = sliding & (normals > 0.0)
+    assert held.mean() > 0.6  # at 0.6 / 3 N / 0.2 m/s the contact is open in 7 of 32
+    assert frictions[held].mean() == pytest.approx(mu * normals[held].mean(), rel=0.02)
     overshoot = normals.max() - press
     if speed <= 0.05:
         assert overshoot <= max(0.2 * press, 1.0)
         assert np.mean(normals < 0.5 * press) <= 0.01
     else:
         assert overshoot <= 0.5 * press + 1.0
+
+
+def test_the_friction_damping_is_what_keeps_sliding_friction_coulomb():
+    """Why the pairs' friction damping ``B_t`` is 5 and not lower, though it feeds the chatter
+    (docs/friction.md, "Why the contact opens"): at ``B_t`` 0.5 a peg sliding at 0.05 m/s under
+    10 N (``mu`` 0.6) gets far less than ``mu N`` in some steps; at the task's 5, within 8%."""
+    assert -contact.SOLREFFRICTION[1] == 5.0
+    for damping, lowest in ((0.5, 0.2), (None, 0.92)):
+        normals, frictions, sliding = slide(0.6, 10.0, 0.05, friction_damping=damping)
+        held = sliding & (normals > 0.0)
+        ratio = frictions[held] / (0.6 * normals[held])
+        assert (ratio.min() < lowest) if damping is not None else (ratio.min() >= lowest)
+
+
+def test_contact_fidelity_refuses_a_negative_damping_and_traces_a_slide(capsys):
+    with pytest.raises(SystemExit):
+        main(["--normal-damping", "-1"])
+    assert "--normal-damping must be >= 0, got -1.0" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="friction damping must be >= 0"):
+        contact.set_pair_damping(PegInHoleEnv(task=VERSIONS["v4"]).model, friction=-2.0)
+    assert main(["--trace", "0.35", "3", "0.2"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line[2:3].isdigit()]
+    assert len(rows) == int((0.030 - 0.004) / 0.2 / 0.003125)
+    assert {int(row.split("|")[-2]) for row in rows} & {0}  # the contact opens in some step
 
 
 @pytest.mark.parametrize("mu", [0.1, 0.6])

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import re
 
+import pytest
+
 from benchmarks import human_prior_speed
 from scripts import (
     jamming,
@@ -71,3 +73,20 @@ def test_human_prior_speed_prints_its_ratios(capsys):
     out = capsys.readouterr().out
     assert re.search(r"ratio: [0-9,]+x", out)
     assert re.search(r"identify \(42 samples, 8 starts\): +[0-9.]+ ms", out)
+
+
+def test_calibrate_tries_another_pair_damping_and_refuses_it_without_pairs(capsys):
+    from envs.tasks.peg_in_hole import PegInHoleEnv
+    from envs.tasks.peg_in_hole.config import VERSIONS
+    from scripts import calibrate
+
+    model = PegInHoleEnv(task=VERSIONS["v4"]).model
+    calibrate.pair_damping("320:1")(model)
+    assert (model.pair_solref[:, 1] == -320.0).all()
+    assert (model.pair_solreffriction[:, 1] == -1.0).all()
+    with pytest.raises(SystemExit):
+        calibrate.main(["--version", "v3", "--pair-damping", "320:5"])
+    assert "v3 has none" in capsys.readouterr().err
+    args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--pair-damping", "320:5"]
+    assert calibrate.main(args) == 0
+    assert re.search(r"\| pairs' damping 320:5 \| \d+% ", capsys.readouterr().out)

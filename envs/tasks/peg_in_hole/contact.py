@@ -66,3 +66,19 @@ def add_friction(spec: mujoco.MjSpec) -> None:
     # intprm: the data (2: the force in the contact frame, normal first), the reduction (2: the
     # largest forces first) and the number of contacts reported (the rest read zero).
     sensor.intprm[:3] = [2, 2, MAX_CONTACTS]
+
+
+def set_pair_damping(
+    model: mujoco.MjModel, normal: float | None = None, friction: float | None = None
+) -> None:
+    """Set the pairs' normal damping (``solref``'s second number negated; the task's is
+    ``-SOLREF[1]``) and their friction rows' damping (``solreffriction``'s; ``-SOLREFFRICTION[1]``)
+    in a compiled model: the two levers of a sliding contact's chatter (``docs/friction.md``,
+    "Why the contact opens"), for the scripts that measure them. ``None`` keeps the value."""
+    for name, value in (("normal", normal), ("friction", friction)):
+        if value is not None and not value >= 0.0:
+            raise ValueError(f"the pairs' {name} damping must be >= 0, got {value}")
+    if normal is not None:
+        model.pair_solref[:, 1] = -normal
+    if friction is not None:
+        model.pair_solreffriction[:, 1] = -friction
