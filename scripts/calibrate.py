@@ -164,16 +164,19 @@ def main(argv: list[str] | None = None) -> int:
     if patched and multiprocessing.get_start_method() != "fork":
         print("(--undo peg/mount patch the model in this process: the rows run in it alone)")
         workers = 1
-    for name, (task, model_change) in tasks.items():
+    try:
+        for name, (task, model_change) in tasks.items():
+            PegInHoleEnv.__init__ = ORIGINAL_INIT
+            patch_models(model_change)
+            overrides = {"robot": args.robot, "task": task}
+            summaries = evaluate_entries(entries, seeds, workers, overrides)
+            cells = [
+                f"{100 * s.success_rate:.0f}% ({outcomes_text(s.outcomes, ('success',))})"
+                for s in summaries
+            ]
+            print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    finally:  # a caller's envs (a test's, a notebook's) load as before
         PegInHoleEnv.__init__ = ORIGINAL_INIT
-        patch_models(model_change)
-        overrides = {"robot": args.robot, "task": task}
-        summaries = evaluate_entries(entries, seeds, workers, overrides)
-        cells = [
-            f"{100 * s.success_rate:.0f}% ({outcomes_text(s.outcomes, ('success',))})"
-            for s in summaries
-        ]
-        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
     return 0
 
 

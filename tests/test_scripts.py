@@ -90,3 +90,5 @@ def test_calibrate_tries_another_pair_damping_and_refuses_it_without_pairs(capsy
     args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--pair-damping", "320:5"]
     assert calibrate.main(args) == 0
     assert re.search(r"\| pairs' damping 320:5 \| \d+% ", capsys.readouterr().out)
+    fresh = PegInHoleEnv(task=VERSIONS["v4"]).model  # the patch ends with the script
+    assert (fresh.pair_solref[:, 1] == -160.0).all()
