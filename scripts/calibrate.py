@@ -6,14 +6,14 @@ judged before the stiffness map is published.
     python scripts/calibrate.py --robot arm --gain 2.3 --gain 2.6 --gain 3.0
     python scripts/calibrate.py --set strategy.load_deflection=0.0015,0.0025
     python scripts/calibrate.py --robot arm --undo peg --undo lean --undo mount --undo gain
-    python scripts/calibrate.py --version v4 --pair-damping 320:5 --pair-damping 160:1
+    python scripts/calibrate.py --version v4 --pair-contact 320:5 --pair-contact 180:4:0.3
 
 ``--undo`` measures each of ``v2``'s changes on its own: the task with that one change taken back
 (``peg``: the square-edged peg, its box restored and its rounded edges out of the collision;
 ``lean``: the push's lean of ``v1``; ``mount``: the arm's 12 kN/m tool mount across; ``gain``: the
-arm at the floating peg's gain). ``--pair-damping NORMAL:FRICTION`` tries ``v4``'s contact pairs
-with another normal and friction damping (the task's: 160:5; docs/friction.md, "Why the contact
-opens").
+arm at the floating peg's gain). ``--pair-contact NORMAL:FRICTION[:IMPEDANCE]`` tries ``v4``'s
+contact pairs with another normal and friction damping and impedance (the task's: 160:5:0.5;
+docs/friction.md, "Why the contact opens").
 
 Rows: the study's non-learned rows but the scripted switch (``train.learners.non_learned_entries``):
 the pure model, the expert replay, another episode's and the population-mean ``K_star``, and the
@@ -36,7 +36,7 @@ from envs.config import override
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS
-from envs.tasks.peg_in_hole.contact import set_pair_damping
+from envs.tasks.peg_in_hole.contact import check_pair_contact, set_pair_contact
 from train.cli import parse_setting
 from train.learners import non_learned_entries
 from train.stored import DEFAULT_ROBOT
@@ -80,17 +80,19 @@ UNDO = {  # v2's change taken back: (TaskConfig changes, a change of the loaded 
 }
 
 
-def pair_damping(text: str):
-    """``NORMAL:FRICTION`` (``--pair-damping``) as a change of a loaded ``v4`` model."""
+def pair_contact(text: str):
+    """``NORMAL:FRICTION[:IMPEDANCE]`` (``--pair-contact``) as a change of a loaded ``v4`` model."""
     try:
-        normal, friction = (float(part) for part in text.split(":"))
+        values = [float(part) for part in text.split(":")]
+        if len(values) not in (2, 3):
+            raise ValueError
     except ValueError:
-        raise ValueError(f"--pair-damping must be NORMAL:FRICTION, got {text!r}") from None
-    if not (normal >= 0.0 and friction >= 0.0):
-        raise ValueError(f"--pair-damping's dampings must be >= 0, got {text!r}")
+        raise ValueError(f"--pair-contact must be NORMAL:FRICTION[:IMPEDANCE], got {text!r}") from None
+    settings = dict(zip(("normal_damping", "friction_damping", "impedance"), values))
+    check_pair_contact(**settings)
 
     def change(model: mujoco.MjModel) -> None:
-        set_pair_damping(model, normal=normal, friction=friction)
+        set_pair_contact(model, **settings)
 
     return change
 
@@ -120,11 +122,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], help="name=value[,high] to try")
     parser.add_argument("--undo", action="append", default=[], choices=tuple(UNDO))
     parser.add_argument(
-        "--pair-damping",
+        "--pair-contact",
         action="append",
         default=[],
-        metavar="NORMAL:FRICTION",
-        help="v4's contact pairs' normal and friction damping to try (the task's: 160:5)",
+        metavar="NORMAL:FRICTION[:IMPEDANCE]",
+        help="v4's contact pairs' normal and friction damping and impedance to try (160:5:0.5)",
     )
     parser.add_argument(
         "--version",
@@ -135,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:
         parser.error("--episodes and --workers must be positive")
-    if args.pair_damping and VERSIONS[args.version].friction is None:
-        parser.error(f"--pair-damping changes v4's contact pairs; {args.version} has none")
+    if args.pair_contact and VERSIONS[args.version].friction is None:
+        parser.error(f"--pair-contact changes v4's contact pairs; {args.version} has none")
     if args.robot != "arm" and {"mount", "gain"} & set(args.undo):
         parser.error("--undo mount and --undo gain are changes of the arm (--robot arm)")
     try:  # name -> (TaskConfig changes, model change)
@@ -144,9 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         settings |= {f"gain {g:g}": ({"stiffness_gain": g}, None) for g in args.gain}
         settings |= {text: (dict([parse_setting(text)]), None) for text in args.set}
         settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
-        settings |= {
-            f"pairs' damping {text}": ({}, pair_damping(text)) for text in args.pair_damping
-        }
+        settings |= {f"pairs {text}": ({}, pair_contact(text)) for text in args.pair_contact}
         tasks = {
             name: (override(VERSIONS[args.version], changes), model_change)
             for name, (changes, model_change) in settings.items()

@@ -2,8 +2,9 @@
 with a known force and slid down it, through the env's compiled model with its actuators set
 directly (no controller, no cable, no joint friction). Prints, per coefficient, press and speed,
 the summed normal force (mean, largest overshoot and undershoot in one physics step, steps with
-the contact open) and the friction over ``mu N``; then, pressed with 5 N, the peg pushed along the
-wall at a share of ``mu N``: its creep. ``tests/test_friction.py`` checks the same runs.
+the contact open, the last step outside the bound) and the friction over ``mu N``; then,
+pressed with 5 N, the peg pushed along the wall at a share of ``mu N``: its creep.
+``tests/test_friction.py`` checks the same runs.
 
     python scripts/contact_fidelity.py
     python scripts/contact_fidelity.py --physics-timestep 0.0015625
@@ -11,12 +12,17 @@ wall at a share of ``mu N``: its creep. ``tests/test_friction.py`` checks the sa
     python scripts/contact_fidelity.py --start 0.01          # the slide on the wall alone
     python scripts/contact_fidelity.py --friction-damping 1
     python scripts/contact_fidelity.py --normal-damping 320    # the pairs' normal damping
+    python scripts/contact_fidelity.py --impedance 0.3         # the pairs' solimp
     python scripts/contact_fidelity.py --trace 0.35 3 0.1      # one slide, step by step
+    python scripts/contact_fidelity.py --end 0.0345            # a longer slide
+    python scripts/contact_fidelity.py --ramp 0.05             # the speed reached over 50 ms
 
-The last line sums the slides up: how many leave the bound of max(20%, 1 N) in a physics step
-(and how many, in how many steps, after the first 20 ms compared: the steady slide), the largest
-steps, and the friction over ``mu N`` in the steps that slide with the contact closed
-(the tip moving down at least half the slide's speed; the lowest step beside the mean).
+The summary line: how many slides leave the bound of max(20%, 1 N) in a physics step after the
+first 30 ms (and counting those too), the last such step's time, the steps outside at 0.1-0.2
+m/s, the largest step, and the friction against the slip over ``mu N`` in the steps that slide
+with the contact closed (the tip moving down at least half the slide's speed; the friction
+measured per contact against the peg's slip there, so that friction pushing the peg on reads
+negative; the lowest step beside the mean). The variants apply to the creep too.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import numpy as np
 
 from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import VERSIONS
-from envs.tasks.peg_in_hole.contact import set_pair_damping
+from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact, set_pair_contact
 
 SETTLE = 0.2  # s held pressed before the slide
 SKIP = 0.03  # s of the slide's start not compared (the stick-slip transition)
@@ -38,7 +44,8 @@ END = 0.030  # m, the tip's depth when the slide ends (the hole is 35 mm deep)
 START = 0.004  # m, the tip's depth when the slide starts (on the entry's fillet)
 RIGID_WRIST_ARMATURE = 1000.0  # kg m^2 on the wrist's hinges: a wrist that cannot rock
 TRACK = 20000.0  # N/m, the stiffness that drives the slide (along z) and holds y
-EARLY = 0.02  # s, the compared slide's first part: the slide's start and the fillet behind it
+DEEPEST = 0.0345  # m, the deepest a slide may end (the hole's bottom at 35 mm)
+CREEP_RIG = ("rigid_wrist", "friction_damping", "normal_damping", "impedance")  # creep takes these
 BOUND_SHARE, BOUND_FLOOR = 0.2, 1.0  # a physics step's normal force: within max(20%, 1 N)
 
 
@@ -69,19 +76,21 @@ def pressed_peg(
     rigid_wrist: bool = False,
     friction_damping: float | None = None,
     normal_damping: float | None = None,
+    impedance: float | None = None,
 ) -> tuple[PegInHoleEnv, list[int]]:
     """A v4 env whose peg is ``start`` deep in a centred, untilted hole (0.25 mm clearance), its
     tip pressed with ``press`` (N) against the +x wall by actuator k1; k2 and k3 hold y and z.
     The alternatives that look for the overshoot's cause: ``rigid_wrist`` (the wrist's hinges
     given a large armature), ``friction_damping`` (the pairs' ``B_t``, ``solreffriction``'s
-    second number negated; the task's is 5) and ``normal_damping`` (``solref``'s; 160)."""
+    second number negated; the task's is 5), ``normal_damping`` (``solref``'s; 160) and
+    ``impedance`` (``solimp``'s constant; 0.5)."""
     env = rig_env(mu, 0.25e-3, physics_timestep)
     model, data = env.model, env.data
     if rigid_wrist:
         for name in ("rx", "ry", "rz"):
             joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
             model.dof_armature[model.jnt_dofadr[joint]] = RIGID_WRIST_ARMATURE
-    set_pair_damping(model, normal=normal_damping, friction=friction_damping)
+    set_pair_contact(model, normal_damping, friction_damping, impedance)
     tip = env.robot.tip.copy()
     for axis, target in zip("xyz", (0.1e-3, 0.0, -start), strict=True):
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, axis)
@@ -103,29 +112,94 @@ def pressed_peg(
     return env, actuators
 
 
+@dataclasses.dataclass(frozen=True)
+class Slide:
+    """One slide, per physics step from the reference's first move to the slide's end."""
+
+    time: np.ndarray  # s since the reference started moving
+    normal: np.ndarray  # the summed normal force (N)
+    friction: np.ndarray  # the friction against the tip's slip (N; negative: along the slip)
+    sliding: np.ndarray  # the tip moving down at least half the slide's speed, the contact closed
+    skip: int  # the first steps, not compared with the press (the breakaway from sticking)
+
+    @property
+    def compared(self) -> np.ndarray:
+        """The steps compared with the press."""
+        return np.arange(len(self.time)) >= self.skip
+
+    def friction_ratio(self, mu: float) -> np.ndarray:
+        """The friction against the slip over ``mu N`` in the compared steps that slide."""
+        held = self.compared & self.sliding
+        return self.friction[held] / (mu * self.normal[held])
+
+
+def tip_velocity(env: PegInHoleEnv) -> np.ndarray:
+    """The peg's velocity at its tip (world frame, m/s; the hinges' turn included)."""
+    velocity = np.zeros(6)
+    mujoco.mj_objectVelocity(
+        env.model, env.data, mujoco.mjtObj.mjOBJ_SITE, env.robot.tcp_id, velocity, 0
+    )
+    return velocity[3:]
+
+
+def friction_against_slip(env: PegInHoleEnv) -> float:
+    """The contacts' friction on the peg along minus its slip at each contact (N): ``mu N`` for a
+    Coulomb contact that slides, less where it sticks, negative where it pushes the peg on."""
+    model, data = env.model, env.data
+    peg = model.body(PEG_BODY).id
+    jacobian = np.zeros((3, model.nv))
+    total = 0.0
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        frame = contact.frame.reshape(3, 3)
+        mujoco.mj_jac(model, data, jacobian, None, contact.pos, peg)
+        velocity = jacobian @ data.qvel  # the peg's point at the contact (the part stands still)
+        slip = velocity - (velocity @ frame[0]) * frame[0]
+        if np.linalg.norm(slip) < 1e-9:
+            continue
+        force = np.zeros(6)
+        mujoco.mj_contactForce(model, data, i, force)  # on geom2, in the contact frame
+        on_peg = frame[1:].T @ force[1:3]  # the tangential part, in the world frame
+        if model.geom_bodyid[contact.geom1] == peg:
+            on_peg = -on_peg
+        total -= float(on_peg @ slip) / float(np.linalg.norm(slip))
+    return total
+
+
 def slide(
-    mu: float, press: float, speed: float, physics_timestep: float = 0.003125, trace=None, **rig
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per physics step while sliding down at ``speed`` from ``rig["start"]`` to END: the summed
-    normal force and the friction force (N), and whether the step slides (the tip moving down at
-    least half the slide's speed). ``rig``: ``pressed_peg``'s alternatives; ``trace(step, env)``,
-    if given, sees every step."""
+    mu: float,
+    press: float,
+    speed: float,
+    physics_timestep: float = 0.003125,
+    trace=None,
+    end: float = END,
+    ramp: float = 0.0,
+    **rig,
+) -> Slide:
+    """Slide the pressed peg down at ``speed`` from ``rig["start"]`` to ``end`` (m), the
+    reference's speed reached at once or, with ``ramp`` (s), at a constant acceleration over it;
+    compared from SKIP after it. ``rig``: ``pressed_peg``'s alternatives; ``trace(step, env)``, if
+    given, sees every step."""
     env, actuators = pressed_peg(mu, press, physics_timestep, **rig)
     model, data, dt = env.model, env.data, env.model.opt.timestep
-    z_dof = model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "z")]
     start = rig.get("start", START)
     normals, frictions, sliding = [], [], []
-    for k in range(int((END - start) / speed / dt)):
-        data.ctrl[actuators[2]] = -start - speed * k * dt
+    steps = int(((end - start) / speed + ramp / 2) / dt)
+    for k in range(steps):
+        t = k * dt
+        travel = speed * (t * t / (2 * ramp) if t < ramp else t - ramp / 2)
+        data.ctrl[actuators[2]] = -start - travel
         mujoco.mj_step(model, data)
-        normal, use = env.task.contact_load()
+        normal, _ = env.task.contact_load()
         normals.append(normal)
-        frictions.append(use * mu * normal)
-        sliding.append(data.qvel[z_dof] < -0.5 * speed)
+        frictions.append(friction_against_slip(env))
+        sliding.append(tip_velocity(env)[2] < -0.5 * speed and normal > 0.0)
         if trace is not None:
             trace(k, env)
-    skip = int(SKIP / dt)
-    return np.array(normals[skip:]), np.array(frictions[skip:]), np.array(sliding[skip:])
+    skip = int((ramp + SKIP) / dt + 1e-9)
+    return Slide(
+        np.arange(steps) * dt, np.array(normals), np.array(frictions), np.array(sliding), skip
+    )
 
 
 def print_trace(step: int, env: PegInHoleEnv) -> None:
@@ -142,12 +216,19 @@ def print_trace(step: int, env: PegInHoleEnv) -> None:
     )
 
 
-def creep(mu: float, press: float, share: float, seconds: float = 0.5) -> tuple[float, float]:
+def creep(
+    mu: float,
+    press: float,
+    share: float,
+    seconds: float = 0.5,
+    physics_timestep: float = 0.003125,
+    **rig,
+) -> tuple[float, float]:
     """Pressed with ``press`` against the +x wall, the peg pushed along the wall (+y, a direction
     with no fillet: the contacts' normals are across it) by ``share`` of ``mu N``: its creep over
     the last half of ``seconds`` (m/s) and how far it moved in all (m; the +y wall is 0.25-0.3 mm
-    away, where a sliding peg stops)."""
-    env, actuators = pressed_peg(mu, press)
+    away, where a sliding peg stops). ``rig``: ``pressed_peg``'s alternatives."""
+    env, actuators = pressed_peg(mu, press, physics_timestep, **rig)
     model, data = env.model, env.data
     model.actuator_gainprm[actuators[1], 0] = 0.0
     model.actuator_biasprm[actuators[1], :3] = [share * mu * press, 0.0, 0.0]
@@ -161,9 +242,9 @@ def creep(mu: float, press: float, share: float, seconds: float = 0.5) -> tuple[
     return (y[-1] - y[steps // 2]) / half, y[-1] - start
 
 
-def outside_bound(normals: np.ndarray, press: float) -> int:
+def outside_bound(normals: np.ndarray, press: float) -> np.ndarray:
     """The physics steps whose summed normal force leaves the press by more than max(20%, 1 N)."""
-    return int((np.abs(normals - press) > max(BOUND_SHARE * press, BOUND_FLOOR)).sum())
+    return np.abs(normals - press) > max(BOUND_SHARE * press, BOUND_FLOOR)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -172,6 +253,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--start", type=float, default=START, help="m, the slide's first depth (0.01: the wall)"
     )
+    parser.add_argument("--end", type=float, default=END, help="m, the slide's last depth")
+    parser.add_argument(
+        "--ramp", type=float, default=0.0, help="s over which the slide reaches its speed"
+    )
     parser.add_argument("--rigid-wrist", action="store_true", help="a wrist that cannot rock")
     parser.add_argument(
         "--friction-damping", type=float, default=None, help="the pairs' B_t (the task's: 5)"
@@ -179,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--normal-damping", type=float, default=None, help="the pairs' normal damping (160)"
     )
+    parser.add_argument("--impedance", type=float, default=None, help="the pairs' solimp (0.5)")
     parser.add_argument(
         "--trace",
         type=float,
@@ -187,17 +273,25 @@ def main(argv: list[str] | None = None) -> int:
         help="print one slide step by step instead of the grid",
     )
     args = parser.parse_args(argv)
-    if not 0.0 < args.start < END:
-        parser.error(f"--start must lie in (0, {END}) m, got {args.start}")
-    for flag in ("friction_damping", "normal_damping"):
-        value = getattr(args, flag)
-        if value is not None and not value >= 0.0:
-            parser.error(f"--{flag.replace('_', '-')} must be >= 0, got {value}")
+    if not 0.0 < args.start < args.end <= DEEPEST:
+        parser.error(
+            f"--start and --end must satisfy 0 < start < end <= {DEEPEST} m, "
+            f"got {args.start} and {args.end}"
+        )
+    if not 0.0 <= args.ramp < 0.1:
+        parser.error(f"--ramp must lie in [0, 0.1) s, got {args.ramp}")
+    try:
+        check_pair_contact(args.normal_damping, args.friction_damping, args.impedance)
+    except ValueError as error:
+        parser.error(str(error))
     rig = {
         "start": args.start,
+        "end": args.end,
+        "ramp": args.ramp,
         "rigid_wrist": args.rigid_wrist,
         "friction_damping": args.friction_damping,
         "normal_damping": args.normal_damping,
+        "impedance": args.impedance,
     }
     if args.trace is not None:
         mu, press, speed = args.trace
@@ -211,44 +305,53 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(
         "| mu | press (N) | speed (m/s) | mean normal | largest step above the press "
-        "| largest step below | steps open | friction / (mu N), sliding (lowest step) |"
+        "| largest step below | steps open | last step outside (ms) "
+        "| friction against the slip / (mu N), sliding (lowest step) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    outside, above, ratios = 0, 0.0, []
-    late_slides, late_steps, steps = 0, 0, 0  # after each slide's first EARLY s compared
-    early = int(EARLY / args.physics_timestep)
+    print("|---|---|---|---|---|---|---|---|---|")
+    outside, outside_all, above, last, ratios = 0, 0, 0.0, 0.0, []
+    fast_outside, fast_steps = 0, 0
     for mu in (0.1, 0.35, 0.6):
         for press in (3.0, 10.0):
             for speed in (0.05, 0.1, 0.2):
-                normals, frictions, sliding = slide(mu, press, speed, args.physics_timestep, **rig)
-                mean = normals.mean()
-                held = sliding & (normals > 0.0)  # sliding with the contact closed
-                ratio = frictions[held] / (mu * normals[held])
-                outside += outside_bound(normals, press) > 0
-                late = outside_bound(normals[early:], press)
-                late_slides, late_steps = late_slides + (late > 0), late_steps + late
-                steps += len(normals) - early
+                run = slide(mu, press, speed, args.physics_timestep, **rig)
+                normals = run.normal[run.compared]
+                bad = outside_bound(normals, press)
+                outside += bad.any()
+                outside_all += outside_bound(run.normal, press).any()
+                if speed >= 0.1:
+                    fast_outside, fast_steps = fast_outside + bad.sum(), fast_steps + len(bad)
+                when = run.time[run.compared][bad].max() if bad.any() else None
+                last = max(last, when or 0.0)
                 above = max(above, normals.max() - press)
+                ratio = run.friction_ratio(mu)
                 ratios.append(ratio)
+                mean = normals.mean()
                 print(
                     f"| {mu} | {press:g} | {speed} | {mean:.3f} ({100 * (mean / press - 1):+.1f}%) "
                     f"| {normals.max() - press:+.2f} N | {normals.min() - press:+.2f} N "
-                    f"| {int((normals < 0.5 * press).sum())}/"
-                    f"{len(normals)} | {ratio.mean():.3f} ({ratio.min():.3f}) |",
+                    f"| {int((normals < 0.5 * press).sum())}/{len(normals)} "
+                    f"| {'-' if when is None else f'{1e3 * when:.0f}'} "
+                    f"| {ratio.mean():.3f} ({ratio.min():.3f}) |",
                     flush=True,
                 )
     ratios = np.concatenate(ratios)
     print(
-        f"\nslides outside max(20%, 1 N) in a physics step: {outside} of 18 (after their first "
-        f"{1e3 * EARLY:.0f} ms compared: {late_slides}, in {late_steps} of {steps} steps); the "
-        f"largest step above the press {above:+.2f} N; friction / (mu N) in the sliding steps: "
-        f"mean {ratios.mean():.3f}, lowest {ratios.min():.3f}"
+        f"\nslides outside max(20%, 1 N) in a physics step: {outside} of 18 ({outside_all} "
+        f"counting the first {1e3 * (SKIP + args.ramp):.0f} ms); the last such step "
+        f"{1e3 * last:.0f} ms after the slide starts; at 0.1-0.2 m/s {fast_outside} of "
+        f"{fast_steps} steps outside; the largest step above the press {above:+.2f} N; friction "
+        f"against the slip / (mu N) in the sliding steps: mean {ratios.mean():.3f}, lowest "
+        f"{ratios.min():.3f}, "
+        f"{100 * np.mean(np.abs(ratios - 1.0) <= 0.05):.1f}% of them within 5%"
     )
     print("\n| mu | push along the wall | creep, last 0.25 s | moved in 0.5 s |")
     print("|---|---|---|---|")
     for mu in (0.1, 0.35, 0.6):
         for share in (0.5, 0.9, 1.1, 1.5):
-            rate, moved = creep(mu, 5.0, share)
+            rate, moved = creep(
+                mu, 5.0, share, 0.5, args.physics_timestep, **{k: rig[k] for k in CREEP_RIG}
+            )
             print(f"| {mu} | {share} mu N | {1e3 * rate:+.4f} mm/s | {1e3 * moved:.3f} mm |")
     return 0
 

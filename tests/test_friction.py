@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -21,17 +22,18 @@ GRID = [(mu, press, speed) for mu in (0.1, 0.6) for press in (3.0, 10.0) for spe
 @pytest.mark.parametrize(("mu", "press", "speed"), GRID)
 def test_sliding_contact_keeps_its_press_and_coulomb_friction(mu, press, speed):
     """What holds (docs/friction.md, "Contact fidelity", has the whole grid): the mean normal force
-    within 2.5% of the press and the friction within 2% of ``mu N`` at every speed; at 0.05 m/s no
-    physics step above the press by more than max(20%, 1 N) and the contact open in at most 1% of
-    them. At 0.1-0.2 m/s the contact still overshoots (by up to 56%) and opens for single steps
-    (not the wrist's rocking: a rigid wrist does the same): the bound here is v3's artefact's
-    tenth, not the issue's max(20%, 1 N). The friction is compared in the steps that slide with
-    the contact closed."""
-    normals, frictions, sliding = slide(mu, press, speed)
+    within 2.5% of the press and the friction against the slip within 2% of ``mu N`` at every
+    speed, in the steps that slide with the contact closed; at 0.05 m/s no physics step above the
+    press by more than max(20%, 1 N) and the contact open in at most 1% of them. At 0.1-0.2 m/s
+    the contact still overshoots (by up to 56%) and opens for single steps in the slide's first
+    130 ms (not the wrist's rocking: a rigid wrist does the same): the bound here is v3's
+    artefact's tenth, not the issue's max(20%, 1 N)."""
+    run = slide(mu, press, speed)
+    normals = run.normal[run.compared]
     assert normals.mean() == pytest.approx(press, rel=0.025)
-    held = sliding & (normals > 0.0)
-    assert held.mean() > 0.6  # at 0.6 / 3 N / 0.2 m/s the contact is open in 7 of 32
-    assert frictions[held].mean() == pytest.approx(mu * normals[held].mean(), rel=0.02)
+    ratio = run.friction_ratio(mu)
+    assert len(ratio) > 0.6 * len(normals)  # at 0.6 / 3 N / 0.2 m/s the contact is open in 7 of 32
+    assert ratio.mean() == pytest.approx(1.0, rel=0.02)
     overshoot = normals.max() - press
     if speed <= 0.05:
         assert overshoot <= max(0.2 * press, 1.0)
@@ -41,27 +43,51 @@ def test_sliding_contact_keeps_its_press_and_coulomb_friction(mu, press, speed):
 
 
 def test_the_friction_damping_is_what_keeps_sliding_friction_coulomb():
-    """Why the pairs' friction damping ``B_t`` is 5 and not lower, though it feeds the chatter
-    (docs/friction.md, "Why the contact opens"): at ``B_t`` 0.5 a peg sliding at 0.05 m/s under
-    10 N (``mu`` 0.6) gets far less than ``mu N`` in some steps; at the task's 5, within 8%."""
+    """Why the pairs' friction damping ``B_t`` is 5 and not lower, though a lower one ends the
+    bounce sooner (docs/friction.md, "Why the contact opens"): at ``B_t`` 0.5 a peg sliding at
+    0.05 m/s under 10 N (``mu`` 0.6) is pushed on by its friction in some steps (the friction
+    against the slip negative); at the task's 5 it opposes the slip with at least 0.92 ``mu N``
+    in every step."""
     assert -contact.SOLREFFRICTION[1] == 5.0
-    for damping, lowest in ((0.5, 0.2), (None, 0.92)):
-        normals, frictions, sliding = slide(0.6, 10.0, 0.05, friction_damping=damping)
-        held = sliding & (normals > 0.0)
-        ratio = frictions[held] / (0.6 * normals[held])
-        assert (ratio.min() < lowest) if damping is not None else (ratio.min() >= lowest)
+    assert slide(0.6, 10.0, 0.05, friction_damping=0.5).friction_ratio(0.6).min() < 0.0
+    assert slide(0.6, 10.0, 0.05).friction_ratio(0.6).min() >= 0.92
 
 
-def test_contact_fidelity_refuses_a_negative_damping_and_traces_a_slide(capsys):
-    with pytest.raises(SystemExit):
-        main(["--normal-damping", "-1"])
-    assert "--normal-damping must be >= 0, got -1.0" in capsys.readouterr().err
+def test_contact_fidelity_refuses_bad_settings_and_traces_a_slide(capsys):
+    for flags, message in (
+        (["--normal-damping", "-1"], "normal damping must be >= 0, got -1.0"),
+        (["--impedance", "1"], "impedance must lie in (0, 1), got 1.0"),
+        (["--end", "0.04"], "0 < start < end <= 0.0345 m"),
+    ):
+        with pytest.raises(SystemExit):
+            main(flags)
+        assert message in capsys.readouterr().err
     with pytest.raises(ValueError, match="friction damping must be >= 0"):
-        contact.set_pair_damping(PegInHoleEnv(task=VERSIONS["v4"]).model, friction=-2.0)
+        contact.set_pair_contact(PegInHoleEnv(task=VERSIONS["v4"]).model, friction_damping=-2.0)
     assert main(["--trace", "0.35", "3", "0.2"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line[2:3].isdigit()]
     assert len(rows) == int((0.030 - 0.004) / 0.2 / 0.003125)
     assert {int(row.split("|")[-2]) for row in rows} & {0}  # the contact opens in some step
+
+
+def test_friction_against_the_slip_reads_the_friction_on_the_peg():
+    """The rig's friction, measured per contact against the peg's slip there, against the
+    generalized force the contacts put on the slide's axis (the wall's normals are across it):
+    equal while the peg slides down the wall."""
+    from scripts.contact_fidelity import friction_against_slip, pressed_peg
+
+    env, actuators = pressed_peg(0.35, 5.0, start=0.012)
+    model, data = env.model, env.data
+    z = model.jnt_dofadr[model.joint("z").id]
+    checked = 0
+    for k in range(40):
+        data.ctrl[actuators[2]] = -0.012 - 0.1 * k * model.opt.timestep
+        mujoco.mj_step(model, data)
+        normal, _ = env.task.contact_load()
+        if k >= 10 and normal > 0.0 and data.qvel[z] < -0.05:
+            assert friction_against_slip(env) == pytest.approx(data.qfrc_constraint[z], rel=0.02)
+            checked += 1
+    assert checked > 20
 
 
 @pytest.mark.parametrize("mu", [0.1, 0.6])

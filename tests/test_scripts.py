@@ -75,20 +75,23 @@ def test_human_prior_speed_prints_its_ratios(capsys):
     assert re.search(r"identify \(42 samples, 8 starts\): +[0-9.]+ ms", out)
 
 
-def test_calibrate_tries_another_pair_damping_and_refuses_it_without_pairs(capsys):
+def test_calibrate_tries_another_pair_contact_and_refuses_it_without_pairs(capsys):
     from envs.tasks.peg_in_hole import PegInHoleEnv
     from envs.tasks.peg_in_hole.config import VERSIONS
     from scripts import calibrate
 
     model = PegInHoleEnv(task=VERSIONS["v4"]).model
-    calibrate.pair_damping("320:1")(model)
+    calibrate.pair_contact("320:1:0.3")(model)
     assert (model.pair_solref[:, 1] == -320.0).all()
     assert (model.pair_solreffriction[:, 1] == -1.0).all()
+    assert (model.pair_solimp[:, :2] == 0.3).all()
+    with pytest.raises(ValueError, match="impedance must lie in"):
+        calibrate.pair_contact("320:1:1.5")
     with pytest.raises(SystemExit):
-        calibrate.main(["--version", "v3", "--pair-damping", "320:5"])
+        calibrate.main(["--version", "v3", "--pair-contact", "320:5"])
     assert "v3 has none" in capsys.readouterr().err
-    args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--pair-damping", "320:5"]
+    args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--pair-contact", "320:5"]
     assert calibrate.main(args) == 0
-    assert re.search(r"\| pairs' damping 320:5 \| \d+% ", capsys.readouterr().out)
+    assert re.search(r"\| pairs 320:5 \| \d+% ", capsys.readouterr().out)
     fresh = PegInHoleEnv(task=VERSIONS["v4"]).model  # the patch ends with the script
     assert (fresh.pair_solref[:, 1] == -160.0).all()

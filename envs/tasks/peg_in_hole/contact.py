@@ -68,17 +68,34 @@ def add_friction(spec: mujoco.MjSpec) -> None:
     sensor.intprm[:3] = [2, 2, MAX_CONTACTS]
 
 
-def set_pair_damping(
-    model: mujoco.MjModel, normal: float | None = None, friction: float | None = None
+def check_pair_contact(
+    normal_damping: float | None = None,
+    friction_damping: float | None = None,
+    impedance: float | None = None,
+) -> None:
+    """Refuse a pair setting ``set_pair_contact`` cannot take (``ValueError`` naming it)."""
+    for name, value in (("normal damping", normal_damping), ("friction damping", friction_damping)):
+        if value is not None and not value >= 0.0:
+            raise ValueError(f"the pairs' {name} must be >= 0, got {value}")
+    if impedance is not None and not 0.0 < impedance < 1.0:
+        raise ValueError(f"the pairs' impedance must lie in (0, 1), got {impedance}")
+
+
+def set_pair_contact(
+    model: mujoco.MjModel,
+    normal_damping: float | None = None,
+    friction_damping: float | None = None,
+    impedance: float | None = None,
 ) -> None:
     """Set the pairs' normal damping (``solref``'s second number negated; the task's is
-    ``-SOLREF[1]``) and their friction rows' damping (``solreffriction``'s; ``-SOLREFFRICTION[1]``)
-    in a compiled model: the two levers of a sliding contact's chatter (``docs/friction.md``,
-    "Why the contact opens"), for the scripts that measure them. ``None`` keeps the value."""
-    for name, value in (("normal", normal), ("friction", friction)):
-        if value is not None and not value >= 0.0:
-            raise ValueError(f"the pairs' {name} damping must be >= 0, got {value}")
-    if normal is not None:
-        model.pair_solref[:, 1] = -normal
-    if friction is not None:
-        model.pair_solreffriction[:, 1] = -friction
+    ``-SOLREF[1]``), their friction rows' damping (``solreffriction``'s; ``-SOLREFFRICTION[1]``)
+    and their constant impedance (``solimp``'s first two numbers; ``SOLIMP[0]``) in a compiled
+    model: the levers of a sliding contact's chatter (``docs/friction.md``, "Why the contact
+    opens"), for the scripts that measure them. ``None`` keeps the value."""
+    check_pair_contact(normal_damping, friction_damping, impedance)
+    if normal_damping is not None:
+        model.pair_solref[:, 1] = -normal_damping
+    if friction_damping is not None:
+        model.pair_solreffriction[:, 1] = -friction_damping
+    if impedance is not None:
+        model.pair_solimp[:, :2] = impedance
