@@ -60,6 +60,7 @@ class EpisodeRecord:
     time_to_insert: float | None  # s, successful episodes only
     peak_force: float  # N
     final_depth: float  # m
+    final_offset: float  # m, the tip's distance from the hole's axis at the end, max(|x|, |y|)
     episode_return: float
     stiffness_error: float  # E_K of the stiffness used vs K_star over the episode's steps
     stiffness: list = field(default_factory=list, repr=False)  # per step, N/m (for plots)
@@ -148,6 +149,7 @@ def run_episode(
         time_to_insert=len(used) * unwrapped.dt if info["is_success"] else None,
         peak_force=peak,
         final_depth=info["depth"],
+        final_offset=float(np.abs(unwrapped.task.hole_frame_offset(unwrapped.robot.tip)[:2]).max()),
         episode_return=total,
         stiffness_error=model_error(np.array(used), np.array(expert)),
     )

@@ -87,8 +87,10 @@ def pair_contact(text: str):
         if len(values) not in (2, 3):
             raise ValueError
     except ValueError:
-        raise ValueError(f"--pair-contact must be NORMAL:FRICTION[:IMPEDANCE], got {text!r}") from None
-    settings = dict(zip(("normal_damping", "friction_damping", "impedance"), values))
+        message = f"--pair-contact must be NORMAL:FRICTION[:IMPEDANCE], got {text!r}"
+        raise ValueError(message) from None
+    names = ("normal_damping", "friction_damping", "impedance")[: len(values)]
+    settings = dict(zip(names, values, strict=True))
     check_pair_contact(**settings)
 
     def change(model: mujoco.MjModel) -> None:

@@ -1,6 +1,8 @@
-"""Where the episodes end: the tip's final depth per outcome, for the pure model and the expert
-replay on calibration episodes. A stall at 0-3 mm is a peg held in the entry's fillet (3 mm); one
-deeper would be a jam in the hole.
+"""Where the episodes end: the tip's final depth and its distance from the hole's axis per outcome,
+for the pure model and the expert replay on calibration episodes. A peg ending less than 3 mm deep
+is in the entry's fillet (3 mm) if it is within 3.25 mm of the axis (the fillet's width at the
+nominal clearance), and on the part's flat top face beside the hole if it is farther (the cable
+dragged it there); a stall deeper than 3 mm would be a jam in the hole.
 
     python scripts/outcome_depths.py --version v4 --episodes 100
     python scripts/outcome_depths.py --version v4 --robot arm
@@ -20,6 +22,7 @@ from envs.tasks.peg_in_hole.config import VERSIONS
 from train.stored import DEFAULT_ROBOT
 
 FILLET = 3e-3  # m, the entry's rounded edge (envs/assets/tasks/peg_in_hole.xml)
+OFF_THE_FILLET = 3.25e-3  # m off the axis: the peg's edge past the fillet (0.25 mm clearance)
 POLICIES = {"pure model": (PureModelPolicy, "residual"), "expert": (ExpertReplayPolicy, "scratch")}
 
 
@@ -31,16 +34,28 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     seeds = evaluation_seeds(args.episodes, "calibration")
     print(f"{args.robot} {args.version}, {args.episodes} calibration episodes\n")
-    print("| policy | outcome | episodes | final depth, median (range), mm | in the fillet |")
-    print("|---|---|---|---|---|")
+    print(
+        "| policy | outcome | episodes | final depth, median (range), mm "
+        "| off the axis, median (range), mm | in the fillet | on the top face |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for name, (factory, mode) in POLICIES.items():
         kwargs = {"mode": mode, "robot": args.robot, "task": VERSIONS[args.version]}
         _, records = evaluate(factory, kwargs, seeds, name)
         for outcome in sorted({r.outcome for r in records}):
-            depths = np.array([1e3 * r.final_depth for r in records if r.outcome == outcome])
+            ended = [r for r in records if r.outcome == outcome]
+            depths = np.array([r.final_depth for r in ended])
+            offsets = np.array([r.final_offset for r in ended])
+            shallow = depths < FILLET
+            in_fillet, on_top = (
+                shallow & (offsets <= OFF_THE_FILLET),
+                shallow & (offsets > OFF_THE_FILLET),
+            )
             print(
-                f"| {name} | {outcome} | {len(depths)} | {np.median(depths):.1f} "
-                f"({depths.min():.1f}-{depths.max():.1f}) | {np.mean(depths < 1e3 * FILLET):.0%} |"
+                f"| {name} | {outcome} | {len(ended)} | {1e3 * np.median(depths):.1f} "
+                f"({1e3 * depths.min():.1f}-{1e3 * depths.max():.1f}) "
+                f"| {1e3 * np.median(offsets):.1f} ({1e3 * offsets.min():.1f}-"
+                f"{1e3 * offsets.max():.1f}) | {in_fillet.mean():.0%} | {on_top.mean():.0%} |"
             )
     return 0
 

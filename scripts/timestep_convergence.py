@@ -2,7 +2,8 @@
 stiffness (the version's best constant) on the same calibration episodes at the chosen timestep
 and at finer ones; the share of episodes whose outcome (success, force, side_load, normal_force,
 stall, timeout) changes. The requirement for a timestep: at most 5% of the episodes change outcome
-against the finer one, for both policies.
+against the finer one, for both policies. The pure model is shown beside them (the check does not
+require it): its stalls and time-outs trade places more often, its successes barely.
 
     python scripts/timestep_convergence.py --version v4 --episodes 200
     python scripts/timestep_convergence.py --version v4 --robot arm --episodes 100
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.evaluation import evaluate, evaluation_seeds, outcomes_text
-from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy
+from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy, PureModelPolicy
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
 from train.stored import DEFAULT_ROBOT, best_constant_path
@@ -53,12 +54,16 @@ def main(argv: list[str] | None = None) -> int:
     policies = {
         "expert replay": (ExpertReplayPolicy, "scratch"),
         "best constant": (lambda env: ConstantStiffnessPolicy(env, stiffness), "scratch"),
+        "pure model (beside)": (PureModelPolicy, "residual"),
     }
     seeds = evaluation_seeds(args.episodes, "calibration")
     timesteps = TIMESTEPS[: args.finest]
     print(f"{args.robot} {args.version}, {args.episodes} calibration episodes\n")
-    print("| policy | timestep (ms) | success | outcomes | changed against the next finer |")
-    print("|---|---|---|---|---|")
+    print(
+        "| policy | timestep (ms) | success | outcomes | outcome changed against the next finer "
+        "| success changed |"
+    )
+    print("|---|---|---|---|---|---|")
     for name, (factory, mode) in policies.items():
         outcomes = {}
         for dt in timesteps:
@@ -67,14 +72,17 @@ def main(argv: list[str] | None = None) -> int:
             outcomes[dt] = [r.outcome for r in records]
         for coarse, fine in zip(timesteps, [*timesteps[1:], None], strict=True):
             counts = Counter(outcomes[coarse])
-            changed = "-"
+            changed = flipped = "-"
             if fine is not None:
-                n = sum(a != b for a, b in zip(outcomes[coarse], outcomes[fine], strict=True))
+                pairs = list(zip(outcomes[coarse], outcomes[fine], strict=True))
+                n = sum(a != b for a, b in pairs)
+                m = sum((a == "success") != (b == "success") for a, b in pairs)
                 changed = f"{n} ({100 * n / len(seeds):.1f}%)"
+                flipped = f"{m} ({100 * m / len(seeds):.1f}%)"
             print(
                 f"| {name} | {1e3 * coarse:g} | {100 * counts['success'] / len(seeds):.1f}% | "
                 + outcomes_text(counts, ("success",))
-                + f" | {changed} |",
+                + f" | {changed} | {flipped} |",
                 flush=True,
             )
     return 0

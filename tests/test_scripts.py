@@ -28,7 +28,11 @@ def test_jamming_tables_each_rotational_stiffness(capsys):
 
 def test_outcome_depths_tables_each_outcome_of_each_policy(capsys):
     assert outcome_depths.main(["--episodes", "2"]) == 0
-    rows = re.findall(r"\| (pure model|expert) \| (\w+) \| (\d+) \|", capsys.readouterr().out)
+    out = capsys.readouterr().out
+    assert "| off the axis, median (range), mm | in the fillet | on the top face |" in out
+    for offset in re.findall(r"\| success \| \d+ \| [\d.]+ \([\d.-]+\) \| ([\d.]+) ", out):
+        assert float(offset) < 1.0  # an inserted peg ends on the hole's axis
+    rows = re.findall(r"\| (pure model|expert) \| (\w+) \| (\d+) \|", out)
     counts = {policy: 0 for policy, *_ in rows}
     for policy, _, episodes in rows:
         counts[policy] += int(episodes)
