@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.evaluation import EvaluationSummary, evaluate
+from agents.evaluation import EpisodeRecord, EvaluationSummary, evaluate
 from agents.policies import (
     ConstantStiffnessPolicy,
     ExpertReplayPolicy,
@@ -84,12 +84,34 @@ def policy_factory(entry: MapEntry):
     return lambda env: ConstantStiffnessPolicy(env, stiffness)
 
 
+def evaluate_entry_records(
+    entry: MapEntry, seeds: list[int], env_overrides: dict | None = None
+) -> tuple[EvaluationSummary, list[EpisodeRecord]]:
+    """One entry on ``seeds``: its summary and its episodes' records (for paired comparisons)."""
+    env_kwargs = {"mode": entry.mode, "stiffness_source": entry.source} | (env_overrides or {})
+    return evaluate(policy_factory(entry), env_kwargs, seeds, entry.name)
+
+
 def evaluate_entry(
     entry: MapEntry, seeds: list[int], env_overrides: dict | None = None
 ) -> EvaluationSummary:
-    env_kwargs = {"mode": entry.mode, "stiffness_source": entry.source} | (env_overrides or {})
-    summary, _ = evaluate(policy_factory(entry), env_kwargs, seeds, entry.name)
-    return summary
+    return evaluate_entry_records(entry, seeds, env_overrides)[0]
+
+
+def evaluate_entries_records(
+    entries: list[MapEntry],
+    seeds: list[int],
+    workers: int = 1,
+    env_overrides: dict | None = None,
+) -> list[tuple[EvaluationSummary, list[EpisodeRecord]]]:
+    """Every entry on the same episodes (``env_overrides``: env options for all, such as another
+    ``task`` or ``physics_timestep``), in a process pool when ``workers > 1``: each entry's
+    summary and records."""
+    n = len(entries)
+    if workers <= 1:
+        return [evaluate_entry_records(entry, seeds, env_overrides) for entry in entries]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(evaluate_entry_records, entries, [seeds] * n, [env_overrides] * n))
 
 
 def evaluate_entries(
@@ -98,13 +120,10 @@ def evaluate_entries(
     workers: int = 1,
     env_overrides: dict | None = None,
 ) -> list[EvaluationSummary]:
-    """Every entry on the same episodes (``env_overrides``: env options for all, such as another
-    ``task`` or ``physics_timestep``), in a process pool when ``workers > 1``."""
-    n = len(entries)
-    if workers <= 1:
-        return [evaluate_entry(entry, seeds, env_overrides) for entry in entries]
-    with ProcessPoolExecutor(workers) as pool:
-        return list(pool.map(evaluate_entry, entries, [seeds] * n, [env_overrides] * n))
+    """``evaluate_entries_records``' summaries alone."""
+    return [
+        summary for summary, _ in evaluate_entries_records(entries, seeds, workers, env_overrides)
+    ]
 
 
 def stiffness_from_parameters(x: np.ndarray) -> np.ndarray:

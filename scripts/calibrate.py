@@ -15,6 +15,9 @@ arm at the floating peg's gain). ``--pair-contact NORMAL:FRICTION[:IMPEDANCE]`` 
 contact pairs with another normal and friction damping and impedance (the task's: 160:5:0.5;
 docs/friction.md, "Why the contact opens").
 
+Every setting after the first is paired with it on the same episodes: ``[-L +G]`` after a cell
+counts the episodes that row loses and gains against the first setting's (``as it is``).
+
 Rows: the study's non-learned rows but the scripted switch (``train.learners.non_learned_entries``):
 the pure model, the expert replay, another episode's and the population-mean ``K_star``, and the
 robot's published best constant (after a change that can move the constants, run
@@ -31,7 +34,7 @@ import mujoco
 import numpy as np
 
 from agents.evaluation import evaluation_seeds, outcomes_text
-from agents.stiffness_choices import evaluate_entries
+from agents.stiffness_choices import evaluate_entries_records
 from envs.config import override
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole import PegInHoleEnv
@@ -97,6 +100,14 @@ def pair_contact(text: str):
         set_pair_contact(model, **settings)
 
     return change
+
+
+def paired_text(before: list, after: list) -> str:
+    """The episodes a setting's row loses and gains against the first setting's, episode by episode
+    (the same seeds): ``" [-5 +3]"``."""
+    lost = sum(a.success and not b.success for a, b in zip(before, after, strict=True))
+    gained = sum(b.success and not a.success for a, b in zip(before, after, strict=True))
+    return f" [-{lost} +{gained}]"
 
 
 def patch_models(change) -> None:
@@ -166,16 +177,19 @@ def main(argv: list[str] | None = None) -> int:
     if patched and multiprocessing.get_start_method() != "fork":
         print("(--undo peg/mount patch the model in this process: the rows run in it alone)")
         workers = 1
+    baseline = None  # the first setting's records: the others are paired with them
     try:
         for name, (task, model_change) in tasks.items():
             PegInHoleEnv.__init__ = ORIGINAL_INIT
             patch_models(model_change)
             overrides = {"robot": args.robot, "task": task}
-            summaries = evaluate_entries(entries, seeds, workers, overrides)
+            results = evaluate_entries_records(entries, seeds, workers, overrides)
             cells = [
                 f"{100 * s.success_rate:.0f}% ({outcomes_text(s.outcomes, ('success',))})"
-                for s in summaries
+                + ("" if baseline is None else paired_text(baseline[i], records))
+                for i, (s, records) in enumerate(results)
             ]
+            baseline = baseline or [records for _, records in results]
             print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
     finally:  # a caller's envs (a test's, a notebook's) load as before
         PegInHoleEnv.__init__ = ORIGINAL_INIT

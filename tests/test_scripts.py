@@ -96,6 +96,8 @@ def test_calibrate_tries_another_pair_contact_and_refuses_it_without_pairs(capsy
     assert "v3 has none" in capsys.readouterr().err
     args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--pair-contact", "320:5"]
     assert calibrate.main(args) == 0
-    assert re.search(r"\| pairs 320:5 \| \d+% ", capsys.readouterr().out)
+    row = re.search(r"\| pairs 320:5 \| .*", capsys.readouterr().out).group()
+    # each cell paired with the task as it is on the same two episodes
+    assert len(re.findall(r"\d+% \([^)]*\) \[-(\d) \+(\d)\]", row)) == 5
     fresh = PegInHoleEnv(task=VERSIONS["v4"]).model  # the patch ends with the script
     assert (fresh.pair_solref[:, 1] == -160.0).all()
