@@ -45,7 +45,6 @@ START = 0.004  # m, the tip's depth when the slide starts (on the entry's fillet
 RIGID_WRIST_ARMATURE = 1000.0  # kg m^2 on the wrist's hinges: a wrist that cannot rock
 TRACK = 20000.0  # N/m, the stiffness that drives the slide (along z) and holds y
 DEEPEST = 0.0345  # m, the deepest a slide may end (the hole's bottom at 35 mm)
-CREEP_RIG = ("rigid_wrist", "friction_damping", "normal_damping", "impedance")  # creep takes these
 BOUND_SHARE, BOUND_FLOOR = 0.2, 1.0  # a physics step's normal force: within max(20%, 1 N)
 
 
@@ -151,18 +150,22 @@ def friction_against_slip(env: PegInHoleEnv) -> float:
     total = 0.0
     for i in range(data.ncon):
         contact = data.contact[i]
+        bodies = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
+        if peg not in bodies:
+            continue
         frame = contact.frame.reshape(3, 3)
         mujoco.mj_jac(model, data, jacobian, None, contact.pos, peg)
         velocity = jacobian @ data.qvel  # the peg's point at the contact (the part stands still)
         slip = velocity - (velocity @ frame[0]) * frame[0]
-        if np.linalg.norm(slip) < 1e-9:
+        speed = float(np.linalg.norm(slip))
+        if speed < 1e-9:
             continue
         force = np.zeros(6)
         mujoco.mj_contactForce(model, data, i, force)  # on geom2, in the contact frame
         on_peg = frame[1:].T @ force[1:3]  # the tangential part, in the world frame
-        if model.geom_bodyid[contact.geom1] == peg:
+        if bodies[0] == peg:
             on_peg = -on_peg
-        total -= float(on_peg @ slip) / float(np.linalg.norm(slip))
+        total -= float(on_peg @ slip) / speed
     return total
 
 
@@ -206,12 +209,11 @@ def print_trace(step: int, env: PegInHoleEnv) -> None:
     """One physics step of a slide: the summed normal force, the tip's distance from the hole's
     axis towards the pressed wall and its speed there, and the deepest penetration."""
     model, data = env.model, env.data
-    x_dof = model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "x")]
     normal, _ = env.task.contact_load()
     deepest = -min((data.contact[i].dist for i in range(data.ncon)), default=0.0)
     print(
         f"| {step} | {1e3 * step * model.opt.timestep:.1f} | {normal:.2f} "
-        f"| {1e6 * env.robot.tip[0]:.1f} | {1e3 * data.qvel[x_dof]:+.2f} "
+        f"| {1e6 * env.robot.tip[0]:.1f} | {1e3 * tip_velocity(env)[0]:+.2f} "
         f"| {1e6 * deepest:.1f} | {data.ncon} |"
     )
 
@@ -284,15 +286,13 @@ def main(argv: list[str] | None = None) -> int:
         check_pair_contact(args.normal_damping, args.friction_damping, args.impedance)
     except ValueError as error:
         parser.error(str(error))
-    rig = {
-        "start": args.start,
-        "end": args.end,
-        "ramp": args.ramp,
+    contact = {  # pressed_peg's alternatives, for the slides and the creep
         "rigid_wrist": args.rigid_wrist,
         "friction_damping": args.friction_damping,
         "normal_damping": args.normal_damping,
         "impedance": args.impedance,
     }
+    rig = contact | {"start": args.start, "end": args.end, "ramp": args.ramp}
     if args.trace is not None:
         mu, press, speed = args.trace
         if not (mu >= 0.0 and press > 0.0 and speed > 0.0):
@@ -349,9 +349,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|")
     for mu in (0.1, 0.35, 0.6):
         for share in (0.5, 0.9, 1.1, 1.5):
-            rate, moved = creep(
-                mu, 5.0, share, 0.5, args.physics_timestep, **{k: rig[k] for k in CREEP_RIG}
-            )
+            rate, moved = creep(mu, 5.0, share, 0.5, args.physics_timestep, **contact)
             print(f"| {mu} | {share} mu N | {1e3 * rate:+.4f} mm/s | {1e3 * moved:.3f} mm |")
     return 0
 
