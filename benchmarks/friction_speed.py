@@ -9,6 +9,10 @@ episodes' total time is printed beside them.
     python benchmarks/friction_speed.py --robot arm
     python benchmarks/friction_speed.py --policy random
     python benchmarks/friction_speed.py --every-pair      # and v4 without its pairs' broad phase
+    python benchmarks/friction_speed.py --physics-timestep 0.0015625   # and v4 at a finer step
+
+``--physics-timestep`` prices a finer timestep for ``v4`` (docs/friction.md, "Why the contact
+opens": what the per-step normal-force bound would cost).
 """
 
 from __future__ import annotations
@@ -28,6 +32,11 @@ from train.stored import DEFAULT_ROBOT
 
 VERSIONS = ("v3", "v4")
 EVERY_PAIR = "v4, every pair collided"  # --every-pair: envs.pair_broadphase off, the control
+
+
+def at_timestep(seconds: float) -> str:
+    """The row of ``v4`` at another physics timestep (``--physics-timestep``)."""
+    return f"v4 at {1e3 * seconds:g} ms"
 
 
 def measure(env: gym.Env, policy, seeds: range) -> tuple[int, float]:
@@ -51,15 +60,29 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also v4 with every explicit pair collided at every step (no broad phase)",
     )
+    parser.add_argument(
+        "--physics-timestep",
+        type=float,
+        action="append",
+        default=[],
+        help="also v4 at this physics timestep (s; repeatable)",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.repeats < 1:
         parser.error("--episodes and --repeats must be positive")
+    for seconds in args.physics_timestep:
+        if not seconds > 0.0:
+            parser.error(f"--physics-timestep must be positive, got {seconds}")
     mode = "residual" if args.policy == "prior" else "scratch"
     made = {v: gym.make(envs.env_id(v, args.robot), mode=mode) for v in VERSIONS}
     if args.every_pair:  # the broad phase is chosen when the env is built
         pair_broadphase.ENABLED = False
         made[EVERY_PAIR] = gym.make(envs.env_id("v4", args.robot), mode=mode)
         pair_broadphase.ENABLED = True
+    for seconds in args.physics_timestep:
+        made[at_timestep(seconds)] = gym.make(
+            envs.env_id("v4", args.robot), mode=mode, physics_timestep=seconds
+        )
     policies = {v: make_policy(args.policy, env) for v, env in made.items()}
     seeds = range(10_000, 10_000 + args.episodes)
     for version, env in made.items():  # warm up: numba, the population mean, the demonstrations
@@ -87,6 +110,12 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"v4 / v4 with every pair collided: {statistics.median(gains):.2f} (passes "
             f"{min(gains):.2f}-{max(gains):.2f})"
+        )
+    for seconds in args.physics_timestep:
+        cost = [a / b for a, b in zip(rates["v4"], rates[at_timestep(seconds)], strict=True)]
+        print(
+            f"v4 / {at_timestep(seconds)} steps per second: {statistics.median(cost):.2f} "
+            f"(passes {min(cost):.2f}-{max(cost):.2f})"
         )
     for env in made.values():
         env.close()

@@ -16,6 +16,7 @@ pressed with 5 N, the peg pushed along the wall at a share of ``mu N``: its cree
     python scripts/contact_fidelity.py --trace 0.35 3 0.1      # one slide, step by step
     python scripts/contact_fidelity.py --end 0.0345            # a longer slide
     python scripts/contact_fidelity.py --ramp 0.05             # the speed reached over 50 ms
+    python scripts/contact_fidelity.py --ramp 0.09 --physics-timestep 0.001  # sliding at 1 ms
 
 The summary line: how many slides leave the bound of max(20%, 1 N) in a physics step after the
 first 30 ms (and counting those too), the last such step's time, the steps outside at 0.1-0.2
@@ -336,10 +337,15 @@ def main(argv: list[str] | None = None) -> int:
                     flush=True,
                 )
     ratios = np.concatenate(ratios)
+    latest = (
+        f"the last such step {1e3 * last:.0f} ms after the slide starts"
+        if outside
+        else "no such step after them"
+    )
     print(
         f"\nslides outside max(20%, 1 N) in a physics step: {outside} of 18 ({outside_all} "
-        f"counting the first {1e3 * (SKIP + args.ramp):.0f} ms); the last such step "
-        f"{1e3 * last:.0f} ms after the slide starts; at 0.1-0.2 m/s {fast_outside} of "
+        f"counting the first {1e3 * (SKIP + args.ramp):.0f} ms); {latest}; at 0.1-0.2 m/s "
+        f"{fast_outside} of "
         f"{fast_steps} steps outside; the largest step above the press {above:+.2f} N; friction "
         f"against the slip / (mu N) in the sliding steps: mean {ratios.mean():.3f}, lowest "
         f"{ratios.min():.3f}, "

@@ -14,7 +14,7 @@ import pytest
 import envs  # noqa: F401  (registers the ids)
 from envs.tasks.peg_in_hole import PegInHoleEnv, TaskConfig, contact
 from envs.tasks.peg_in_hole.config import VERSIONS
-from scripts.contact_fidelity import creep, main, slide
+from scripts.contact_fidelity import creep, main, outside_bound, slide
 
 GRID = [(mu, press, speed) for mu in (0.1, 0.6) for press in (3.0, 10.0) for speed in (0.05, 0.2)]
 
@@ -40,6 +40,18 @@ def test_sliding_contact_keeps_its_press_and_coulomb_friction(mu, press, speed):
         assert np.mean(normals < 0.5 * press) <= 0.01
     else:
         assert overshoot <= 0.5 * press + 1.0
+
+
+@pytest.mark.parametrize(("mu", "speed"), [(0.35, 0.2), (0.6, 0.1), (0.6, 0.2)])
+def test_established_sliding_keeps_the_bound_at_1_ms_not_at_the_tasks_step(mu, speed):
+    """The breakaway and the sliding (docs/friction.md, "Why the contact opens"): with the speed
+    reached over 90 ms, the light, fast slides that open the contact at the task's 3.125 ms keep
+    every physics step within max(20%, 1 N) of a 3 N press at 1 ms, to the hole's bottom."""
+    rig = {"ramp": 0.09, "end": 0.0345}
+    fine = slide(mu, 3.0, speed, physics_timestep=0.001, **rig)
+    coarse = slide(mu, 3.0, speed, **rig)
+    assert not outside_bound(fine.normal[fine.compared], 3.0).any()
+    assert outside_bound(coarse.normal[coarse.compared], 3.0).any()
 
 
 def test_the_friction_damping_is_what_keeps_sliding_friction_coulomb():

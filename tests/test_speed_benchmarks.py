@@ -77,6 +77,17 @@ def test_friction_speed_times_v3_v4_and_v4_with_every_pair(capsys):
     assert re.search(r"v4 / v4 with every pair collided: [0-9.]+", out)
 
 
+def test_friction_speed_prices_a_finer_timestep_and_refuses_a_bad_one(capsys):
+    arguments = ["--episodes", "1", "--repeats", "1", "--physics-timestep", "0.0015625"]
+    assert friction_speed.main(arguments) == 0
+    out = capsys.readouterr().out
+    assert "| `v4 at 1.5625 ms` | " in out
+    assert re.search(r"v4 / v4 at 1.5625 ms steps per second: [0-9.]+", out)
+    with pytest.raises(SystemExit):
+        friction_speed.main(["--physics-timestep", "-0.001"])
+    assert "--physics-timestep must be positive, got -0.001" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_ppo_speed_undoes_each_learner_change_on_its_own(capsys):
     assert ppo_speed.main(["--steps", "512", "--n-envs", "2", "--ablate"]) == 0
