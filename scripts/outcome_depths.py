@@ -15,15 +15,15 @@ import sys
 
 import numpy as np
 
-from agents.evaluation import evaluate, evaluation_seeds
-from agents.policies import ExpertReplayPolicy, PureModelPolicy
+from agents.evaluation import evaluation_seeds
+from agents.stiffness_choices import MapEntry, evaluate_entry_records
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
 from train.stored import DEFAULT_ROBOT
 
 FILLET = 3e-3  # m, the entry's rounded edge (envs/assets/tasks/peg_in_hole.xml)
 OFF_THE_FILLET = 3.25e-3  # m off the axis: the peg's edge past the fillet (0.25 mm clearance)
-POLICIES = {"pure model": (PureModelPolicy, "residual"), "expert": (ExpertReplayPolicy, "scratch")}
+ENTRIES = (MapEntry("pure model", "prior", mode="residual"), MapEntry("expert", "expert"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
         "| off the axis, median (range), mm | in the fillet | on the top face |"
     )
     print("|---|---|---|---|---|---|---|")
-    for name, (factory, mode) in POLICIES.items():
-        kwargs = {"mode": mode, "robot": args.robot, "task": VERSIONS[args.version]}
-        _, records = evaluate(factory, kwargs, seeds, name)
+    for entry in ENTRIES:
+        overrides = {"robot": args.robot, "task": VERSIONS[args.version]}
+        _, records = evaluate_entry_records(entry, seeds, overrides)
         for outcome in sorted({r.outcome for r in records}):
             ended = [r for r in records if r.outcome == outcome]
             depths = np.array([r.final_depth for r in ended])
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
                 shallow & (offsets > OFF_THE_FILLET),
             )
             print(
-                f"| {name} | {outcome} | {len(ended)} | {1e3 * np.median(depths):.1f} "
+                f"| {entry.name} | {outcome} | {len(ended)} | {1e3 * np.median(depths):.1f} "
                 f"({1e3 * depths.min():.1f}-{1e3 * depths.max():.1f}) "
                 f"| {1e3 * np.median(offsets):.1f} ({1e3 * offsets.min():.1f}-"
                 f"{1e3 * offsets.max():.1f}) | {in_fillet.mean():.0%} | {on_top.mean():.0%} |"

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.evaluation import evaluate, evaluation_seeds, outcomes_text
-from agents.policies import ConstantStiffnessPolicy, ExpertReplayPolicy, PureModelPolicy
+from agents.evaluation import evaluation_seeds, outcomes_text
+from agents.stiffness_choices import MapEntry, constant_entry, evaluate_entry_records
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
 from train.stored import DEFAULT_ROBOT, best_constant_path
@@ -51,11 +51,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.finest not in (2, 3):
         parser.error(f"--finest must be 2 or 3, got {args.finest}")
     stiffness = best_constant(args.robot, args.version, args.constant)
-    policies = {
-        "expert replay": (ExpertReplayPolicy, "scratch"),
-        "best constant": (lambda env: ConstantStiffnessPolicy(env, stiffness), "scratch"),
-        "pure model (beside)": (PureModelPolicy, "residual"),
-    }
+    entries = (
+        MapEntry("expert replay", "expert"),
+        constant_entry("best constant", stiffness),
+        MapEntry("pure model (beside)", "prior", mode="residual"),
+    )
     seeds = evaluation_seeds(args.episodes, "calibration")
     timesteps = TIMESTEPS[: args.finest]
     print(f"{args.robot} {args.version}, {args.episodes} calibration episodes\n")
@@ -64,11 +64,15 @@ def main(argv: list[str] | None = None) -> int:
         "| success changed |"
     )
     print("|---|---|---|---|---|---|")
-    for name, (factory, mode) in policies.items():
+    for entry in entries:
         outcomes = {}
         for dt in timesteps:
-            kwargs = {"mode": mode, "robot": args.robot, "task": VERSIONS[args.version]}
-            _, records = evaluate(factory, kwargs | {"physics_timestep": dt}, seeds, name)
+            overrides = {
+                "robot": args.robot,
+                "task": VERSIONS[args.version],
+                "physics_timestep": dt,
+            }
+            _, records = evaluate_entry_records(entry, seeds, overrides)
             outcomes[dt] = [r.outcome for r in records]
         for coarse, fine in zip(timesteps, [*timesteps[1:], None], strict=True):
             counts = Counter(outcomes[coarse])
@@ -80,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
                 changed = f"{n} ({100 * n / len(seeds):.1f}%)"
                 flipped = f"{m} ({100 * m / len(seeds):.1f}%)"
             print(
-                f"| {name} | {1e3 * coarse:g} | {100 * counts['success'] / len(seeds):.1f}% | "
+                f"| {entry.name} | {1e3 * coarse:g} "
+                f"| {100 * counts['success'] / len(seeds):.1f}% | "
                 + outcomes_text(counts, ("success",))
                 + f" | {changed} | {flipped} |",
                 flush=True,
