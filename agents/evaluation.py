@@ -61,6 +61,7 @@ class EpisodeRecord:
     peak_force: float  # N
     final_depth: float  # m
     final_offset: float  # m, the tip's distance from the hole's axis at the end, max(|x|, |y|)
+    largest_offset: float  # m, that distance's largest over the episode's control steps
     episode_return: float
     stiffness_error: float  # E_K of the stiffness used vs K_star over the episode's steps
     stiffness: list = field(default_factory=list, repr=False)  # per step, N/m (for plots)
@@ -116,13 +117,18 @@ class EvaluationSummary:
         )
 
 
+def _offset(unwrapped) -> float:
+    """The tip's distance from the hole's axis, max(|x|, |y|) in the hole's frame (m)."""
+    return float(np.abs(unwrapped.task.hole_frame_offset(unwrapped.robot.tip)[:2]).max())
+
+
 def run_episode(
     env: gym.Env, policy: Predictor, seed: int, keep_traces: bool = False
 ) -> EpisodeRecord:
     obs, info = env.reset(seed=seed)
     unwrapped = env.unwrapped
     used, expert, prior, forces, depths = [], [], [], [], []
-    total, peak = 0.0, 0.0
+    total, peak, largest_offset = 0.0, 0.0, 0.0
     while True:
         expert.append(unwrapped.own_expert_stiffness)
         if keep_traces:  # the prior only feeds the figures
@@ -134,6 +140,7 @@ def run_episode(
         peak = max(peak, info["contact_force"])
         forces.append(info["contact_force"])
         depths.append(info["depth"])
+        largest_offset = max(largest_offset, _offset(unwrapped))
         if terminated or truncated:
             break
     if info["is_success"]:
@@ -149,7 +156,8 @@ def run_episode(
         time_to_insert=len(used) * unwrapped.dt if info["is_success"] else None,
         peak_force=peak,
         final_depth=info["depth"],
-        final_offset=float(np.abs(unwrapped.task.hole_frame_offset(unwrapped.robot.tip)[:2]).max()),
+        final_offset=_offset(unwrapped),
+        largest_offset=largest_offset,
         episode_return=total,
         stiffness_error=model_error(np.array(used), np.array(expert)),
     )

@@ -4,21 +4,30 @@ is in the entry's fillet (3 mm) if it is within 3.25 mm of the axis (the fillet'
 nominal clearance), and on the part's flat top face beside the hole if it is farther (the cable
 dragged it there); a stall deeper than 3 mm would be a jam in the hole.
 
+With ``--set NAME=VALUE[,HIGH]`` (a ``TaskConfig`` field, as ``calibrate.py`` takes it) the same
+episodes are run with that change too, and a second table pairs them: per policy, the episodes
+whose outcome the change moves, grouped by the two outcomes, with how far off the axis the tip got
+(its largest distance over the episode) and where it ended, in the task and with the change.
+
     python scripts/outcome_depths.py --version v4 --episodes 100
     python scripts/outcome_depths.py --version v4 --robot arm
+    python scripts/outcome_depths.py --version v4 --episodes 200 --set friction=0,0
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections import defaultdict
 
 import numpy as np
 
-from agents.evaluation import evaluation_seeds
+from agents.evaluation import EpisodeRecord, evaluation_seeds
 from agents.stiffness_choices import MapEntry, evaluate_entry_records
+from envs.config import override
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
+from train.cli import parse_setting
 from train.stored import DEFAULT_ROBOT
 
 FILLET = 3e-3  # m, the entry's rounded edge (envs/assets/tasks/peg_in_hole.xml)
@@ -26,37 +35,87 @@ OFF_THE_FILLET = 3.25e-3  # m off the axis: the peg's edge past the fillet (0.25
 ENTRIES = (MapEntry("pure model", "prior", mode="residual"), MapEntry("expert", "expert"))
 
 
+def spread(values_m: list[float]) -> str:
+    """Median (range) in mm."""
+    mm = 1e3 * np.array(values_m)
+    return f"{np.median(mm):.1f} ({mm.min():.1f}-{mm.max():.1f})"
+
+
+def where_they_end(name: str, records: list[EpisodeRecord]) -> None:
+    """The first table's rows of one policy: per outcome, the final depth and offset."""
+    for outcome in sorted({r.outcome for r in records}):
+        ended = [r for r in records if r.outcome == outcome]
+        depths = np.array([r.final_depth for r in ended])
+        offsets = np.array([r.final_offset for r in ended])
+        shallow = depths < FILLET
+        in_fillet, on_top = (
+            shallow & (offsets <= OFF_THE_FILLET),
+            shallow & (offsets > OFF_THE_FILLET),
+        )
+        print(
+            f"| {name} | {outcome} | {len(ended)} | {spread(list(depths))} "
+            f"| {spread(list(offsets))} | {in_fillet.mean():.0%} | {on_top.mean():.0%} |"
+        )
+
+
+def what_the_change_moves(
+    name: str, task: list[EpisodeRecord], changed: list[EpisodeRecord]
+) -> None:
+    """The second table's rows of one policy: the episodes whose outcome the change moves."""
+    moved = defaultdict(list)
+    for a, b in zip(task, changed, strict=True):
+        if a.outcome != b.outcome:
+            moved[(a.outcome, b.outcome)].append((a, b))
+    for (before, after), pairs in sorted(moved.items(), key=lambda item: -len(item[1])):
+        a, b = zip(*pairs, strict=True)
+        print(
+            f"| {name} | {before} -> {after} | {len(pairs)} "
+            f"| {spread([r.largest_offset for r in a])} | {spread([r.largest_offset for r in b])} "
+            f"| {spread([r.final_offset for r in b])} | {spread([r.final_depth for r in b])} |"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
     parser.add_argument("--episodes", type=int, default=100, help="calibration episodes")
+    parser.add_argument("--set", default=None, help="name=value[,high]: the change paired")
     args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be positive, got {args.episodes}")
+    task = VERSIONS[args.version]
+    try:
+        changed_task = None if args.set is None else override(task, dict([parse_setting(args.set)]))
+    except (TypeError, ValueError) as error:
+        parser.error(str(error))
     seeds = evaluation_seeds(args.episodes, "calibration")
+    records = {}
+    for entry in ENTRIES:
+        overrides = {"robot": args.robot, "task": task}
+        records[entry.name] = evaluate_entry_records(entry, seeds, overrides)[1]
     print(f"{args.robot} {args.version}, {args.episodes} calibration episodes\n")
     print(
         "| policy | outcome | episodes | final depth, median (range), mm "
         "| off the axis, median (range), mm | in the fillet | on the top face |"
     )
     print("|---|---|---|---|---|---|---|")
+    for name, ended in records.items():
+        where_they_end(name, ended)
+    if changed_task is None:
+        return 0
+    print(f"\nWhat {args.set} moves, episode by episode (the task -> with {args.set}):\n")
+    print(
+        "| policy | outcome | episodes | farthest off the axis, the task, mm "
+        f"| farthest off the axis, {args.set}, mm | off the axis at the end, {args.set}, mm "
+        f"| final depth, {args.set}, mm |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for entry in ENTRIES:
-        overrides = {"robot": args.robot, "task": VERSIONS[args.version]}
-        _, records = evaluate_entry_records(entry, seeds, overrides)
-        for outcome in sorted({r.outcome for r in records}):
-            ended = [r for r in records if r.outcome == outcome]
-            depths = np.array([r.final_depth for r in ended])
-            offsets = np.array([r.final_offset for r in ended])
-            shallow = depths < FILLET
-            in_fillet, on_top = (
-                shallow & (offsets <= OFF_THE_FILLET),
-                shallow & (offsets > OFF_THE_FILLET),
-            )
-            print(
-                f"| {entry.name} | {outcome} | {len(ended)} | {1e3 * np.median(depths):.1f} "
-                f"({1e3 * depths.min():.1f}-{1e3 * depths.max():.1f}) "
-                f"| {1e3 * np.median(offsets):.1f} ({1e3 * offsets.min():.1f}-"
-                f"{1e3 * offsets.max():.1f}) | {in_fillet.mean():.0%} | {on_top.mean():.0%} |"
-            )
+        overrides = {"robot": args.robot, "task": changed_task}
+        what_the_change_moves(
+            entry.name, records[entry.name], evaluate_entry_records(entry, seeds, overrides)[1]
+        )
     return 0
 
 

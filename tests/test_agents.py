@@ -449,6 +449,7 @@ def test_evaluation_is_on_fixed_episodes_and_reports_everything():
     assert first.episodes == 5 and sum(first.outcomes.values()) == 5
     assert first.success_ci_low <= first.success_rate <= first.success_ci_high
     assert all(r.peak_force >= 0 and r.stiffness_error > 0 for r in records)
+    assert all(0.0 <= r.final_offset <= r.largest_offset for r in records)
     assert "| pure |" in results_table([first])
     with pytest.raises(ValueError, match="n_episodes"):
         evaluation_seeds(0)

@@ -39,6 +39,27 @@ def test_outcome_depths_tables_each_outcome_of_each_policy(capsys):
     assert counts == {"pure model": 2, "expert": 2}
 
 
+def test_outcome_depths_pairs_a_change_episode_by_episode(capsys):
+    """Without friction the pure model's peg is dragged off the hole where with friction it went
+    in (docs/friction.md, "What friction does"): in the first 25 calibration episodes at least one
+    insertion becomes a time-out, the tip farther off the axis than it ever got with friction."""
+    assert outcome_depths.main(["--episodes", "25", "--set", "friction=0,0"]) == 0
+    out = capsys.readouterr().out
+    assert "What friction=0,0 moves, episode by episode" in out
+    spread = r"([\d.]+) \([\d.]+-[\d.]+\)"
+    rows = re.findall(
+        rf"\| (pure model|expert) \| (\w+) -> (\w+) \| (\d+) \| {spread} \| {spread} ", out
+    )
+    assert all(before != after for _, before, after, *_ in rows)
+    for policy in ("pure model", "expert"):
+        assert sum(int(n) for name, _, _, n, *_ in rows if name == policy) <= 25
+    dragged = [r for r in rows if r[:3] == ("pure model", "success", "timeout")]
+    assert dragged and float(dragged[0][5]) > float(dragged[0][4])
+    with pytest.raises(SystemExit):
+        outcome_depths.main(["--set", "friction"])
+    assert "--set must be name=value or name=low,high" in capsys.readouterr().err
+
+
 def test_prior_information_refuses_too_few_episodes_and_runs_on_ten(capsys):
     assert prior_information.main(["--episodes", "4"]) == 2
     assert "--episodes must be >= 10" in capsys.readouterr().err
