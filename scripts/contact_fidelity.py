@@ -47,6 +47,7 @@ RIGID_WRIST_ARMATURE = 1000.0  # kg m^2 on the wrist's hinges: a wrist that cann
 TRACK = 20000.0  # N/m, the stiffness that drives the slide (along z) and holds y
 DEEPEST = 0.0345  # m, the deepest a slide may end (the hole's bottom at 35 mm)
 BOUND_SHARE, BOUND_FLOOR = 0.2, 1.0  # a physics step's normal force: within max(20%, 1 N)
+MUS, PRESSES, SPEEDS = (0.1, 0.35, 0.6), (3.0, 10.0), (0.05, 0.1, 0.2)  # the slides' grid
 
 
 def rig_env(mu: float, clearance: float, physics_timestep: float = 0.003125) -> PegInHoleEnv:
@@ -268,6 +269,13 @@ def main(argv: list[str] | None = None) -> int:
         "--normal-damping", type=float, default=None, help="the pairs' normal damping (160)"
     )
     parser.add_argument("--impedance", type=float, default=None, help="the pairs' solimp (0.5)")
+    parser.add_argument("--mu", type=float, nargs="+", default=list(MUS), help="the grid's mu")
+    parser.add_argument(
+        "--press", type=float, nargs="+", default=list(PRESSES), help="the grid's presses (N)"
+    )
+    parser.add_argument(
+        "--speed", type=float, nargs="+", default=list(SPEEDS), help="the grid's speeds (m/s)"
+    )
     parser.add_argument(
         "--trace",
         type=float,
@@ -281,6 +289,11 @@ def main(argv: list[str] | None = None) -> int:
             f"--start and --end must satisfy 0 < start < end <= {DEEPEST} m, "
             f"got {args.start} and {args.end}"
         )
+    for name in ("mu", "press", "speed"):
+        values = getattr(args, name)
+        if not all(v >= 0.0 if name == "mu" else v > 0.0 for v in values):
+            parser.error(f"--{name} must be {'>= 0' if name == 'mu' else 'positive'}, got {values}")
+    slides = len(args.mu) * len(args.press) * len(args.speed)
     if not 0.0 <= args.ramp < 0.1:
         parser.error(f"--ramp must lie in [0, 0.1) s, got {args.ramp}")
     try:
@@ -312,9 +325,9 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     outside, outside_all, above, last, ratios = 0, 0, 0.0, 0.0, []
     fast_outside, fast_steps = 0, 0
-    for mu in (0.1, 0.35, 0.6):
-        for press in (3.0, 10.0):
-            for speed in (0.05, 0.1, 0.2):
+    for mu in args.mu:
+        for press in args.press:
+            for speed in args.speed:
                 run = slide(mu, press, speed, args.physics_timestep, **rig)
                 normals = run.normal[run.compared]
                 bad = outside_bound(normals, press)
@@ -343,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
         else "no such step after them"
     )
     print(
-        f"\nslides outside max(20%, 1 N) in a physics step: {outside} of 18 ({outside_all} "
+        f"\nslides outside max(20%, 1 N) in a physics step: {outside} of {slides} ({outside_all} "
         f"counting the first {1e3 * (SKIP + args.ramp):.0f} ms); {latest}; at 0.1-0.2 m/s "
         f"{fast_outside} of "
         f"{fast_steps} steps outside; the largest step above the press {above:+.2f} N; friction "

@@ -38,6 +38,17 @@ def best_constant(robot: str, version: str, path: str | None) -> np.ndarray:
     return np.array(record["stiffness"])
 
 
+def changes(first: list[str], second: list[str], only: str | None = None) -> int:
+    """Episodes whose outcome differs between two runs (``only``: whether it is that outcome)."""
+    if only is None:
+        return sum(a != b for a, b in zip(first, second, strict=True))
+    return sum((a == only) != (b == only) for a, b in zip(first, second, strict=True))
+
+
+def share(n: int, episodes: int) -> str:
+    return f"{n} ({100 * n / episodes:.1f}%)"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
@@ -61,9 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.robot} {args.version}, {args.episodes} calibration episodes\n")
     print(
         "| policy | timestep (ms) | success | outcomes | outcome changed against the next finer "
-        "| success changed |"
+        "| success changed | outcome changed against the finest |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for entry in entries:
         outcomes = {}
         for dt in timesteps:
@@ -76,18 +87,16 @@ def main(argv: list[str] | None = None) -> int:
             outcomes[dt] = [r.outcome for r in records]
         for coarse, fine in zip(timesteps, [*timesteps[1:], None], strict=True):
             counts = Counter(outcomes[coarse])
-            changed = flipped = "-"
+            changed = flipped = finest = "-"
             if fine is not None:
-                pairs = list(zip(outcomes[coarse], outcomes[fine], strict=True))
-                n = sum(a != b for a, b in pairs)
-                m = sum((a == "success") != (b == "success") for a, b in pairs)
-                changed = f"{n} ({100 * n / len(seeds):.1f}%)"
-                flipped = f"{m} ({100 * m / len(seeds):.1f}%)"
+                changed = share(changes(outcomes[coarse], outcomes[fine]), len(seeds))
+                flipped = share(changes(outcomes[coarse], outcomes[fine], "success"), len(seeds))
+                finest = share(changes(outcomes[coarse], outcomes[timesteps[-1]]), len(seeds))
             print(
                 f"| {entry.name} | {1e3 * coarse:g} "
                 f"| {100 * counts['success'] / len(seeds):.1f}% | "
                 + outcomes_text(counts, ("success",))
-                + f" | {changed} | {flipped} |",
+                + f" | {changed} | {flipped} | {finest} |",
                 flush=True,
             )
     return 0

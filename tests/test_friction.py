@@ -43,10 +43,11 @@ def test_sliding_contact_keeps_its_press_and_coulomb_friction(mu, press, speed):
 
 
 @pytest.mark.parametrize(("mu", "speed"), [(0.35, 0.2), (0.6, 0.1), (0.6, 0.2)])
-def test_established_sliding_keeps_the_bound_at_1_ms_not_at_the_tasks_step(mu, speed):
-    """The breakaway and the sliding (docs/friction.md, "Why the contact opens"): with the speed
-    reached over 90 ms, the light, fast slides that open the contact at the task's 3.125 ms keep
-    every physics step within max(20%, 1 N) of a 3 N press at 1 ms, to the hole's bottom."""
+def test_constant_speed_sliding_keeps_the_bound_at_1_ms_not_at_the_tasks_step(mu, speed):
+    """The slide's start and constant-speed sliding (docs/friction.md, "Why the contact opens"):
+    with the speed reached over 90 ms and compared from 30 ms after it, the light, fast slides
+    that open the contact at the task's 3.125 ms keep every physics step within max(20%, 1 N) of
+    a 3 N press at 1 ms, to the hole's bottom."""
     rig = {"ramp": 0.09, "end": 0.0345}
     fine = slide(mu, 3.0, speed, physics_timestep=0.001, **rig)
     coarse = slide(mu, 3.0, speed, **rig)
@@ -70,6 +71,8 @@ def test_contact_fidelity_refuses_bad_settings_and_traces_a_slide(capsys):
         (["--normal-damping", "-1"], "normal damping must be >= 0, got -1.0"),
         (["--impedance", "1"], "impedance must lie in (0, 1), got 1.0"),
         (["--end", "0.04"], "0 < start < end <= 0.0345 m"),
+        (["--press", "3", "0"], "--press must be positive, got [3.0, 0.0]"),
+        (["--mu", "-0.1"], "--mu must be >= 0, got [-0.1]"),
     ):
         with pytest.raises(SystemExit):
             main(flags)
@@ -80,6 +83,9 @@ def test_contact_fidelity_refuses_bad_settings_and_traces_a_slide(capsys):
     rows = [line for line in capsys.readouterr().out.splitlines() if line[2:3].isdigit()]
     assert len(rows) == int((0.030 - 0.004) / 0.2 / 0.003125)
     assert {int(row.split("|")[-2]) for row in rows} & {0}  # the contact opens in some step
+    assert main(["--mu", "0.6", "--press", "3", "5", "--speed", "0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "| 0.6 | 5 | 0.2 |" in out and "in a physics step: 2 of 2 " in out  # both leave the bound
 
 
 def test_friction_against_the_slip_reads_the_friction_on_the_peg():
