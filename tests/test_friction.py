@@ -85,7 +85,8 @@ def test_contact_fidelity_refuses_bad_settings_and_traces_a_slide(capsys):
     assert {int(row.split("|")[-2]) for row in rows} & {0}  # the contact opens in some step
     assert main(["--mu", "0.6", "--press", "3", "5", "--speed", "0.2"]) == 0
     out = capsys.readouterr().out
-    assert "| 0.6 | 5 | 0.2 |" in out and "in a physics step: 2 of 2 " in out  # both leave the bound
+    assert "| 0.6 | 5 | 0.2 |" in out
+    assert "in a physics step: 2 of 2 " in out  # both leave the bound at 3.125 ms
 
 
 def test_friction_against_the_slip_reads_the_friction_on_the_peg():
