@@ -40,7 +40,7 @@ from envs.tasks.peg_in_hole.config import VERSIONS
 from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact, set_pair_contact
 
 SETTLE = 0.2  # s held pressed before the slide
-SKIP = 0.03  # s of the slide's start not compared (the stick-slip transition)
+SKIP = 0.03  # s of the slide's start not compared (the breakaway and the acceleration)
 END = 0.030  # m, the tip's depth when the slide ends (the hole is 35 mm deep)
 START = 0.004  # m, the tip's depth when the slide starts (on the entry's fillet)
 RIGID_WRIST_ARMATURE = 1000.0  # kg m^2 on the wrist's hinges: a wrist that cannot rock
@@ -121,7 +121,7 @@ class Slide:
     normal: np.ndarray  # the summed normal force (N)
     friction: np.ndarray  # the friction against the tip's slip (N; negative: along the slip)
     sliding: np.ndarray  # the tip moving down at least half the slide's speed, the contact closed
-    skip: int  # the first steps, not compared with the press (the breakaway from sticking)
+    skip: int  # the first steps, not compared with the press (the slide's start)
 
     @property
     def compared(self) -> np.ndarray:
