@@ -12,6 +12,12 @@ whose outcome the change moves, grouped by the two outcomes, with how far off th
     python scripts/outcome_depths.py --version v4 --episodes 100
     python scripts/outcome_depths.py --version v4 --robot arm
     python scripts/outcome_depths.py --version v4 --episodes 200 --set friction=0,0
+    python scripts/outcome_depths.py --set friction=0.6,0.6 --trace 2000073   # one episode
+
+``--trace SEED`` prints one episode of the expert (``--policy``) instead, control step by control
+step, with ``--set``'s change if given: the depth, the distance from the axis, the side load and
+the summed normal force (each the step's peak) and the friction's use at the step's end (1: the
+friction at ``mu N``, sliding; below: sticking).
 """
 
 from __future__ import annotations
@@ -22,8 +28,9 @@ from collections import defaultdict
 
 import numpy as np
 
+import envs
 from agents.evaluation import EpisodeRecord, evaluation_seeds
-from agents.stiffness_choices import MapEntry, evaluate_entry_records
+from agents.stiffness_choices import MapEntry, evaluate_entry_records, policy_factory
 from envs.config import override
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
@@ -75,12 +82,43 @@ def what_the_change_moves(
         )
 
 
+def trace(entry: MapEntry, seed: int, env_kwargs: dict) -> None:
+    """One episode of ``entry``, control step by control step."""
+    env = envs.make(mode=entry.mode, **env_kwargs)
+    try:
+        policy, unwrapped = policy_factory(entry)(env), env.unwrapped
+        observation, _ = env.reset(seed=seed)
+        print(
+            "| step | depth (mm) | off the axis (mm) | side load (N) | summed normal force (N) "
+            "| friction use |"
+        )
+        print("|---|---|---|---|---|---|")
+        done = False
+        while not done:
+            action, _ = policy.predict(observation, deterministic=True)
+            observation, _, terminated, truncated, info = env.step(action)
+            offset = np.abs(unwrapped.task.hole_frame_offset(unwrapped.robot.tip)[:2]).max()
+            print(
+                f"| {info['step']} | {1e3 * info['depth']:.2f} | {1e3 * offset:.2f} "
+                f"| {info['lateral_force']:.1f} | {info['normal_force']:.1f} "
+                f"| {info['friction_use']:.2f} |"
+            )
+            done = terminated or truncated
+        print(f"\n{info['failure'] or ('success' if info['is_success'] else 'timeout')}")
+    finally:
+        env.close()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--version", default="v4", choices=tuple(VERSIONS))
     parser.add_argument("--episodes", type=int, default=100, help="calibration episodes")
     parser.add_argument("--set", default=None, help="name=value[,high]: the change paired")
+    parser.add_argument("--trace", type=int, default=None, help="one episode's seed, step by step")
+    parser.add_argument(
+        "--policy", default="expert", choices=[e.name for e in ENTRIES], help="--trace's policy"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be positive, got {args.episodes}")
@@ -89,6 +127,10 @@ def main(argv: list[str] | None = None) -> int:
         changed_task = None if args.set is None else override(task, dict([parse_setting(args.set)]))
     except (TypeError, ValueError) as error:
         parser.error(str(error))
+    if args.trace is not None:
+        entry = next(e for e in ENTRIES if e.name == args.policy)
+        trace(entry, args.trace, {"robot": args.robot, "task": changed_task or task})
+        return 0
     seeds = evaluation_seeds(args.episodes, "calibration")
     records = {}
     for entry in ENTRIES:

@@ -60,6 +60,19 @@ def test_outcome_depths_pairs_a_change_episode_by_episode(capsys):
     assert "--set must be name=value or name=low,high" in capsys.readouterr().err
 
 
+def test_outcome_depths_traces_the_experts_stick_slip_at_the_entry(capsys):
+    """At ``mu`` 0.6 the expert's episode 2000073 sticks on the fillet (the friction under ``mu N``)
+    while the push builds, then breaks free and fails on the side load (docs/friction.md, "What
+    friction does"); at its own coefficient it inserts."""
+    assert outcome_depths.main(["--set", "friction=0.6,0.6", "--trace", "2000073"]) == 0
+    out = capsys.readouterr().out
+    assert out.rstrip().endswith("side_load")
+    use = [float(row.split("|")[-2]) for row in out.splitlines() if row[2:3].isdigit()]
+    assert min(use[-6:-2]) < 0.8 and use[-1] == 1.0  # stuck, then sliding when it fails
+    assert outcome_depths.main(["--trace", "2000073"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("success")
+
+
 def test_prior_information_refuses_too_few_episodes_and_runs_on_ten(capsys):
     assert prior_information.main(["--episodes", "4"]) == 2
     assert "--episodes must be >= 10" in capsys.readouterr().err
