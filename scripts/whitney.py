@@ -67,12 +67,13 @@ import numpy as np
 
 from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import HOLE_DEPTH, PEG_HALF_WIDTH, VERSIONS
-from scripts.contact_fidelity import rig_env
+from scripts.contact_fidelity import friction_against_slip, rig_env, tip_velocity
 
 TRACK = 20000.0  # N/m, the lateral stiffness holding the tip's x and y
 SPEED = 0.05  # m/s, the free descent (the push over a damping along z): quasi-static
 START = 0.5e-3  # m, the lower corner's depth below the wall's top at the start
 SUCCESS_DEPTH = VERSIONS["v4"].success_depth  # m, the tip's depth that counts as inserted
+SLIDING_SPEED = 1e-3  # m/s down: a step that slides, where Coulomb's friction is mu N
 
 
 @dataclass(frozen=True)
@@ -217,6 +218,8 @@ class Simulated:
     depth: float  # m, the tip's final (or inserted) depth
     peak_normal: float  # N, the contacts' summed normal force, largest
     compliance: float  # m/N, the contacts' largest penetration per newton (contacts above 2 N)
+    sliding_friction: float | None  # friction against the slip / (mu N), median over the steps
+    # that slide (the tip down at 1 mm/s or more, over 1 N of summed normal force); None: none
 
 
 def tilted_peg(
@@ -285,16 +288,21 @@ def simulate(
     """Push the tilted peg for ``seconds``: inserted when the tip reaches 20 mm."""
     env, _ = tilted_peg(case, physics_timestep, wall_stiffness)
     model, data = env.model, env.data
-    peak, compliance = 0.0, 0.0
+    peak, compliance, ratios = 0.0, 0.0, []
     depth = env.task.depth(env.robot.tip)
     for _ in range(int(round(seconds / model.opt.timestep))):
         mujoco.mj_step(model, data)
         depth = env.task.depth(env.robot.tip)
-        peak = max(peak, env.task.contact_load()[0])
+        normal = env.task.contact_load()[0]
+        peak = max(peak, normal)
         compliance = max(compliance, _compliance(model, data))
+        if normal > 1.0 and tip_velocity(env)[2] <= -SLIDING_SPEED and case.mu > 0:
+            ratios.append(friction_against_slip(env) / (case.mu * normal))
         if depth >= SUCCESS_DEPTH:
-            return Simulated("insert", depth, peak, compliance)
-    return Simulated("stall", depth, peak, compliance)
+            break
+    outcome = "insert" if depth >= SUCCESS_DEPTH else "stall"
+    sliding = float(np.median(ratios)) if ratios else None
+    return Simulated(outcome, depth, peak, compliance, sliding)
 
 
 def cases(clearance: float, push: float) -> list[Case]:
@@ -326,9 +334,9 @@ def main(argv: list[str] | None = None) -> int:
     env.close()
     print(
         "| case | two-point contact (tip) | predicted | simulated | peak summed normal "
-        "| contact compliance | match |"
+        "| contact compliance | friction / (mu N) while sliding | match |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     matches, all_cases, two_point = 0, cases(args.clearance, args.push), [0, 0]
     for case in all_cases:
         prediction = predict(case, geometry)
@@ -339,10 +347,11 @@ def main(argv: list[str] | None = None) -> int:
             two_point[0] += match
             two_point[1] += 1
         depth = "-" if prediction.two_point is None else f"{1e3 * prediction.two_point:.1f} mm"
+        sliding = "-" if result.sliding_friction is None else f"{result.sliding_friction:.2f}"
         print(
             f"| {case.label} | {depth} | {prediction.outcome} ({prediction.reason}) "
             f"| {result.outcome} at {1e3 * result.depth:.1f} mm | {result.peak_normal:.0f} N "
-            f"| {1e6 * result.compliance:.1f} um/N | {'yes' if match else 'no'} |",
+            f"| {1e6 * result.compliance:.1f} um/N | {sliding} | {'yes' if match else 'no'} |",
             flush=True,
         )
     print(

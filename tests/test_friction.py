@@ -320,3 +320,20 @@ def test_the_held_out_check_tables_the_references_on_unused_fresh_episodes(capsy
     assert said.count("| expert replay K_star |") == 1 and "best constant #1 (CMA-ES)" in said
     with pytest.raises(SystemExit):
         main(["--first", "-1"])
+
+
+def test_a_slide_let_go_runs_on_at_the_friction_dampings_rate_not_coulombs():
+    """docs/friction.md, "A slide let go": with the drive let go, Coulomb's friction (applied
+    explicitly) stops the peg in v^2 / (2 mu N / M); the task's contact, whose friction rows are a
+    damper of about 10 1/s below the cone, lets it run about v / 10 1/s whatever the coefficient,
+    and a friction damping of 50 brings it back to Coulomb's distance."""
+    from scripts.friction_stop import PRESS, let_go
+
+    mass = PegInHoleEnv(task=VERSIONS["v4"]).model.body("handle").subtreemass[0]
+    for mu in (0.35, 0.6):
+        speed, reference = let_go(mu, 0.05, coulomb=True)
+        assert reference == pytest.approx(speed**2 / (2 * mu * PRESS / mass), rel=0.2)
+        _, ran = let_go(mu, 0.05)
+        assert ran == pytest.approx(speed / 10.0, rel=0.1) and ran > 4 * reference
+        _, stiff = let_go(mu, 0.05, friction_damping=50.0)
+        assert stiff == pytest.approx(reference, rel=0.2)
