@@ -31,7 +31,7 @@ from scripts.contact_fidelity import pressed_peg, tip_velocity
 
 START = 0.01  # m, the tip's depth when the slide starts: on the wall, past the 3 mm fillet
 DRIVEN = 0.05  # s of the driven slide before it is let go (the speed reached in about 30 ms)
-RUN = 0.3  # s after it is let go
+RUN = 1.0  # s after it is let go at most (every run here stops within 0.75 s)
 STOPPED = 1e-4  # m/s: the peg has stopped
 MUS, SPEEDS = (0.1, 0.35, 0.6), (0.02, 0.05, 0.1)  # 0.1 m/s ends 25 mm deep of 35
 PRESS = 5.0  # N

@@ -8,7 +8,10 @@ sliding contact is driven apart at about ``mu B_t v_t``, opens and re-impacts (a
 load at 0.1 m/s read 10.6 N in single physics steps). The pairs below give the friction rows a
 small damping (``solreffriction``), a lower impedance and a direct (stiffness, damping) normal
 ``solref``, and MuJoCo's no-slip pass stops a sticking contact's creep; ``docs/friction.md`` has
-the measurements (``tests/test_friction.py`` checks them on the env's own model).
+the measurements (``tests/test_friction.py`` checks them on the env's own model). The cost of the
+small friction damping: below the cone the friction rows are a damper of about 10 1/s, so a
+sliding contact whose drive falls under ``mu N`` is braked at that rate, not by ``mu N`` (it runs
+on 1.2-19 times as far; "A slide let go").
 
 Only the pairs' model carries them: ``noslip_iterations`` is global in MuJoCo, so it is set on the
 ``v4`` model alone and ``v3``'s model is compiled from the MJCF unchanged."""
