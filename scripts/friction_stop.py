@@ -10,6 +10,7 @@ peg runs in each and their ratio (1: Coulomb's).
     python scripts/friction_stop.py
     python scripts/friction_stop.py --friction-damping 1000   # the pairs' B_t raised
     python scripts/friction_stop.py --physics-timestep 0.001
+    python scripts/friction_stop.py --task-episodes 100   # and the task's own sliding contacts
 
 Why it matters: a jam is friction stopping the peg. MuJoCo's friction rows have damping only
 (``solreffriction``'s ``B_t``), so below the friction cone their force is what decelerates the slip
@@ -26,13 +27,23 @@ import sys
 import mujoco
 import numpy as np
 
-from envs.tasks.peg_in_hole.contact import check_pair_contact
+import envs
+from agents.evaluation import evaluation_seeds
+from agents.stiffness_choices import MapEntry, policy_factory
+from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole.config import VERSIONS
+from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact
 from scripts.contact_fidelity import pressed_peg, tip_velocity
+from train.stored import DEFAULT_ROBOT
 
 START = 0.01  # m, the tip's depth when the slide starts: on the wall, past the 3 mm fillet
 DRIVEN = 0.05  # s of the driven slide before it is let go (the speed reached in about 30 ms)
 RUN = 1.0  # s after it is let go at most (every run here stops within 0.75 s)
 STOPPED = 1e-4  # m/s: the peg has stopped
+SLIDING = 2e-3  # m/s: a contact point's slip that counts as sliding, in the task's episodes
+LOAD = 0.5  # N: a contact that carries load
+COULOMB = 0.95  # a sliding contact's friction at mu N, to within 5%
+ENTRIES = (MapEntry("expert", "expert"), MapEntry("pure model", "prior", mode="residual"))
 MUS, SPEEDS = (0.1, 0.35, 0.6), (0.02, 0.05, 0.1)  # 0.1 m/s ends 25 mm deep of 35
 PRESS = 5.0  # N
 
@@ -78,13 +89,55 @@ def let_go(
     return released, start - env.robot.tip[2]
 
 
+def sliding_contacts(entry: MapEntry, robot: str, episodes: int) -> np.ndarray:
+    """The task's own episodes (``v4``, calibration seeds): at every control step's end, each
+    contact of the peg that carries over ``LOAD`` and slips faster than ``SLIDING`` at its point,
+    its friction over ``mu N`` (Coulomb's: 1 for every such contact)."""
+    env = envs.make(mode=entry.mode, robot=robot, task=VERSIONS["v4"])
+    policy, unwrapped = policy_factory(entry)(env), env.unwrapped
+    model, data = unwrapped.model, unwrapped.data
+    peg, jacobian, force, ratios = model.body(PEG_BODY).id, np.zeros((3, model.nv)), np.zeros(6), []
+    try:
+        for seed in evaluation_seeds(episodes, "calibration"):
+            observation, _ = env.reset(seed=seed)
+            mu, done = unwrapped.episode.friction_coefficient, False
+            while not done:
+                action, _ = policy.predict(observation, deterministic=True)
+                observation, _, terminated, truncated, _ = env.step(action)
+                done = terminated or truncated
+                for i in range(data.ncon):
+                    contact = data.contact[i]
+                    if peg not in (
+                        model.geom_bodyid[contact.geom1],
+                        model.geom_bodyid[contact.geom2],
+                    ):
+                        continue
+                    mujoco.mj_contactForce(model, data, i, force)
+                    if force[0] < LOAD:
+                        continue
+                    normal = contact.frame[:3]
+                    mujoco.mj_jac(model, data, jacobian, None, contact.pos, peg)
+                    velocity = jacobian @ data.qvel
+                    if np.linalg.norm(velocity - (velocity @ normal) * normal) >= SLIDING:
+                        ratios.append(np.linalg.norm(force[1:3]) / (mu * force[0]))
+    finally:
+        env.close()
+    return np.array(ratios)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--physics-timestep", type=float, default=0.003125, help="s")
     parser.add_argument(
         "--friction-damping", type=float, default=None, help="the pairs' B_t (the task's: 5)"
     )
+    parser.add_argument(
+        "--task-episodes", type=int, default=0, help="also the task's sliding contacts (episodes)"
+    )
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     args = parser.parse_args(argv)
+    if args.task_episodes < 0:
+        parser.error(f"--task-episodes must be >= 0, got {args.task_episodes}")
     if not args.physics_timestep > 0:
         parser.error(f"--physics-timestep must be positive, got {args.physics_timestep}")
     try:
@@ -103,6 +156,22 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"| {mu} | {speed} | {released:.3f} | {1e3 * ran:.2f} | {1e3 * reference:.2f} "
                 f"| {ran / reference:.2f} |",
+                flush=True,
+            )
+    if args.task_episodes:
+        print(
+            f"\nThe task's own sliding contacts ({args.robot}, {args.task_episodes} calibration "
+            "episodes, each control step's end; over 0.5 N, slipping over 2 mm/s):\n"
+        )
+        print("| policy | sliding contacts | at mu N (within 5%) | under it | under it, median |")
+        print("|---|---|---|---|---|")
+        for entry in ENTRIES:
+            ratios = sliding_contacts(entry, args.robot, args.task_episodes)
+            under = ratios[ratios < COULOMB]
+            median = f"{np.median(under):.2f} mu N" if len(under) else "-"
+            print(
+                f"| {entry.name} | {len(ratios)} | {np.mean(ratios >= COULOMB):.0%} "
+                f"| {np.mean(ratios < COULOMB):.0%} | {median} |",
                 flush=True,
             )
     return 0

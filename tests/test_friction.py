@@ -5,6 +5,7 @@ limit), its ids, its episodes, its limits and its fields."""
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import gymnasium as gym
 import mujoco
@@ -337,3 +338,19 @@ def test_a_slide_let_go_runs_on_at_the_friction_dampings_rate_not_coulombs():
         assert ran == pytest.approx(speed / 10.0, rel=0.1) and ran > 4 * reference
         _, stiff = let_go(mu, 0.05, friction_damping=50.0)
         assert stiff == pytest.approx(reference, rel=0.2)
+
+
+def test_the_tasks_sliding_contacts_are_tabled_with_their_share_under_coulomb(capsys):
+    from scripts.friction_stop import main as friction_stop
+
+    assert friction_stop(["--task-episodes", "2"]) == 0
+    rows = re.findall(
+        r"\| (expert|pure model) \| (\d+) \| (\d+)% \| (\d+)% \|", capsys.readouterr().out
+    )
+    assert [name for name, *_ in rows] == ["expert", "pure model"]
+    assert all(
+        int(n) > 0 and int(full) + int(under) in (99, 100, 101) for _, n, full, under in rows
+    )
+    with pytest.raises(SystemExit):
+        friction_stop(["--task-episodes", "-1"])
+    assert "--task-episodes must be >= 0, got -1" in capsys.readouterr().err
