@@ -143,32 +143,40 @@ def tip_velocity(env: PegInHoleEnv) -> np.ndarray:
     return velocity[3:]
 
 
-def friction_against_slip(env: PegInHoleEnv) -> float:
-    """The contacts' friction on the peg along minus its slip at each contact (N): ``mu N`` for a
-    Coulomb contact that slides, less where it sticks, negative where it pushes the peg on."""
+def peg_contact_slips(env: PegInHoleEnv) -> list[tuple[float, float, float]]:
+    """Each contact of the peg: its normal force (N), its friction on the peg along minus its
+    slip there (N: ``mu N`` for a Coulomb contact that slides, less where it sticks, negative
+    where it pushes the peg on) and its slip speed (m/s; 0 and no friction term: not slipping)."""
     model, data = env.model, env.data
     peg = model.body(PEG_BODY).id
     jacobian = np.zeros((3, model.nv))
-    total = 0.0
+    force = np.zeros(6)
+    contacts = []
     for i in range(data.ncon):
         contact = data.contact[i]
         bodies = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
         if peg not in bodies:
             continue
+        mujoco.mj_contactForce(model, data, i, force)  # on geom2, in the contact frame
         frame = contact.frame.reshape(3, 3)
         mujoco.mj_jac(model, data, jacobian, None, contact.pos, peg)
         velocity = jacobian @ data.qvel  # the peg's point at the contact (the part stands still)
         slip = velocity - (velocity @ frame[0]) * frame[0]
         speed = float(np.linalg.norm(slip))
-        if speed < 1e-9:
-            continue
-        force = np.zeros(6)
-        mujoco.mj_contactForce(model, data, i, force)  # on geom2, in the contact frame
-        on_peg = frame[1:].T @ force[1:3]  # the tangential part, in the world frame
-        if bodies[0] == peg:
-            on_peg = -on_peg
-        total -= float(on_peg @ slip) / speed
-    return total
+        against = 0.0
+        if speed >= 1e-9:
+            on_peg = frame[1:].T @ force[1:3]  # the tangential part, in the world frame
+            if bodies[0] == peg:
+                on_peg = -on_peg
+            against = -float(on_peg @ slip) / speed
+        contacts.append((float(force[0]), against, speed))
+    return contacts
+
+
+def friction_against_slip(env: PegInHoleEnv) -> float:
+    """The contacts' friction on the peg along minus its slip at each contact (N): ``mu N`` for a
+    Coulomb contact that slides, less where it sticks, negative where it pushes the peg on."""
+    return sum(against for _, against, _ in peg_contact_slips(env))
 
 
 def slide(

@@ -12,6 +12,10 @@ peg runs in each and their ratio (1: Coulomb's).
     python scripts/friction_stop.py --physics-timestep 0.001
     python scripts/friction_stop.py --task-episodes 100   # and the task's own sliding contacts
 
+``--task-episodes N`` also tables the task's own contacts (``v4``, the expert and the pure model on
+N calibration episodes, every physics step): of those that carry load and slide, the share whose
+friction against the slip is at ``mu N`` (Coulomb's), under it, or along the slip.
+
 Why it matters: a jam is friction stopping the peg. MuJoCo's friction rows have damping only
 (``solreffriction``'s ``B_t``), so below the friction cone their force is what decelerates the slip
 at about ``B_t`` times its speed, not ``mu N``: with ``v4``'s small ``B_t`` (chosen so that a
@@ -32,8 +36,9 @@ from agents.evaluation import evaluation_seeds
 from agents.stiffness_choices import MapEntry, policy_factory
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
-from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact
-from scripts.contact_fidelity import pressed_peg, tip_velocity
+from envs.tasks.peg_in_hole.contact import check_pair_contact
+from envs.tasks.peg_in_hole.task import PhysicsOutcome
+from scripts.contact_fidelity import peg_contact_slips, pressed_peg, tip_velocity
 from train.stored import DEFAULT_ROBOT
 
 START = 0.01  # m, the tip's depth when the slide starts: on the wall, past the 3 mm fillet
@@ -89,37 +94,58 @@ def let_go(
     return released, start - env.robot.tip[2]
 
 
+def record_every_physics_step(task, record) -> None:
+    """Make ``task.advance`` (``PegInHoleTask``'s, one control step's physics) run its physics steps
+    one at a time and call ``record()`` after each, its outcome as the whole step's: the same
+    episodes (tested), seen at every physics step instead of at the control step's end."""
+    whole_step = task.advance
+
+    def advance(nstep: int, *args) -> PhysicsOutcome:
+        steps = []
+        for _ in range(nstep):
+            steps.append(whole_step(1, *args))
+            record()
+            if steps[-1].success or steps[-1].failure is not None:
+                break
+        last = steps[-1]
+        return PhysicsOutcome(
+            peak_force=max(step.peak_force for step in steps),
+            peak_lateral=max(step.peak_lateral for step in steps),
+            peak_normal=max(step.peak_normal for step in steps),
+            success=last.success,
+            failure=last.failure,
+            substeps=sum(step.substeps for step in steps),
+            depth=last.depth,
+            saturated_substeps=sum(step.saturated_substeps for step in steps),
+        )
+
+    task.advance = advance
+
+
 def sliding_contacts(entry: MapEntry, robot: str, episodes: int) -> np.ndarray:
-    """The task's own episodes (``v4``, calibration seeds): at every control step's end, each
-    contact of the peg that carries over ``LOAD`` and slips faster than ``SLIDING`` at its point,
-    its friction over ``mu N`` (Coulomb's: 1 for every such contact)."""
+    """The task's own episodes (``v4``, calibration seeds): at every physics step, each contact of
+    the peg that carries over ``LOAD`` and slips faster than ``SLIDING`` at its point, its friction
+    against its slip over ``mu N`` (Coulomb's: 1 for every such contact; negative: the friction
+    pushes the peg along its slip)."""
     env = envs.make(mode=entry.mode, robot=robot, task=VERSIONS["v4"])
-    policy, unwrapped = policy_factory(entry)(env), env.unwrapped
-    model, data = unwrapped.model, unwrapped.data
-    peg, jacobian, force, ratios = model.body(PEG_BODY).id, np.zeros((3, model.nv)), np.zeros(6), []
+    policy, unwrapped, ratios, mu = policy_factory(entry)(env), env.unwrapped, [], [0.0]
+
+    def record() -> None:
+        ratios.extend(
+            against / (mu[0] * normal)
+            for normal, against, speed in peg_contact_slips(unwrapped)
+            if normal > LOAD and speed >= SLIDING
+        )
+
+    record_every_physics_step(unwrapped.task, record)
     try:
         for seed in evaluation_seeds(episodes, "calibration"):
             observation, _ = env.reset(seed=seed)
-            mu, done = unwrapped.episode.friction_coefficient, False
+            mu[0], done = unwrapped.episode.friction_coefficient, False
             while not done:
                 action, _ = policy.predict(observation, deterministic=True)
                 observation, _, terminated, truncated, _ = env.step(action)
                 done = terminated or truncated
-                for i in range(data.ncon):
-                    contact = data.contact[i]
-                    if peg not in (
-                        model.geom_bodyid[contact.geom1],
-                        model.geom_bodyid[contact.geom2],
-                    ):
-                        continue
-                    mujoco.mj_contactForce(model, data, i, force)
-                    if force[0] < LOAD:
-                        continue
-                    normal = contact.frame[:3]
-                    mujoco.mj_jac(model, data, jacobian, None, contact.pos, peg)
-                    velocity = jacobian @ data.qvel
-                    if np.linalg.norm(velocity - (velocity @ normal) * normal) >= SLIDING:
-                        ratios.append(np.linalg.norm(force[1:3]) / (mu * force[0]))
     finally:
         env.close()
     return np.array(ratios)
@@ -161,17 +187,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.task_episodes:
         print(
             f"\nThe task's own sliding contacts ({args.robot}, {args.task_episodes} calibration "
-            "episodes, each control step's end; over 0.5 N, slipping over 2 mm/s):\n"
+            "episodes, every physics step; over 0.5 N, slipping over 2 mm/s):\n"
         )
-        print("| policy | sliding contacts | at mu N (within 5%) | under it | under it, median |")
-        print("|---|---|---|---|---|")
+        print(
+            "| policy | sliding contacts | friction against the slip at mu N (within 5%) "
+            "| under it, against the slip | along the slip | median, all |"
+        )
+        print("|---|---|---|---|---|---|")
         for entry in ENTRIES:
             ratios = sliding_contacts(entry, args.robot, args.task_episodes)
-            under = ratios[ratios < COULOMB]
-            median = f"{np.median(under):.2f} mu N" if len(under) else "-"
+            coulomb, along = ratios >= COULOMB, ratios < 0.0
             print(
-                f"| {entry.name} | {len(ratios)} | {np.mean(ratios >= COULOMB):.0%} "
-                f"| {np.mean(ratios < COULOMB):.0%} | {median} |",
+                f"| {entry.name} | {len(ratios)} | {np.mean(coulomb):.0%} "
+                f"| {np.mean(~coulomb & ~along):.0%} | {np.mean(along):.0%} "
+                f"| {np.median(ratios):.2f} mu N |",
                 flush=True,
             )
     return 0

@@ -340,17 +340,37 @@ def test_a_slide_let_go_runs_on_at_the_friction_dampings_rate_not_coulombs():
         assert stiff == pytest.approx(reference, rel=0.2)
 
 
+def test_recording_every_physics_step_keeps_the_episodes(monkeypatch):
+    """friction_stop.py's per-physics-step view runs the same episodes as the env's own loop."""
+    from agents.stiffness_choices import MapEntry, evaluate_entry_records
+    from scripts.friction_stop import record_every_physics_step
+
+    entry, seeds = MapEntry("expert", "expert"), [2_000_000 + i for i in range(6)]
+    _, plain = evaluate_entry_records(entry, seeds, {"task": VERSIONS["v4"]})
+    calls, make = [], envs.make
+
+    def recording_make(**kwargs):
+        env = make(**kwargs)
+        record_every_physics_step(env.unwrapped.task, lambda: calls.append(1))
+        return env
+
+    monkeypatch.setattr(envs, "make", recording_make)
+    _, stepped = evaluate_entry_records(entry, seeds, {"task": VERSIONS["v4"]})
+    assert [(r.outcome, r.final_depth) for r in stepped] == [
+        (r.outcome, r.final_depth) for r in plain
+    ]
+    assert len(calls) > 16 * len(plain)  # every physics step was seen
+
+
 def test_the_tasks_sliding_contacts_are_tabled_with_their_share_under_coulomb(capsys):
     from scripts.friction_stop import main as friction_stop
 
     assert friction_stop(["--task-episodes", "2"]) == 0
-    rows = re.findall(
-        r"\| (expert|pure model) \| (\d+) \| (\d+)% \| (\d+)% \|", capsys.readouterr().out
-    )
+    shares = r"\| (expert|pure model) \| (\d+) \| (\d+)% \| (\d+)% \| (\d+)% \|"
+    rows = re.findall(shares, capsys.readouterr().out)
     assert [name for name, *_ in rows] == ["expert", "pure model"]
-    assert all(
-        int(n) > 0 and int(full) + int(under) in (99, 100, 101) for _, n, full, under in rows
-    )
+    for _, n, at, under, along in rows:  # every sliding contact in one of the three, rounded
+        assert int(n) > 0 and 98 <= int(at) + int(under) + int(along) <= 102
     with pytest.raises(SystemExit):
         friction_stop(["--task-episodes", "-1"])
     assert "--task-episodes must be >= 0, got -1" in capsys.readouterr().err
