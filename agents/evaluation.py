@@ -117,7 +117,7 @@ class EvaluationSummary:
         )
 
 
-def _offset(unwrapped) -> float:
+def tip_offset(unwrapped) -> float:
     """The tip's distance from the hole's axis, max(|x|, |y|) in the hole's frame (m)."""
     return float(np.abs(unwrapped.task.hole_frame_offset(unwrapped.robot.tip)[:2]).max())
 
@@ -128,7 +128,7 @@ def run_episode(
     obs, info = env.reset(seed=seed)
     unwrapped = env.unwrapped
     used, expert, prior, forces, depths = [], [], [], [], []
-    total, peak, largest_offset = 0.0, 0.0, 0.0
+    total, peak, offset, largest_offset = 0.0, 0.0, 0.0, 0.0
     while True:
         expert.append(unwrapped.own_expert_stiffness)
         if keep_traces:  # the prior only feeds the figures
@@ -140,7 +140,8 @@ def run_episode(
         peak = max(peak, info["contact_force"])
         forces.append(info["contact_force"])
         depths.append(info["depth"])
-        largest_offset = max(largest_offset, _offset(unwrapped))
+        offset = tip_offset(unwrapped)
+        largest_offset = max(largest_offset, offset)
         if terminated or truncated:
             break
     if info["is_success"]:
@@ -156,7 +157,7 @@ def run_episode(
         time_to_insert=len(used) * unwrapped.dt if info["is_success"] else None,
         peak_force=peak,
         final_depth=info["depth"],
-        final_offset=_offset(unwrapped),
+        final_offset=offset,
         largest_offset=largest_offset,
         episode_return=total,
         stiffness_error=model_error(np.array(used), np.array(expert)),

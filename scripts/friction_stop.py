@@ -32,11 +32,11 @@ import mujoco
 import numpy as np
 
 import envs
-from agents.evaluation import evaluation_seeds
+from agents.evaluation import evaluation_seeds, run_episode
 from agents.stiffness_choices import MapEntry, policy_factory
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
-from envs.tasks.peg_in_hole.contact import check_pair_contact
+from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact
 from envs.tasks.peg_in_hole.task import PhysicsOutcome
 from scripts.contact_fidelity import peg_contact_slips, pressed_peg, tip_velocity
 from train.stored import DEFAULT_ROBOT
@@ -73,7 +73,7 @@ def let_go(
     )
     model, data = env.model, env.data
     dt = model.opt.timestep
-    peg = model.body("peg").id
+    peg = model.body(PEG_BODY).id
     for k in range(int(round(DRIVEN / dt))):
         data.ctrl[actuators[2]] = -START - speed * (k + 1) * dt
         mujoco.mj_step(model, data)
@@ -81,8 +81,8 @@ def let_go(
     model.actuator_biasprm[actuators[2], :3] = 0.0
     start, released = env.robot.tip[2], -tip_velocity(env)[2]
     for _ in range(int(round(RUN / dt))):
-        normal, _ = env.task.contact_load()
         if coulomb:  # Coulomb's friction at the tip, against its motion, until it stops
+            normal, _ = env.task.contact_load()
             data.qfrc_applied[:] = 0.0
             force = np.array([0.0, 0.0, mu * normal])  # the peg runs down (-z)
             mujoco.mj_applyFT(
@@ -128,11 +128,12 @@ def sliding_contacts(entry: MapEntry, robot: str, episodes: int) -> np.ndarray:
     against its slip over ``mu N`` (Coulomb's: 1 for every such contact; negative: the friction
     pushes the peg along its slip)."""
     env = envs.make(mode=entry.mode, robot=robot, task=VERSIONS["v4"])
-    policy, unwrapped, ratios, mu = policy_factory(entry)(env), env.unwrapped, [], [0.0]
+    policy, unwrapped, ratios = policy_factory(entry)(env), env.unwrapped, []
 
     def record() -> None:
+        mu = unwrapped.episode.friction_coefficient
         ratios.extend(
-            against / (mu[0] * normal)
+            against / (mu * normal)
             for normal, against, speed in peg_contact_slips(unwrapped)
             if normal > LOAD and speed >= SLIDING
         )
@@ -140,12 +141,7 @@ def sliding_contacts(entry: MapEntry, robot: str, episodes: int) -> np.ndarray:
     record_every_physics_step(unwrapped.task, record)
     try:
         for seed in evaluation_seeds(episodes, "calibration"):
-            observation, _ = env.reset(seed=seed)
-            mu[0], done = unwrapped.episode.friction_coefficient, False
-            while not done:
-                action, _ = policy.predict(observation, deterministic=True)
-                observation, _, terminated, truncated, _ = env.step(action)
-                done = terminated or truncated
+            run_episode(env, policy, seed)
     finally:
         env.close()
     return np.array(ratios)

@@ -29,7 +29,7 @@ from collections import defaultdict
 import numpy as np
 
 import envs
-from agents.evaluation import EpisodeRecord, evaluation_seeds
+from agents.evaluation import EpisodeRecord, evaluation_seeds, tip_offset
 from agents.stiffness_choices import MapEntry, evaluate_entry_records, policy_factory
 from envs.config import override
 from envs.robots import ROBOTS
@@ -97,7 +97,7 @@ def trace(entry: MapEntry, seed: int, env_kwargs: dict) -> None:
         while not done:
             action, _ = policy.predict(observation, deterministic=True)
             observation, _, terminated, truncated, info = env.step(action)
-            offset = np.abs(unwrapped.task.hole_frame_offset(unwrapped.robot.tip)[:2]).max()
+            offset = tip_offset(unwrapped)
             print(
                 f"| {info['step']} | {1e3 * info['depth']:.2f} | {1e3 * offset:.2f} "
                 f"| {info['lateral_force']:.1f} | {info['normal_force']:.1f} "
