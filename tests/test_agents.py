@@ -168,14 +168,15 @@ def test_a_bad_ppo_setting_is_refused_naming_it(name, value, what):
 def test_every_default_and_stored_ppo_setting_passes_its_check():
     from agents.ppo import SETTING_CHECKS
     from train.learners import LEARNERS
-    from train.tuned_choices import TUNED_BY_ROBOT, tuned_settings
+    from train.tuned_choices import TUNED_BY_VERSION, tuned_settings
 
     assert set(SETTING_CHECKS) == set(ppo_settings())
     for learner in LEARNERS.values():
         ppo_settings(**dict(learner.ppo))
-    for robot, tuned in TUNED_BY_ROBOT.items():
-        for name in tuned:
-            ppo_settings(**dict(tuned_settings(name, robot)))
+    for version, robots in TUNED_BY_VERSION.items():
+        for robot, tuned in robots.items():
+            for name in tuned:
+                ppo_settings(**dict(tuned_settings(name, robot, version)))
 
 
 def test_the_training_vec_env_steps_like_sb3s_without_copying_the_infos():

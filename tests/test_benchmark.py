@@ -157,7 +157,7 @@ def test_learners_set_up_their_controls():
         env = PegInHoleEnv(**learner.env_kwargs())
         env.reset(seed=3)
         assert env.mode == learner.mode, name
-        options = dict(learner.env)
+        options = {key: value for key, value in learner.env_kwargs().items() if key != "mode"}
         for key, value in options.items():
             node = env.config
             for part in FLAT_PATHS[key].split("."):

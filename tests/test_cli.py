@@ -300,15 +300,21 @@ def test_stiffness_map_stores_the_best_constant_the_study_reads(tmp_path):
     folder = tmp_path / "best_constants"
     folder.mkdir()
     (folder / "floating_peg.json").write_text(json.dumps(record))
-    assert read_best_constants(folder) == {"floating_peg": tuple(map(tuple, record["stiffness"]))}
+    assert record["version"] == "v4"  # the map's default task
+    assert read_best_constants(folder, "v4") == {
+        "floating_peg": tuple(map(tuple, record["stiffness"]))
+    }
+    with pytest.raises(RunError, match="version 'v4' is not 'v3'"):  # never another version's
+        read_best_constants(folder, "v3")
     (folder / "arm.json").write_text(json.dumps(record))  # a file that names another robot
     with pytest.raises(RunError, match="robot 'floating_peg' is not the file's 'arm'"):
-        read_best_constants(folder)
+        read_best_constants(folder, "v4")
 
 
 def test_the_stored_best_constants_are_spd():
-    from train.learners import BEST_CONSTANTS
+    from train.stored import BEST_CONSTANTS_BY_VERSION
 
-    assert sorted(BEST_CONSTANTS) == ["arm", "floating_peg"]
-    for K in BEST_CONSTANTS.values():
-        assert np.allclose(K, np.transpose(K)) and np.all(np.linalg.eigvalsh(K) > 0)
+    for version, constants in BEST_CONSTANTS_BY_VERSION.items():
+        assert sorted(constants) == ["arm", "floating_peg"], version
+        for K in constants.values():
+            assert np.allclose(K, np.transpose(K)) and np.all(np.linalg.eigvalsh(K) > 0)

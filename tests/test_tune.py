@@ -106,9 +106,9 @@ def test_a_robot_takes_its_own_tuning_or_names_whose_it_takes(monkeypatch):
     study that takes another robot's choices says so in its runs' keys."""
     from train import tuned_choices
 
-    stored = {"floating_peg": tuned_choices.TUNED_BY_ROBOT["floating_peg"]}
-    monkeypatch.setattr(tuned_choices, "TUNED_BY_ROBOT", stored)  # the arm not tuned
-    with pytest.raises(RunError, match="robot 'arm' has no stored tuning"):
+    stored = {"floating_peg": tuned_choices.TUNED_BY_VERSION["v3"]["floating_peg"]}
+    monkeypatch.setitem(tuned_choices.TUNED_BY_VERSION, "v3", stored)  # the arm not tuned
+    with pytest.raises(RunError, match="robot 'arm' has no stored tuning on v3"):
         tuned_settings("residual", "arm")
     args = benchmark.parse_args(["--robot", "arm", "--learners", "residual", "scratch"])
     assert benchmark.run_settings(args) == {"residual": ((), ""), "scratch": ((), "")}

@@ -16,6 +16,8 @@ steps to 50% and 80% success) and the report (``train.study_report``).
     python train/benchmark.py --ray-address auto        # every run becomes a Ray task
     python train/benchmark.py --robot arm --learners residual scratch --seeds 5 \
         --budget 150000 --out results/benchmark-arm     # the arm's short study
+    python train/benchmark.py --version v4              # on the part with friction
+                                                        # (results/benchmark-v4)
 
 Re-running with the same --out skips finished runs and redoes runs that died half way.
 Writes ``study.json`` (every run's curve and the statistics), ``report.md`` and PNG figures.
@@ -32,16 +34,18 @@ import sys
 import time
 
 from envs.robots import ROBOTS
+from envs.tasks.peg_in_hole.config import VERSIONS
 from train.cli import (
     Parser,
     RunError,
     output_folder,
     positive_integers,
     run_cli,
+    versioned_folder,
     write_json_atomic,
 )
 from train.learners import LEARNERS, STUDY, in_group
-from train.run_config import DEFAULTS
+from train.run_config import DEFAULTS, STUDY_VERSION
 from train.stored import DEFAULT_ROBOT
 from train.study_runs import RunSpec, execute
 from train.tuned_choices import tuned_on, tuned_where_stored
@@ -104,14 +108,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "'ray://host:10001', or 'local' to start one here)",
     )
     parser.add_robot_argument()
+    parser.add_study_version_argument()
     parser.add_argument(
         "--tuned",
         action=argparse.BooleanOptionalAction,
         default=DEFAULTS.tuning.tuned,
-        help="run each learner at its tuned PPO setting (train/tuned/<robot>.json, from "
-        "train/tune.py) where the tuning's robot has one for it, its runs tagged tuned; the "
-        "others at the equal defaults of agents.ppo, untagged (as train/ppo.py); --no-tuned: "
-        "every learner at the equal default noise and learning rate",
+        help="run each learner at its tuned PPO setting (train/tuned/[<version>/]<robot>.json, "
+        "from train/tune.py) where the tuning's robot has one for it on the version, its runs "
+        "tagged tuned; the others at the equal defaults of agents.ppo, untagged (as "
+        "train/ppo.py); --no-tuned: every learner at the equal default noise and learning rate",
     )
     parser.add_argument(
         "--tuned-on",
@@ -121,8 +126,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "robot's choices tag the runs tuned-<robot>)",
     )
     parser.add_argument("--reps", type=int, default=20_000, help="bootstrap repetitions")
-    parser.add_argument("--out", default="results/benchmark", help="results folder")
+    parser.add_argument(
+        "--out", default=None, help="results folder (results/benchmark[-<version>])"
+    )
     args = parser.parse_args(argv)
+    args.out = args.out or versioned_folder("results/benchmark", args.version)
     positive_integers(
         args,
         "seeds",
@@ -146,7 +154,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.tuned_on is not None and not args.tuned:
         raise RunError(f"--tuned-on {args.tuned_on} takes a tuning; it contradicts --no-tuned")
     if args.tuned_on is not None:
-        tuned_on(args.tuned_on)  # another robot's choices, named: it must have them
+        tuned_on(args.tuned_on, args.version)  # another robot's choices, named: it must have them
     args.tuned_on = args.tuned_on or args.robot
     if args.eval_interval > args.budget:
         raise RunError(
@@ -170,13 +178,16 @@ def run_settings(args: argparse.Namespace) -> dict[str, tuple[tuple, str]]:
     tag = tuning_tag(args.tuned, args.tuned_on, args.robot)
     settings = {}
     for learner in args.learners:
-        ppo = tuned_where_stored(learner, args.tuned_on) if args.tuned else None
+        ppo = tuned_where_stored(learner, args.tuned_on, args.version) if args.tuned else None
         settings[learner] = ((), "") if ppo is None else (ppo, tag)
     return settings
 
 
-def references(episodes: int, workers: int, robot: str = DEFAULT_ROBOT) -> dict[str, float]:
-    """The non-learned rows on the final evaluation's episodes."""
+def references(
+    episodes: int, workers: int, robot: str = DEFAULT_ROBOT, version: str = STUDY_VERSION
+) -> dict[str, float]:
+    """The non-learned rows on the final evaluation's episodes of ``version``'s task (its own
+    best constant)."""
     from agents.evaluation import evaluation_seeds
     from agents.stiffness_choices import evaluate_entries
     from train.learners import non_learned_entries
@@ -189,8 +200,9 @@ def references(episodes: int, workers: int, robot: str = DEFAULT_ROBOT) -> dict[
         "scripted force-triggered switch": "scripted force-triggered switch",
         "best constant": "best constant (stiffness map)",
     }
+    env = {"robot": robot, "task": VERSIONS[version]}
     summaries = evaluate_entries(
-        non_learned_entries(robot), evaluation_seeds(episodes), workers, {"robot": robot}
+        non_learned_entries(robot, version), evaluation_seeds(episodes), workers, env
     )
     return {names[s.policy]: s.success_rate for s in summaries}
 
@@ -201,7 +213,10 @@ def run(argv: list[str] | None) -> int:
     per_learner = run_settings(args)
     untuned = [learner for learner, (ppo, _) in per_learner.items() if args.tuned and not ppo]
     if untuned:
-        print(f"at the equal defaults (no tuned setting on {args.tuned_on}): {' '.join(untuned)}")
+        print(
+            f"at the equal defaults (no tuned setting on {args.tuned_on}, {args.version}): "
+            + " ".join(untuned)
+        )
     specs = [
         RunSpec(
             learner,
@@ -213,6 +228,7 @@ def run(argv: list[str] | None) -> int:
             robot=args.robot,
             ppo=per_learner[learner][0],
             tag=per_learner[learner][1],
+            version=args.version,
         )
         for learner in args.learners
         for seed in range(args.seeds_extra if LEARNERS[learner].group == "extra" else args.seeds)
@@ -237,7 +253,7 @@ def run(argv: list[str] | None) -> int:
     from train.analysis import analyse
     from train.study_report import markdown_report, write_figures
 
-    refs = references(args.final_episodes, args.workers, args.robot)
+    refs = references(args.final_episodes, args.workers, args.robot, args.version)
     report = analyse(records, refs, tuple(args.learners), args.reps)
     settings = vars(args) | {"wall_time_s": time.time() - started}
     write_json_atomic(

@@ -48,6 +48,29 @@ class Parser(argparse.ArgumentParser):
             help="the robot that holds the peg (the arm: the 7-DoF Panda model)",
         )
 
+    def add_study_version_argument(self) -> None:
+        """``--version``, the task version a study or a tuning runs on (v3's by default, the
+        published study's; v4: the part with friction)."""
+        from envs.tasks.peg_in_hole.config import VERSIONS
+        from train.run_config import STUDY_VERSION
+
+        self.add_argument(
+            "--version",
+            default=STUDY_VERSION,
+            choices=tuple(VERSIONS),
+            help=f"the task version (default {STUDY_VERSION}, the published study's; v4: the "
+            "part with friction, docs/friction.md); a version's runs take its own stored "
+            "tuning and best constant",
+        )
+
+
+def versioned_folder(folder: str, version: str) -> str:
+    """A results folder of a version's study or tuning: ``folder`` for the study's first version,
+    ``folder-<version>`` for another (their runs, reports and tables kept apart)."""
+    from train.run_config import STUDY_VERSION
+
+    return folder if version == STUDY_VERSION else f"{folder}-{version}"
+
 
 def run_cli(body: Callable[[], int]) -> int:
     """Run a script's body: a ``RunError`` becomes ``error: ...`` on stderr and exit code 2, a

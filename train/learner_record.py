@@ -3,8 +3,16 @@ is compared in (``Pair``); the study's learners are ``train.learners``' records.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
+
+from train.stored import BEST_CONSTANT
+
+THE_BEST_CONSTANT = "the best constant"
+"""An env option's value in a learner's record that stands for the best constant of the study's
+robot and task version (``Learner.env_kwargs`` puts it in): a learner that builds on the best
+constant is one record for every map."""
 
 GROUPS = ("main", "control", "extra", "variant")
 """A learner's group: the study's modes, its controls, its experiments (``--seeds-extra`` seeds)
@@ -69,9 +77,19 @@ class Learner:
             pairs.append(Pair(first, second, question, names in self.on_curve))
         return tuple(pairs)
 
-    def env_kwargs(self) -> dict[str, Any]:
+    @property
+    def builds_on_the_best_constant(self) -> bool:
+        return THE_BEST_CONSTANT in dict(self.env).values()
+
+    def env_kwargs(
+        self, best_constant: Sequence[Sequence[float]] = BEST_CONSTANT
+    ) -> dict[str, Any]:
+        """The env's kwargs, ``THE_BEST_CONSTANT`` made ``best_constant`` (by default the floating
+        peg's on v3, the study's first map)."""
         kwargs = {"mode": self.mode} | dict(self.env)
         for name in ("origin_stiffness", "constant_stiffness"):  # 3x3s, as JSON lists
+            if kwargs.get(name) == THE_BEST_CONSTANT:
+                kwargs[name] = best_constant
             if name in kwargs:
                 kwargs[name] = [list(row) for row in kwargs[name]]
         return kwargs

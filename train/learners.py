@@ -8,15 +8,16 @@ robot's best constant are ``train.stored``'s.)"""
 from __future__ import annotations
 
 from agents.ppo import EXPLORATION
-from train.learner_record import GROUPS, Learner, Pair
+from train.learner_record import GROUPS, THE_BEST_CONSTANT, Learner, Pair
 from train.stored import BEST_CONSTANT as BEST_CONSTANT  # the scripts read these from here
 from train.stored import BEST_CONSTANTS as BEST_CONSTANTS
+from train.stored import best_constant
 from train.stored import non_learned_entries as non_learned_entries
 
 # The own K_hat's time course on the best constant's level (residual-recentred and its control).
 RECENTRED_ON_BEST_CONSTANT = (
     ("stiffness_source", "recentred"),
-    ("constant_stiffness", BEST_CONSTANT),
+    ("constant_stiffness", THE_BEST_CONSTANT),
 )
 TWICE_THE_NOISE = tuple(
     (key, 2 * EXPLORATION[key]) for key in ("noise_log_stiffness", "noise_rotation")
@@ -70,7 +71,7 @@ LEARNERS = {
             "scratch",
             "tab:green",
             "control",
-            env=(("origin_stiffness", BEST_CONSTANT),),
+            env=(("origin_stiffness", THE_BEST_CONSTANT),),
             role="control: scratch started at the best constant (an engineer's start)",
             pairs=(
                 "residual > scratch-best-constant: the prior, or an engineer's best constant as "
@@ -83,7 +84,7 @@ LEARNERS = {
             "residual",
             "limegreen",
             "control",
-            env=(("stiffness_source", "constant"), ("constant_stiffness", BEST_CONSTANT)),
+            env=(("stiffness_source", "constant"), ("constant_stiffness", THE_BEST_CONSTANT)),
             role="control: the same residual on the best constant instead of K_hat(t) (a base "
             "that is not the human's; it observes the constant)",
             pairs=(
@@ -143,7 +144,7 @@ LEARNERS = {
             "extra",
             env=(
                 ("stiffness_source", "constant"),
-                ("constant_stiffness", BEST_CONSTANT),
+                ("constant_stiffness", THE_BEST_CONSTANT),
                 ("observed_prior", "own"),
             ),
             role="control: the residual on the best constant, observing the episode's own K_hat "
@@ -190,7 +191,7 @@ LEARNERS = {
             "extra",
             env=(
                 ("stiffness_source", "recentred-mean"),
-                ("constant_stiffness", BEST_CONSTANT),
+                ("constant_stiffness", THE_BEST_CONSTANT),
                 ("residual_frame", "task"),
             ),
             role="control: residual-recentred-task-frame on the population mean's K_hat time "
@@ -367,6 +368,16 @@ def _check_records() -> None:
     colours = [learner.colour for learner in LEARNERS.values()]
     if len(set(colours)) != len(colours):
         raise ValueError(f"two learners share a colour: {colours}")
+
+
+def env_kwargs_on(name: str, robot: str, version: str) -> dict:
+    """Learner ``name``'s env on ``robot`` and task ``version``: one that builds on the best
+    constant builds on that of the robot's map on that version (``train.stored.best_constant``,
+    which refuses a robot without one)."""
+    learner = LEARNERS[name]
+    if not learner.builds_on_the_best_constant:
+        return learner.env_kwargs() | {"robot": robot}
+    return learner.env_kwargs(best_constant(robot, version)) | {"robot": robot}
 
 
 def in_group(group: str) -> tuple[str, ...]:

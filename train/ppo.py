@@ -212,8 +212,17 @@ def tuning_robot(args: Args) -> str:
     return args.tuned_on or args.robot
 
 
+def tuning_version(args: Args) -> str:
+    """The task version whose tuning the run takes: its own where the tuning robot has one
+    stored there, else the study's first (``STUDY_VERSION``; ``settings_origin`` says so)."""
+    from train.tuned_choices import TUNED_BY_VERSION
+
+    own = TUNED_BY_VERSION.get(args.version, {})
+    return args.version if tuning_robot(args) in own else STUDY_VERSION
+
+
 def tuned_learner(args: Args) -> str | None:
-    """The learner tuned on the run's tuning robot with the run's action space
+    """The learner tuned on the run's tuning robot and version with the run's action space
     (``train.tuned_choices.tuned_learner_of``), whose PPO setting the run starts from; ``None`` with
     ``--no-tuned``, for an action space that no learner tuned there has, for a robot without a
     stored tuning, or for a bad ``--env-set`` (``validate`` says why)."""
@@ -222,7 +231,7 @@ def tuned_learner(args: Args) -> str | None:
     if not args.tuned:
         return None
     try:
-        return tuned_learner_of(env_kwargs_of(args), tuning_robot(args))
+        return tuned_learner_of(env_kwargs_of(args), tuning_robot(args), tuning_version(args))
     except (ValueError, RunError):
         return None
 
@@ -232,22 +241,25 @@ def tuned_overrides(args: Args) -> dict[str, Any]:
     from train.tuned_choices import tuned_settings
 
     learner = tuned_learner(args)
-    return {} if learner is None else dict(tuned_settings(learner, tuning_robot(args)))
+    if learner is None:
+        return {}
+    return dict(tuned_settings(learner, tuning_robot(args), tuning_version(args)))
 
 
 def settings_origin(args: Args) -> str:
     """Where the run's PPO settings start (a ``--config``'s ``ppo`` section goes over them)."""
-    from train.tuned_choices import TUNED_BY_ROBOT
+    from train.stored import ROOT, stored_path
+    from train.tuned_choices import TUNED_BY_VERSION, TUNED_DIR
 
-    robot = tuning_robot(args)
+    robot, version = tuning_robot(args), tuning_version(args)
     learner = tuned_learner(args)
-    if learner is not None:  # every stored tuning was made on the study's version
-        same = args.version == STUDY_VERSION
-        on = "" if same else f"; tuned on {STUDY_VERSION}, this run is {args.version}"
-        return f"tuned for {learner} on {robot} (train/tuned/{robot}.json{on})"
+    if learner is not None:
+        file = stored_path(TUNED_DIR, robot, version).relative_to(ROOT)
+        on = "" if version == args.version else f"; tuned on {version}, this run is {args.version}"
+        return f"tuned for {learner} on {robot} ({file}{on})"
     if not args.tuned:
         why = "--no-tuned"
-    elif robot not in TUNED_BY_ROBOT:
+    elif robot not in TUNED_BY_VERSION[version]:
         why = f"{robot} has no stored tuning: train/tune.py --robot {robot}, or --tuned-on"
     else:
         why = f"no learner tuned on {robot} has this action space"

@@ -30,7 +30,8 @@ def markdown_report(report: dict[str, Any], settings: dict[str, Any]) -> str:
     lines = [
         "# Benchmark: human prior vs from-scratch impedance learning",
         "",
-        f"Budget {settings['budget']:,} env steps per run; learning curve every "
+        f"Task {settings['version']} on the {settings['robot']}; "
+        f"budget {settings['budget']:,} env steps per run; learning curve every "
         f"{settings['eval_interval']:,} steps on {settings['eval_episodes']} fixed evaluation "
         f"episodes, final evaluation on {settings['final_episodes']}; runs: "
         + ", ".join(f"{m} {n}" for m, n in report["n_runs"].items())

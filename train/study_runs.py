@@ -33,9 +33,10 @@ from typing import Any
 import torch
 
 from agents.evaluation import evaluate_model, evaluation_seeds
+from envs.tasks.peg_in_hole.config import VERSIONS
 from train.callbacks import ClippedSamples, FixedEpisodeEvaluation
 from train.cli import RunError, StoppedError, StopRequest, read_json, signal_name, write_json_atomic
-from train.learners import LEARNERS
+from train.learners import LEARNERS, env_kwargs_on
 from train.run import learn, start_training
 from train.run_config import (
     DEFAULTS,
@@ -45,7 +46,7 @@ from train.run_config import (
     env_of,
     override,
 )
-from train.stored import DEFAULT_ROBOT
+from train.stored import best_constant
 
 SPEC_PATHS = {
     "evaluation.curve_interval": "eval_interval",
@@ -76,27 +77,26 @@ class RunSpec:
     ppo: tuple = ()  # (key, value) PPO settings over the learner's own: a tuning setting
     tag: str = ""  # names ``ppo`` in the run's key
     eval_set: str = DEFAULTS.evaluation.episode_set  # the curve's (tuning runs: "calibration")
+    version: str = STUDY_VERSION  # the task's
 
     def __post_init__(self) -> None:
         if self.learner not in LEARNERS:
             raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {self.learner!r}")
         if self.ppo and not self.tag:
             raise RunError(f"a run with PPO settings {self.ppo} needs a tag for its key")
-        starts_at_the_constant = {"origin_stiffness", "constant_stiffness"} & set(
-            dict(LEARNERS[self.learner].env)
-        )
-        if self.robot != DEFAULT_ROBOT and starts_at_the_constant:
-            raise RunError(
-                f"learner {self.learner!r} builds on {DEFAULT_ROBOT}'s best constant; it is not "
-                f"defined for robot {self.robot!r}"
-            )
+        if self.version not in VERSIONS:
+            raise RunError(f"version must be one of {sorted(VERSIONS)}, got {self.version!r}")
+        if LEARNERS[self.learner].builds_on_the_best_constant:
+            best_constant(self.robot, self.version)  # refused where the map has none
         try:  # the tree's checks (the curve's episode set, the counts ...), naming the field
             self.run_config()
         except ValueError as error:
             raise RunError(f"run {self.key}: {error}") from None
 
     def env_kwargs(self) -> dict[str, Any]:
-        return LEARNERS[self.learner].env_kwargs() | {"robot": self.robot}
+        """The learner's env on the spec's robot, a learner that builds on the best constant on
+        that of the robot's map on the spec's version."""
+        return env_kwargs_on(self.learner, self.robot, self.version)
 
     def ppo_overrides(self) -> dict[str, Any]:
         """The run's PPO settings over :func:`agents.ppo.ppo_settings`: the learner's, then the
@@ -105,11 +105,11 @@ class RunSpec:
 
     def run_config(self) -> RunConfig:
         """The run config tree the run trains with (``train_and_evaluate``): its learner's env
-        on the study's task version and robot, its PPO settings, budget, curve, final evaluation
+        on the spec's task version and robot, its PPO settings, budget, curve, final evaluation
         and seed; its tuning source as its tag names it (``tuned``, ``tuned-<robot>``)."""
         tuned_on = self.tag.removeprefix("tuned-") if self.tag.startswith("tuned-") else ""
         changes = {
-            "env": env_of(self.env_kwargs(), STUDY_VERSION),
+            "env": env_of(self.env_kwargs(), self.version),
             "ppo": self.ppo_overrides(),
             **{path: getattr(self, name) for path, name in SPEC_PATHS.items()},
             "tuning.tuned": self.tag == "tuned" or bool(tuned_on),
@@ -119,7 +119,10 @@ class RunSpec:
 
     @property
     def key(self) -> str:
-        return "-".join(filter(None, (self.learner, self.tag, f"s{self.seed}")))
+        """The run's name (its folder): the learner, its tuning tag, the task version where it
+        is not the study's first, the seed."""
+        version = "" if self.version == STUDY_VERSION else self.version
+        return "-".join(filter(None, (self.learner, self.tag, version, f"s{self.seed}")))
 
     def settings(self) -> dict[str, Any]:
         """The spec as its curve records it (JSON types: tuples become lists)."""
@@ -146,6 +149,7 @@ def is_complete(out: Path, spec: RunSpec) -> bool:
             "ppo": [],
             "tag": "",
             "eval_set": "evaluation",
+            "version": "v3",
         } | recorded
     return recorded == spec.settings()
 

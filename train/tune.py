@@ -5,6 +5,7 @@ then runs every learner at its choice on fresh seeds (``train/benchmark.py --tun
     python train/tune.py --workers 2                          # the README's tuning
     python train/tune.py --learners residual scratch --seeds 2 --budget 4096 \
         --eval-interval 2048 --eval-episodes 5 --noise 0.15 1.2 --learning-rates 1e-3
+    python train/tune.py --version v4 --workers 2             # v4's tuning (results/tuning-v4)
 
 The protocol (written before the runs; the README's "Tuning" section):
 
@@ -21,8 +22,10 @@ The protocol (written before the runs; the README's "Tuning" section):
 - Choice: the highest score over both stages; a tie goes to the setting tried first (stage 1 in
   the order of ``--noise``, then stage 2 in the order of ``--learning-rates``).
 
-Writes ``tuning.json`` (the protocol, every run's score, each setting's score and the choice) and
-``tuning.md``; re-running with the same ``--out`` skips finished runs.
+Writes ``tuning.json`` (the protocol, every run's score, each setting's score and the choice),
+``tuned.json`` (the choices, to be copied to ``train/tuned/<robot>.json``, or
+``train/tuned/<version>/<robot>.json`` for a version other than v3) and ``tuning.md``;
+re-running with the same ``--out`` skips finished runs.
 
 Exit codes: 0 done, 2 bad input (one line on stderr), 130 / 143 stopped by Ctrl-C / SIGTERM (the
 finished runs are kept; the same command continues).
@@ -46,6 +49,7 @@ from train.cli import (
     positive,
     positive_integers,
     run_cli,
+    versioned_folder,
     write_json_atomic,
 )
 from train.learners import LEARNERS, TUNED_LEARNERS
@@ -128,8 +132,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_robot_argument()
-    parser.add_argument("--out", default="results/tuning")
+    parser.add_study_version_argument()
+    parser.add_argument("--out", default=None, help="results folder (results/tuning[-<version>])")
     args = parser.parse_args(argv)
+    args.out = args.out or versioned_folder("results/tuning", args.version)
     positive_integers(args, "seeds", "budget", "eval_interval", "eval_episodes", "workers")
     for name in ("noise", "learning_rates"):
         values = getattr(args, name)
@@ -162,6 +168,7 @@ def specs_for(args: argparse.Namespace, learner: str, noise: float, lr: float) -
             ppo=ppo,
             tag=tag,
             eval_set="calibration",
+            version=args.version,
         )
         for i in range(args.seeds)
     ]
@@ -203,11 +210,12 @@ def tuned_record(
     args: argparse.Namespace, choice: dict[str, dict], argv: list[str] | None = None
 ) -> dict[str, Any]:
     """``tuned.json``: each learner's choice as ``train/tune.py``'s command line ``argv`` chose
-    it, as ``train/tuned/<robot>.json`` stores it (its entries are copied there for the study's
-    ``--tuned`` and ``train/ppo.py`` to read)."""
+    it, as ``train/tuned/[<version>/]<robot>.json`` stores it (its entries are copied there for
+    the study's ``--tuned`` and ``train/ppo.py`` to read)."""
     command = shlex.join(["python", "train/tune.py", *(sys.argv[1:] if argv is None else argv)])
     return {
         "robot": args.robot,
+        "version": args.version,
         "learners": {
             learner: {"ppo": row["ppo"], "score": row["score"], "command": command}
             for learner, row in choice.items()
@@ -217,9 +225,10 @@ def tuned_record(
 
 def markdown(rows: dict[str, list[dict]], choice: dict[str, dict], args) -> str:
     lines = [
-        f"Tuning ({args.robot}): {args.seeds} seeds from {TUNING_SEED0}, {args.budget} steps, "
-        f"score = IQM over seeds of the mean success of {SCORED_POINTS} curve points one "
-        f"interval apart, the last at the end ({args.eval_episodes} calibration episodes).",
+        f"Tuning ({args.robot}, {args.version}): {args.seeds} seeds from {TUNING_SEED0}, "
+        f"{args.budget} steps, score = IQM over seeds of the mean success of {SCORED_POINTS} "
+        f"curve points one interval apart, the last at the end ({args.eval_episodes} "
+        "calibration episodes).",
         "",
         "| learner | noise | learning rate | runs | score | chosen |",
         "|---|---|---|---|---|---|",
