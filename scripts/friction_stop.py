@@ -8,7 +8,7 @@ contacts' summed normal force of the step before). Prints, per coefficient and s
 peg runs in each and their ratio (1: Coulomb's).
 
     python scripts/friction_stop.py
-    python scripts/friction_stop.py --friction-damping 1000   # the pairs' B_t raised
+    python scripts/friction_stop.py --friction-damping 50   # the friction rows' damping raised
     python scripts/friction_stop.py --physics-timestep 0.001
     python scripts/friction_stop.py --task-episodes 100   # and the task's own sliding contacts
 
@@ -17,8 +17,9 @@ N calibration episodes, every physics step): of those that carry load and slide,
 friction against the slip is at ``mu N`` (Coulomb's), under it, or along the slip.
 
 Why it matters: a jam is friction stopping the peg. MuJoCo's friction rows have damping only
-(``solreffriction``'s ``B_t``), so below the friction cone their force is what decelerates the slip
-at about ``B_t`` times its speed, not ``mu N``: with ``v4``'s small ``B_t`` (chosen so that a
+(``solreffriction``'s), so below the friction cone their force is what decelerates the slip at
+about ``B_t`` times its speed, not ``mu N`` (``B_t`` about twice that damping, 10 1/s at the
+task's 5, measured): with ``v4``'s small damping (chosen so that a
 sliding contact keeps its normal force, docs/friction.md) a peg let go runs on farther than
 Coulomb's friction lets it.
 """
@@ -151,7 +152,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--physics-timestep", type=float, default=0.003125, help="s")
     parser.add_argument(
-        "--friction-damping", type=float, default=None, help="the pairs' B_t (the task's: 5)"
+        "--friction-damping",
+        type=float,
+        default=None,
+        help="the pairs' friction rows' damping, solreffriction's (the task's: 5; the rate B_t "
+        "about twice it, 1/s)",
     )
     parser.add_argument(
         "--task-episodes", type=int, default=0, help="also the task's sliding contacts (episodes)"

@@ -67,6 +67,7 @@ import numpy as np
 
 from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import HOLE_DEPTH, PEG_HALF_WIDTH, VERSIONS
+from envs.tasks.peg_in_hole.contact import check_pair_contact, set_pair_contact
 from scripts.contact_fidelity import friction_against_slip, rig_env, tip_velocity
 
 TRACK = 20000.0  # N/m, the lateral stiffness holding the tip's x and y
@@ -223,16 +224,22 @@ class Simulated:
 
 
 def tilted_peg(
-    case: Case, physics_timestep: float = 0.003125, wall_stiffness: float = 1.0
+    case: Case,
+    physics_timestep: float = 0.003125,
+    wall_stiffness: float = 1.0,
+    friction_damping: float | None = None,
 ) -> tuple[PegInHoleEnv, list[int]]:
     """The v4 env with its peg tilted by the case's tilt (its top towards -x), its lower +x corner
     on the +x wall ``START`` below the wall's top, held by the case's support. ``wall_stiffness``
     scales the pairs' normal stiffness (their damping by its square root, the same damping ratio):
-    a diagnostic of the walls' give, not the task's contact."""
+    a diagnostic of the walls' give, not the task's contact; ``friction_damping`` sets the pairs'
+    friction rows' damping (``set_pair_contact``; ``None``: the task's), a diagnostic of the
+    friction a slowing slide meets ("A slide let go")."""
     env = rig_env(case.mu, case.clearance, physics_timestep)
     model, data = env.model, env.data
     model.pair_solref[:, 0] *= wall_stiffness
     model.pair_solref[:, 1] *= math.sqrt(wall_stiffness)
+    set_pair_contact(model, friction_damping=friction_damping)
     joint = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in "x y z ry".split()}
     qpos = {n: model.jnt_qposadr[j] for n, j in joint.items()}
     ry = joint["ry"]
@@ -284,9 +291,10 @@ def simulate(
     seconds: float = 1.0,
     physics_timestep: float = 0.003125,
     wall_stiffness: float = 1.0,
+    friction_damping: float | None = None,
 ) -> Simulated:
     """Push the tilted peg for ``seconds``: inserted when the tip reaches 20 mm."""
-    env, _ = tilted_peg(case, physics_timestep, wall_stiffness)
+    env, _ = tilted_peg(case, physics_timestep, wall_stiffness, friction_damping)
     model, data = env.model, env.data
     peak, compliance, ratios = 0.0, 0.0, []
     depth = env.task.depth(env.robot.tip)
@@ -326,9 +334,20 @@ def main(argv: list[str] | None = None) -> int:
         default=1.0,
         help="a factor on the pairs' normal stiffness (a diagnostic; the task's: 1)",
     )
+    parser.add_argument(
+        "--friction-damping",
+        type=float,
+        default=None,
+        help="the pairs' friction rows' damping (solreffriction's; the task's 5: the rows brake "
+        "a slowing slide at about twice it, 1/s; a diagnostic)",
+    )
     args = parser.parse_args(argv)
     if not args.wall_stiffness > 0:
         parser.error(f"--wall-stiffness must be > 0, got {args.wall_stiffness}")
+    try:
+        check_pair_contact(friction_damping=args.friction_damping)
+    except ValueError as error:
+        parser.error(f"--friction-damping: {error}")
     env = PegInHoleEnv(mode="scratch", task=VERSIONS["v4"])
     geometry = geometry_of(env)
     env.close()
@@ -340,7 +359,9 @@ def main(argv: list[str] | None = None) -> int:
     matches, all_cases, two_point = 0, cases(args.clearance, args.push), [0, 0]
     for case in all_cases:
         prediction = predict(case, geometry)
-        result = simulate(case, args.seconds, args.physics_timestep, args.wall_stiffness)
+        result = simulate(
+            case, args.seconds, args.physics_timestep, args.wall_stiffness, args.friction_damping
+        )
         match = prediction.outcome == result.outcome
         matches += match
         if prediction.two_point is not None:  # the cases the conditions decide

@@ -308,6 +308,21 @@ def test_tilted_peg_against_whitney_on_a_stiff_and_a_compliant_support():
     assert needed == pytest.approx(0.6 * 2.0 * 0.04**2 / (2 * 0.2e-3), rel=0.1)
 
 
+def test_a_slowing_peg_jams_where_the_friction_rows_brake_like_coulombs_friction():
+    """docs/friction.md, "Tilted peg against Whitney's conditions": at a 2 N push the stiff
+    support at 0.02 rad and ``mu`` 0.35, which the rigid analysis jams at 14.5 mm, slides through
+    with the task's friction rows (a damper below the cone: under ``mu N`` while it slows) and
+    jams, at ``mu N``, with their damping raised from 5 to 50."""
+    from scripts.whitney import STIFF, Case, simulate
+
+    case = Case(0.02, 0.1e-3, 0.35, STIFF, 2.0)
+    task = simulate(case)
+    assert task.outcome == "insert" and task.sliding_friction < 0.5
+    braked = simulate(case, friction_damping=50.0)
+    assert braked.outcome == "stall" and 0.0145 < braked.depth < 0.018
+    assert braked.sliding_friction == pytest.approx(1.0, abs=0.05)
+
+
 def test_the_held_out_check_tables_the_references_on_unused_fresh_episodes(capsys):
     """``scripts/held_out_check.py``: the map's reference rows and the version's stored best
     constant on fresh-set seeds past the map's own (docs/friction.md, "Calibration")."""
