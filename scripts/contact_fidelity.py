@@ -82,9 +82,9 @@ def pressed_peg(
     """A v4 env whose peg is ``start`` deep in a centred, untilted hole (0.25 mm clearance), its
     tip pressed with ``press`` (N) against the +x wall by actuator k1; k2 and k3 hold y and z.
     The alternatives that look for the overshoot's cause: ``rigid_wrist`` (the wrist's hinges
-    given a large armature), ``friction_damping`` (the pairs' ``B_t``, ``solreffriction``'s
-    second number negated; the task's is 5), ``normal_damping`` (``solref``'s; 160) and
-    ``impedance`` (``solimp``'s constant; 0.5)."""
+    given a large armature), ``friction_damping`` (the pairs' friction rows' damping,
+    ``solreffriction``'s second number negated; the task's is 5), ``normal_damping``
+    (``solref``'s; 160) and ``impedance`` (``solimp``'s constant; 0.5)."""
     env = rig_env(mu, 0.25e-3, physics_timestep)
     model, data = env.model, env.data
     if rigid_wrist:
@@ -271,7 +271,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--rigid-wrist", action="store_true", help="a wrist that cannot rock")
     parser.add_argument(
-        "--friction-damping", type=float, default=None, help="the pairs' B_t (the task's: 5)"
+        "--friction-damping",
+        type=float,
+        default=None,
+        help="the pairs' friction rows' damping, solreffriction's (the task's: 5)",
     )
     parser.add_argument(
         "--normal-damping", type=float, default=None, help="the pairs' normal damping (160)"

@@ -57,8 +57,8 @@ def test_constant_speed_sliding_keeps_the_bound_at_1_ms_not_at_the_tasks_step(mu
 
 
 def test_the_friction_damping_is_what_keeps_sliding_friction_coulomb():
-    """Why the pairs' friction damping ``B_t`` is 5 and not lower, though a lower one ends the
-    bounce sooner (docs/friction.md, "Why the contact opens"): at ``B_t`` 0.5 a peg sliding at
+    """Why the pairs' friction damping is 5 and not lower, though a lower one ends the
+    bounce sooner (docs/friction.md, "Why the contact opens"): at 0.5 a peg sliding at
     0.05 m/s under 10 N (``mu`` 0.6) is pushed on by its friction in some steps (the friction
     against the slip negative); at the task's 5 it opposes the slip with at least 0.92 ``mu N``
     in every step."""

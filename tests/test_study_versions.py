@@ -131,3 +131,17 @@ def test_a_tiny_v4_study_runs_v4_and_says_so(tmp_path):
     run = study["runs"]["residual-best-constant-v4-s0"]
     assert run["spec"]["version"] == "v4"
     assert (out / "report.md").read_text().count("Task v4 on the floating_peg") == 1
+
+
+def test_a_folder_holding_another_versions_study_is_refused(tmp_path, capsys):
+    """An explicit ``--out`` shared by two versions would overwrite the first one's study.json
+    and report: refused before any run, naming the folder and both versions."""
+    (tmp_path / "study.json").write_text(json.dumps({"settings": {"robot": "floating_peg"}}))
+    argv = ["--version", "v4", "--learners", "residual", "--seeds", "1", "--out", str(tmp_path)]
+    assert benchmark.main(argv) == 2
+    said = capsys.readouterr().err
+    assert f"--out {tmp_path} holds a v3 study.json" in said and "--version v4" in said
+    assert not (tmp_path / "runs").exists()
+    (tmp_path / "tuning.json").write_text(json.dumps({"settings": {"version": "v4"}}))
+    assert tune.main(["--version", "v3", "--learners", "scratch", "--out", str(tmp_path)]) == 2
+    assert "holds a v4 tuning.json" in capsys.readouterr().err

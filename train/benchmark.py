@@ -40,6 +40,7 @@ from train.cli import (
     RunError,
     output_folder,
     positive_integers,
+    refuse_another_version,
     run_cli,
     versioned_folder,
     write_json_atomic,
@@ -210,6 +211,7 @@ def references(
 def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     out = output_folder(args.out)
+    refuse_another_version(out, "study.json", args.version)
     per_learner = run_settings(args)
     untuned = [learner for learner, (ppo, _) in per_learner.items() if args.tuned and not ppo]
     if untuned:

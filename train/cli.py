@@ -149,6 +149,21 @@ def output_folder(text: str) -> Path:
     return path
 
 
+def refuse_another_version(out: Path, record: str, version: str) -> None:
+    """Refuse a study's or a tuning's ``--out`` that holds ``record`` (its ``study.json`` or
+    ``tuning.json``) of another task version, which the run would overwrite (a record without a
+    version is v3's, written before they had one)."""
+    path = out / record
+    if not path.is_file():
+        return
+    recorded = read_json(path, record).get("settings", {}).get("version", "v3")
+    if recorded != version:
+        raise RunError(
+            f"--out {out} holds a {recorded} {record}, which a --version {version} run would "
+            "overwrite: give it another --out, or none for the version's own folder"
+        )
+
+
 def read_json(path: Path, what: str) -> Any:
     """A JSON file the run depends on; ``RunError`` naming ``what`` when missing or corrupt."""
     try:

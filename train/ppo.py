@@ -260,7 +260,10 @@ def settings_origin(args: Args) -> str:
     if not args.tuned:
         why = "--no-tuned"
     elif robot not in TUNED_BY_VERSION[version]:
-        why = f"{robot} has no stored tuning: train/tune.py --robot {robot}, or --tuned-on"
+        why = (
+            f"{robot} has no stored tuning: train/tune.py --robot {robot} --version "
+            f"{args.version}, or --tuned-on"
+        )
     else:
         why = f"no learner tuned on {robot} has this action space"
     return f"the equal defaults of agents.ppo ({why})"

@@ -48,6 +48,7 @@ from train.cli import (
     output_folder,
     positive,
     positive_integers,
+    refuse_another_version,
     run_cli,
     versioned_folder,
     write_json_atomic,
@@ -247,6 +248,7 @@ def markdown(rows: dict[str, list[dict]], choice: dict[str, dict], args) -> str:
 def run(argv: list[str] | None) -> int:
     args = parse_args(argv)
     out = output_folder(args.out)
+    refuse_another_version(out, "tuning.json", args.version)
     started = time.time()
     default_lr = DEFAULTS.ppo.learning_rate
     first = stage(

@@ -2,16 +2,16 @@
 settings keep a sliding contact's normal force what it is pressed with.
 
 With the scene's default contact (``solref="0.01 1"``) a sliding contact with friction chatters:
-MuJoCo's friction rows have damping only (``B_t = 2 / (d_max timeconst)``, about 200 1/s), and
-in the elliptic cone's sliding zone its convex soft contact couples slip to normal motion, so a
-sliding contact is driven apart at about ``mu B_t v_t``, opens and re-impacts (a 3.5 N side
-load at 0.1 m/s read 10.6 N in single physics steps). The pairs below give the friction rows a
+MuJoCo's friction rows have damping only (the reference damping ``b = 2 / (d_max timeconst)``, about
+200 1/s), and in the elliptic cone's sliding zone its convex soft contact couples slip to normal
+motion, so a sliding contact is driven apart at about ``mu b v_t``, opens and re-impacts (a 3.5 N
+side load at 0.1 m/s read 10.6 N in single physics steps). The pairs below give the friction rows a
 small damping (``solreffriction``), a lower impedance and a direct (stiffness, damping) normal
-``solref``, and MuJoCo's no-slip pass stops a sticking contact's creep; ``docs/friction.md`` has
-the measurements (``tests/test_friction.py`` checks them on the env's own model). The cost of the
-small friction damping: below the cone the friction rows are a damper of about 10 1/s, so a
-sliding contact whose drive falls under ``mu N`` is braked at that rate, not by ``mu N`` (it runs
-on 1.2-19 times as far; "A slide let go").
+``solref``, and MuJoCo's no-slip pass stops a sticking contact's creep; ``docs/friction.md`` has the
+measurements (``tests/test_friction.py`` checks them on the env's own model). The cost of the small
+friction damping: below the cone the friction rows are a damper of about 10 1/s, so a sliding
+contact whose drive falls under ``mu N`` is braked at that rate, not by ``mu N`` (it runs on 1.2-19
+times as far; "A slide let go").
 
 Only the pairs' model carries them: ``noslip_iterations`` is global in MuJoCo, so it is set on the
 ``v4`` model alone and ``v3``'s model is compiled from the MJCF unchanged."""
@@ -24,7 +24,7 @@ import mujoco
 CONDIM = 3  # sliding friction; no torsional or rolling friction
 SOLREF = (-2.5e4, -160.0)  # direct normal stiffness (N/m per unit mass) and damping
 SOLIMP = (0.5, 0.5, 0.001, 0.5, 2.0)  # constant impedance 0.5
-SOLREFFRICTION = (-1.0, -5.0)  # friction rows: no stiffness, damping 5 (B_t about 10 1/s)
+SOLREFFRICTION = (-1.0, -5.0)  # friction rows: no stiffness, damping 5 (their rate about 10 1/s)
 TORSION, ROLLING = 0.005, 1e-4  # the pair's unused friction entries (condim 3)
 NOSLIP_ITERATIONS = 5  # MuJoCo's no-slip pass: sticking without creep
 
