@@ -126,6 +126,26 @@ def patch_models(change) -> None:
 ORIGINAL_INIT = PegInHoleEnv.__init__
 
 
+GAIN_RULE = 0.9
+"""The gain rule (docs/friction.md, "Calibration"): the smallest gain tried whose expert replay
+inserts at least this share of the calibration episodes."""
+
+
+def expert_count(records) -> int:
+    """How many of an entry's episodes inserted."""
+    return sum(record.outcome == "success" for record in records)
+
+
+def gain_rule_line(exact: list[tuple[str, int]], episodes: int) -> str:
+    """The expert replay's insertions per setting, exactly (the table rounds to whole percent,
+    which can hide a miss of the gain rule by half a point), each against the rule."""
+    parts = []
+    for name, count in exact:
+        verdict = "meets" if count >= GAIN_RULE * episodes else "under"
+        parts.append(f"{name} {count} of {episodes} ({100 * count / episodes:.1f}%, {verdict})")
+    return f"expert replay against the gain rule (at least {GAIN_RULE:.0%}): " + "; ".join(parts)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
@@ -178,6 +198,8 @@ def main(argv: list[str] | None = None) -> int:
         print("(--undo peg/mount patch the model in this process: the rows run in it alone)")
         workers = 1
     baseline = None  # the first setting's records: the others are paired with them
+    expert = next(i for i, e in enumerate(entries) if e.name == "expert replay K_star")
+    exact = []  # the expert's insertions per setting, as the gain rule reads them
     try:
         for name, (task, model_change) in tasks.items():
             PegInHoleEnv.__init__ = ORIGINAL_INIT
@@ -191,8 +213,11 @@ def main(argv: list[str] | None = None) -> int:
             ]
             baseline = baseline or [records for _, records in results]
             print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+            exact.append((name, expert_count(results[expert][1])))
     finally:  # a caller's envs (a test's, a notebook's) load as before
         PegInHoleEnv.__init__ = ORIGINAL_INIT
+    print()
+    print(gain_rule_line(exact, len(seeds)))
     return 0
 
 

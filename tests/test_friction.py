@@ -323,6 +323,16 @@ def test_a_slowing_peg_jams_where_the_friction_rows_brake_like_coulombs_friction
     assert braked.sliding_friction == pytest.approx(1.0, abs=0.05)
 
 
+def test_calibrate_says_the_experts_count_against_the_gain_rule_unrounded():
+    """The table rounds to whole percent, so the floating peg's 179 of 200 read 90%; the rule's
+    line gives the count and says it is under 90% (docs/friction.md, "Calibration")."""
+    from scripts.calibrate import gain_rule_line
+
+    line = gain_rule_line([("as it is", 179), ("gain 3.4", 180)], 200)
+    assert "as it is 179 of 200 (89.5%, under)" in line
+    assert "gain 3.4 180 of 200 (90.0%, meets)" in line
+
+
 def test_the_held_out_check_tables_the_references_on_unused_fresh_episodes(capsys):
     """``scripts/held_out_check.py``: the map's reference rows and the version's stored best
     constant on fresh-set seeds past the map's own (docs/friction.md, "Calibration")."""

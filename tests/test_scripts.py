@@ -130,7 +130,9 @@ def test_calibrate_tries_another_pair_contact_and_refuses_it_without_pairs(capsy
     assert "v3 has none" in capsys.readouterr().err
     args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--pair-contact", "320:5"]
     assert calibrate.main(args) == 0
-    row = re.search(r"\| pairs 320:5 \| .*", capsys.readouterr().out).group()
+    out = capsys.readouterr().out
+    row = re.search(r"\| pairs 320:5 \| .*", out).group()
+    assert re.search(r"gain rule \(at least 90%\): as it is \d of 2 .*; pairs 320:5 \d of 2", out)
     # each cell paired with the task as it is on the same two episodes
     assert len(re.findall(r"\d+% \([^)]*\) \[-(\d) \+(\d)\]", row)) == 5
     fresh = PegInHoleEnv(task=VERSIONS["v4"]).model  # the patch ends with the script
