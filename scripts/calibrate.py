@@ -131,11 +131,6 @@ GAIN_RULE = 0.9
 inserts at least this share of the calibration episodes."""
 
 
-def expert_count(records) -> int:
-    """How many of an entry's episodes inserted."""
-    return sum(record.outcome == "success" for record in records)
-
-
 def gain_rule_line(exact: list[tuple[str, int]], episodes: int) -> str:
     """The expert replay's insertions per setting, exactly (the table rounds to whole percent,
     which can hide a miss of the gain rule by half a point), each against the rule."""
@@ -213,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
             ]
             baseline = baseline or [records for _, records in results]
             print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
-            exact.append((name, expert_count(results[expert][1])))
+            exact.append((name, results[expert][0].outcomes.get("success", 0)))
     finally:  # a caller's envs (a test's, a notebook's) load as before
         PegInHoleEnv.__init__ = ORIGINAL_INIT
     print()

@@ -50,6 +50,29 @@ BOUND_SHARE, BOUND_FLOOR = 0.2, 1.0  # a physics step's normal force: within max
 MUS, PRESSES, SPEEDS = (0.1, 0.35, 0.6), (3.0, 10.0), (0.05, 0.1, 0.2)  # the slides' grid
 
 
+def friction_damping(text: str) -> float:
+    """``--friction-damping``'s value, refused (naming it) where ``set_pair_contact`` cannot
+    take it."""
+    value = float(text)
+    try:
+        check_pair_contact(friction_damping=value)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return value
+
+
+def add_friction_damping_argument(parser: argparse.ArgumentParser) -> None:
+    """``--friction-damping``, the pairs' friction rows' damping (a diagnostic of the rigs that
+    build on this one; ``None``: the task's)."""
+    parser.add_argument(
+        "--friction-damping",
+        type=friction_damping,
+        default=None,
+        help="the pairs' friction rows' damping, solreffriction's (the task's: 5; the rate B_t "
+        "at which they brake a slowing slide about twice it, 1/s)",
+    )
+
+
 def rig_env(mu: float, clearance: float, physics_timestep: float = 0.003125) -> PegInHoleEnv:
     """The v4 env of a contact rig: the hole centred and untilted, the given clearance (m, per
     side) and coefficient, the robot's joint friction and the cable off (the rig's forces are the
@@ -270,12 +293,7 @@ def main(argv: list[str] | None = None) -> int:
         "--ramp", type=float, default=0.0, help="s over which the slide reaches its speed"
     )
     parser.add_argument("--rigid-wrist", action="store_true", help="a wrist that cannot rock")
-    parser.add_argument(
-        "--friction-damping",
-        type=float,
-        default=None,
-        help="the pairs' friction rows' damping, solreffriction's (the task's: 5)",
-    )
+    add_friction_damping_argument(parser)
     parser.add_argument(
         "--normal-damping", type=float, default=None, help="the pairs' normal damping (160)"
     )

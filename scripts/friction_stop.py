@@ -37,9 +37,14 @@ from agents.evaluation import evaluation_seeds, run_episode
 from agents.stiffness_choices import MapEntry, policy_factory
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
-from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact
+from envs.tasks.peg_in_hole.contact import PEG_BODY
 from envs.tasks.peg_in_hole.task import PhysicsOutcome
-from scripts.contact_fidelity import peg_contact_slips, pressed_peg, tip_velocity
+from scripts.contact_fidelity import (
+    add_friction_damping_argument,
+    peg_contact_slips,
+    pressed_peg,
+    tip_velocity,
+)
 from train.stored import DEFAULT_ROBOT
 
 START = 0.01  # m, the tip's depth when the slide starts: on the wall, past the 3 mm fillet
@@ -151,13 +156,7 @@ def sliding_contacts(entry: MapEntry, robot: str, episodes: int) -> np.ndarray:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--physics-timestep", type=float, default=0.003125, help="s")
-    parser.add_argument(
-        "--friction-damping",
-        type=float,
-        default=None,
-        help="the pairs' friction rows' damping, solreffriction's (the task's: 5; the rate B_t "
-        "about twice it, 1/s)",
-    )
+    add_friction_damping_argument(parser)
     parser.add_argument(
         "--task-episodes", type=int, default=0, help="also the task's sliding contacts (episodes)"
     )
@@ -167,10 +166,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--task-episodes must be >= 0, got {args.task_episodes}")
     if not args.physics_timestep > 0:
         parser.error(f"--physics-timestep must be positive, got {args.physics_timestep}")
-    try:
-        check_pair_contact(friction_damping=args.friction_damping)
-    except ValueError as error:
-        parser.error(str(error))
     print(
         "| mu | slide (m/s) | speed let go (m/s) | runs on, the contact (mm) "
         "| runs on, Coulomb's (mm) | ratio |"

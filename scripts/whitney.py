@@ -67,8 +67,13 @@ import numpy as np
 
 from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import HOLE_DEPTH, PEG_HALF_WIDTH, VERSIONS
-from envs.tasks.peg_in_hole.contact import check_pair_contact, set_pair_contact
-from scripts.contact_fidelity import friction_against_slip, rig_env, tip_velocity
+from envs.tasks.peg_in_hole.contact import set_pair_contact
+from scripts.contact_fidelity import (
+    add_friction_damping_argument,
+    friction_against_slip,
+    rig_env,
+    tip_velocity,
+)
 
 TRACK = 20000.0  # N/m, the lateral stiffness holding the tip's x and y
 SPEED = 0.05  # m/s, the free descent (the push over a damping along z): quasi-static
@@ -334,20 +339,10 @@ def main(argv: list[str] | None = None) -> int:
         default=1.0,
         help="a factor on the pairs' normal stiffness (a diagnostic; the task's: 1)",
     )
-    parser.add_argument(
-        "--friction-damping",
-        type=float,
-        default=None,
-        help="the pairs' friction rows' damping (solreffriction's; the task's 5: the rows brake "
-        "a slowing slide at about twice it, 1/s; a diagnostic)",
-    )
+    add_friction_damping_argument(parser)
     args = parser.parse_args(argv)
     if not args.wall_stiffness > 0:
         parser.error(f"--wall-stiffness must be > 0, got {args.wall_stiffness}")
-    try:
-        check_pair_contact(friction_damping=args.friction_damping)
-    except ValueError as error:
-        parser.error(f"--friction-damping: {error}")
     env = PegInHoleEnv(mode="scratch", task=VERSIONS["v4"])
     geometry = geometry_of(env)
     env.close()

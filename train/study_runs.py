@@ -46,7 +46,6 @@ from train.run_config import (
     env_of,
     override,
 )
-from train.stored import best_constant
 
 SPEC_PATHS = {
     "evaluation.curve_interval": "eval_interval",
@@ -84,11 +83,11 @@ class RunSpec:
             raise RunError(f"learner must be one of {sorted(LEARNERS)}, got {self.learner!r}")
         if self.ppo and not self.tag:
             raise RunError(f"a run with PPO settings {self.ppo} needs a tag for its key")
-        if self.version not in VERSIONS:
+        if self.version not in VERSIONS:  # before the version's best constant is looked up
             raise RunError(f"version must be one of {sorted(VERSIONS)}, got {self.version!r}")
-        if LEARNERS[self.learner].builds_on_the_best_constant:
-            best_constant(self.robot, self.version)  # refused where the map has none
-        try:  # the tree's checks (the curve's episode set, the counts ...), naming the field
+        # the tree's checks (the curve's episode set, the counts ...), naming the field; a
+        # learner on a best constant its robot's map lacks is refused there too (RunError)
+        try:
             self.run_config()
         except ValueError as error:
             raise RunError(f"run {self.key}: {error}") from None

@@ -73,8 +73,8 @@ def tuned_settings(learner: str, robot: str, version: str = TOP_VERSION) -> tupl
     if name not in tuned:
         raise RunError(
             f"learner {learner!r} has no tuned setting on {robot}, {version} (tuned: "
-            f"{sorted(tuned)}); tune "
-            "it with train/tune.py or run the study at equal settings (--no-tuned)"
+            f"{sorted(tuned)}); tune it with train/tune.py or run the study at equal settings "
+            "(--no-tuned)"
         )
     own = {} if name == learner else dict(LEARNERS[learner].ppo)
     return tuple((tuned[name] | own).items())
