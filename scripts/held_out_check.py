@@ -10,7 +10,6 @@ looked at before its map (docs/friction.md, "Calibration").
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
@@ -19,7 +18,8 @@ from agents.evaluation import SET_SIZE, evaluation_seeds, results_table
 from agents.stiffness_choices import constant_entry, evaluate_entries, reference_entries
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import DEFAULT_VERSION, VERSIONS
-from train.stored import DEFAULT_ROBOT, best_constant_path
+from train.cli import RunError
+from train.stored import BEST_CONSTANTS_DIR, DEFAULT_ROBOT, best_constant, stored_path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,14 +33,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.first < 0 or args.episodes < 1 or args.first + args.episodes > SET_SIZE:
         parser.error(f"--first and --episodes must pick seeds within the set's {SET_SIZE}")
     seeds = evaluation_seeds(args.first + args.episodes, "fresh")[args.first :]
-    path = best_constant_path(args.robot, args.version)
-    best = np.array(json.loads(path.read_text())["stiffness"])
+    try:
+        best = np.array(best_constant(args.robot, args.version))
+    except RunError as error:
+        parser.error(str(error))
     entries = reference_entries() + [constant_entry("best constant #1 (CMA-ES)", best)]
     task = {"robot": args.robot, "task": VERSIONS[args.version]}
     summaries = evaluate_entries(entries, seeds, args.workers, task)
     last = args.first + args.episodes - 1
     print(f"{args.robot} {args.version}, fresh-set episodes {args.first}-{last}")
-    print(f"(the best constant: {path})\n")
+    print(f"(the best constant: {stored_path(BEST_CONSTANTS_DIR, args.robot, args.version)})\n")
     print(results_table(summaries))
     return 0
 

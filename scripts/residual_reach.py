@@ -45,9 +45,11 @@ from envs.schedules import (
     stiffness_schedules,
 )
 from envs.tasks.peg_in_hole import PegInHoleEnv
+from envs.tasks.peg_in_hole.config import VERSIONS
 from human_prior.metrics import spd_log
-from train.learners import BEST_CONSTANT, BEST_CONSTANTS
-from train.stored import DEFAULT_ROBOT
+from train.cli import RunError
+from train.learner_record import THE_BEST_CONSTANT
+from train.stored import DEFAULT_ROBOT, TOP_VERSION, best_constant
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
 EIGEN = {"mode": "residual", "residual_parameterization": "eigen"}
@@ -60,23 +62,35 @@ ACTION_SPACES = {
     "residual, log-Euclidean, task frame, bounds 1.7 / 1.2": LOG_EUCLIDEAN
     | {"residual_frame": "task"},
     "residual, log-Euclidean, prior's axes, on the best constant (not K_hat)": LOG_EUCLIDEAN
-    | {"stiffness_source": "constant", "constant_stiffness": BEST_CONSTANT},
+    | {"stiffness_source": "constant", "constant_stiffness": THE_BEST_CONSTANT},
     "residual, log-Euclidean, prior's axes, on K_hat's time-average (flattened)": LOG_EUCLIDEAN
     | {"stiffness_source": "flattened"},
     "residual, log-Euclidean, prior's axes, on K_hat's time course at the best constant's level "
     "(recentred)": LOG_EUCLIDEAN
-    | {"stiffness_source": "recentred", "constant_stiffness": BEST_CONSTANT},
+    | {"stiffness_source": "recentred", "constant_stiffness": THE_BEST_CONSTANT},
     "diagonal (task-frame gains)": {"mode": "diagonal"},
 }
 PERCENTILES = (50, 90, 99, 99.5)
 
 
-def corrections(n_episodes: int, frame: str, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def on_task(env_kwargs: dict, robot: str, version: str) -> dict:
+    """``env_kwargs`` on ``robot`` and task ``version``, ``THE_BEST_CONSTANT`` made the best
+    constant of the robot's map on that version (``train.stored.best_constant``, which refuses a
+    robot without one)."""
+    kwargs = env_kwargs | {"robot": robot, "task": VERSIONS[version]}
+    if kwargs.get("constant_stiffness") == THE_BEST_CONSTANT:
+        kwargs["constant_stiffness"] = best_constant(robot, version)
+    return kwargs
+
+
+def corrections(
+    n_episodes: int, frame: str, first: int = 0, version: str = TOP_VERSION
+) -> tuple[np.ndarray, np.ndarray]:
     """|diagonal| and |off-diagonal| components of ``F^T (log K_star - log K_hat) F`` at every
     control step of ``n_episodes`` calibration episodes from the ``first`` on (both schedules in
     robot units: the gain cancels in the difference, so the figures hold for either robot)."""
     mode = LogEuclideanResidualMode(frame=frame)
-    env = PegInHoleEnv(mode="scratch")
+    env = PegInHoleEnv(mode="scratch", task=VERSIONS[version])
     rows = []
     for seed in evaluation_seeds(first + n_episodes, "calibration")[first:]:
         env.reset(seed=seed)
@@ -89,25 +103,31 @@ def corrections(n_episodes: int, frame: str, first: int = 0) -> tuple[np.ndarray
     return rows[:, :3].ravel(), rows[:, 3:].ravel()
 
 
-def print_bounds(n_episodes: int) -> None:
+def print_bounds(n_episodes: int, version: str) -> None:
     print(f"|correction| over every control step of {n_episodes} calibration episodes\n")
     print("| frame | part | " + " | ".join(f"{p}th percentile" for p in PERCENTILES) + " |")
     print("|---|---|" + "---|" * len(PERCENTILES))
     for frame in RESIDUAL_FRAMES:
-        parts = zip(("diagonal", "off-diagonal"), corrections(n_episodes, frame), strict=True)
+        parts = zip(
+            ("diagonal", "off-diagonal"),
+            corrections(n_episodes, frame, version=version),
+            strict=True,
+        )
         for part, values in parts:
             cells = " | ".join(f"{np.percentile(values, p):.2f}" for p in PERCENTILES)
             print(f"| {frame} | {part} | {cells} |")
     print()
 
 
-def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
+def source_gaps(n_episodes: int, source: str, robot: str, version: str) -> dict[str, np.ndarray]:
     """``log K_star - log K_prior`` at every control step of ``n_episodes`` calibration episodes,
     ``(episodes, steps, 3, 3)``, in the task frame and in the prior's axes, for the prior of
     ``source`` (``"constant"``, ``"recentred"``: on the floating peg's best constant) against
     each episode's own ``K_star``."""
-    constant = BEST_CONSTANT if source in CONSTANT_SOURCES else None
-    env = PegInHoleEnv(mode="residual", stiffness_source=source, constant_stiffness=constant)
+    kwargs = {"mode": "residual", "stiffness_source": source}
+    if source in CONSTANT_SOURCES:
+        kwargs["constant_stiffness"] = THE_BEST_CONSTANT
+    env = PegInHoleEnv(**on_task(kwargs, robot, version))
     task, prior_axes = [], []
     for seed in evaluation_seeds(n_episodes, "calibration"):
         env.reset(seed=seed)
@@ -118,7 +138,7 @@ def source_gaps(n_episodes: int, source: str) -> dict[str, np.ndarray]:
     return {"task frame": np.array(task), "prior's axes": np.array(prior_axes)}
 
 
-def print_source_gaps(n_episodes: int) -> None:
+def print_source_gaps(n_episodes: int, robot: str, version: str) -> None:
     print(
         f"log K_star - log K_prior over every control step of {n_episodes} calibration episodes "
         "(Frobenius norm, log-units: median (90th percentile))\n"
@@ -126,7 +146,7 @@ def print_source_gaps(n_episodes: int) -> None:
     print("| prior | frame | gap to the own K_star | left after the best phase-only correction |")
     print("|---|---|---|---|")
     for source in STIFFNESS_SOURCES:
-        for frame, gap in source_gaps(n_episodes, source).items():
+        for frame, gap in source_gaps(n_episodes, source, robot, version).items():
             left = gap - gap.mean(axis=0, keepdims=True)  # the phase-only correction removed
             cells = [np.linalg.norm(x, axis=(-2, -1)) for x in (gap, left)]
             text = " | ".join(f"{np.median(c):.2f} ({np.percentile(c, 90):.2f})" for c in cells)
@@ -193,17 +213,19 @@ def shape_policy(source: str | None, level, constant: np.ndarray):
     return lambda env: ScheduleReplayPolicy(env, schedule)
 
 
-def print_shapes(n_episodes: int, robot: str, level_scale: float = 1.0) -> None:
+def print_shapes(
+    n_episodes: int, robot: str, level_scale: float = 1.0, version: str = TOP_VERSION
+) -> None:
     """Each base the residual can start from, replayed without correction (full authority: the
     schedule is commanded as it is within scratch's eigenvalue range, [30, 8000] N/m, clipped
     outside it), on the evaluation episodes and the fresh set: the human prior split into its
     level and its time course, and the time course's controls on two levels (the own prior's and
     ``C``, ``level_scale`` times the robot's best constant)."""
-    constant = level_scale * np.array(BEST_CONSTANTS[robot])
+    constant = level_scale * np.array(best_constant(robot, version))
     sets = {"evaluation": n_episodes, "fresh": n_episodes}
     print(
-        f"Each base replayed as it is ({robot}, scratch mode; C = {level_scale:g} x the best "
-        "constant), success (95% CI)\n"
+        f"Each base replayed as it is ({robot} {version}, scratch mode; C = {level_scale:g} x the "
+        "best constant), success (95% CI)\n"
     )
     print("| schedule | " + " | ".join(f"{n} {name} episodes" for name, n in sets.items()) + " |")
     print("|---|" + "---|" * len(sets))
@@ -212,7 +234,7 @@ def print_shapes(n_episodes: int, robot: str, level_scale: float = 1.0) -> None:
         policy = shape_policy(source, level, constant)
         cells = []
         for episode_set, n in sets.items():
-            env_kwargs = {"mode": "scratch", "robot": robot}
+            env_kwargs = on_task({"mode": "scratch"}, robot, version)
             summary, records = evaluate(policy, env_kwargs, evaluation_seeds(n, episode_set), name)
             successes[name, episode_set] = np.array([r.success for r in records], dtype=float)
             cells.append(success_cell(summary))
@@ -248,6 +270,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
+    parser.add_argument(
+        "--version",
+        default=TOP_VERSION,
+        choices=tuple(VERSIONS),
+        help=f"the task version (default {TOP_VERSION}, the study's; v4: the part with friction)",
+    )
     parser.add_argument("--bounds", action="store_true", help="measure the correction first")
     parser.add_argument(
         "--sources", action="store_true", help="each prior's gap to the own K_star first"
@@ -271,28 +299,34 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1:
         print(f"error: --episodes must be positive, got {args.episodes}", file=sys.stderr)
         return 2
-    if args.bounds:
-        print_bounds(args.episodes)
-    if args.sources:
-        print_source_gaps(args.episodes)
     if not (math.isfinite(args.level_scale) and args.level_scale > 0):
         print(
             f"error: --level-scale must be a positive number, got {args.level_scale}",
             file=sys.stderr,
         )
         return 2
+    if args.shapes or args.sources or not args.no_reach:  # these build on the best constant
+        try:
+            best_constant(args.robot, args.version)
+        except RunError as error:
+            parser.error(str(error))
+    if args.bounds:
+        print_bounds(args.episodes, args.version)
+    if args.sources:
+        print_source_gaps(args.episodes, args.robot, args.version)
     if args.shapes:
-        print_shapes(args.episodes, args.robot, args.level_scale)
+        print_shapes(args.episodes, args.robot, args.level_scale, args.version)
     if args.no_reach:
         return 0
     seeds = evaluation_seeds(args.episodes)
-    print(f"K_star commanded in each action space, {args.episodes} evaluation episodes\n")
+    print(
+        f"K_star commanded in each action space, {args.robot} {args.version}, {args.episodes} "
+        "evaluation episodes\n"
+    )
     print("| action space | expert's action: success (95% CI) | outcomes | the base (a = 0) |")
     print("|---|---|---|---|")
     for name, env_kwargs in ACTION_SPACES.items():
-        env_kwargs = env_kwargs | {"robot": args.robot}
-        if "constant_stiffness" in env_kwargs:  # the robot's own best constant
-            env_kwargs["constant_stiffness"] = BEST_CONSTANTS[args.robot]
+        env_kwargs = on_task(env_kwargs, args.robot, args.version)
         summary, _ = evaluate(ExpertReplayPolicy, env_kwargs, seeds, name)
         outcomes = outcomes_text(summary.outcomes)
         base = "—"

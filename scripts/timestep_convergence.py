@@ -23,18 +23,22 @@ from agents.evaluation import evaluation_seeds, outcomes_text
 from agents.stiffness_choices import MapEntry, constant_entry, evaluate_entry_records
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole.config import VERSIONS
-from train.stored import DEFAULT_ROBOT, best_constant_path
+from train import stored
+from train.cli import RunError
+from train.stored import DEFAULT_ROBOT
 
 TIMESTEPS = (0.003125, 0.0015625, 0.00078125)  # s: the env's, then halved (16, 32, 64 per step)
 
 
 def best_constant(robot: str, version: str, path: str | None) -> np.ndarray:
     """The constant compared: ``--constant`` (a stiffness map's best_constant.json), else the
-    version's stored best constant (``train/best_constants/v4/<robot>.json``; v3's at the top)."""
-    file = Path(path) if path else best_constant_path(robot, version)
-    record = json.loads(file.read_text())
-    if record.get("version", "v3") != version:
-        print(f"(the constant is {file}'s, a {record.get('version', 'v3')} map's)")
+    version's stored best constant (``train.stored.best_constant``, which refuses a robot without
+    a map on the version rather than take another version's)."""
+    if path is None:
+        return np.array(stored.best_constant(robot, version))
+    record = json.loads(Path(path).read_text())
+    if record.get("version", stored.TOP_VERSION) != version:
+        print(f"(the constant is {path}'s, a {record.get('version', stored.TOP_VERSION)} map's)")
     return np.array(record["stiffness"])
 
 
@@ -61,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.finest not in (2, 3):
         parser.error(f"--finest must be 2 or 3, got {args.finest}")
-    stiffness = best_constant(args.robot, args.version, args.constant)
+    try:
+        stiffness = best_constant(args.robot, args.version, args.constant)
+    except RunError as error:
+        parser.error(str(error))
     entries = (
         MapEntry("expert replay", "expert"),
         constant_entry("best constant", stiffness),

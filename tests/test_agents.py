@@ -36,6 +36,7 @@ from agents.stiffness_choices import (
     grid_entries,
     reference_entries,
 )
+from envs.tasks.peg_in_hole.config import VERSIONS
 from human_prior.metrics import spd_log
 from train.learners import BEST_CONSTANTS
 
@@ -595,6 +596,23 @@ def test_the_reach_scripts_replayed_bases_are_the_envs_bases(capsys):
     assert len(differences) == len(residual_reach.SHAPE_DIFFERENCES)
     assert "K_star commanded" not in out  # --no-reach
     assert residual_reach.main(["--shapes", "--level-scale", "0"]) == 2
+
+
+def test_the_reach_script_runs_on_a_task_version(capsys):
+    """``residual_reach.py --version v4`` builds every env on v4's task and each robot's v4 best
+    constant (not v3's), and says which task it ran."""
+    from scripts import residual_reach
+    from train.stored import best_constant
+
+    on_best = next(k for k in residual_reach.ACTION_SPACES.values() if "constant_stiffness" in k)
+    kwargs = residual_reach.on_task(on_best, "arm", "v4")
+    assert kwargs["task"] == VERSIONS["v4"] and kwargs["robot"] == "arm"
+    assert kwargs["constant_stiffness"] == best_constant("arm", "v4") != best_constant("arm")
+    assert residual_reach.on_task({"mode": "scratch"}, "arm", "v3")["task"] == VERSIONS["v3"]
+    assert residual_reach.main(["--episodes", "1", "--version", "v4", "--robot", "arm"]) == 0
+    assert "K_star commanded in each action space, arm v4, 1 evaluation episodes" in (
+        capsys.readouterr().out
+    )
 
 
 def test_paired_differences_are_the_mean_over_the_same_episodes():

@@ -72,13 +72,6 @@ def read_best_constants(
     return constants
 
 
-def best_constant_path(robot: str, version: str) -> Path:
-    """The stored best constant of a version's map: ``train/best_constants/<version>/<robot>.json``,
-    or v3's (the folder's top) where the version has none."""
-    own = stored_path(BEST_CONSTANTS_DIR, robot, version)
-    return own if own.is_file() else stored_path(BEST_CONSTANTS_DIR, robot, TOP_VERSION)
-
-
 BEST_CONSTANTS_BY_VERSION = {
     version: read_best_constants(version_folder(BEST_CONSTANTS_DIR, version), version)
     for version in VERSIONS
