@@ -8,6 +8,7 @@ thread, as a study run has (two runs share the 2 cores).
     python benchmarks/ppo_speed.py --ablate   # and each learner change undone on its own
     python benchmarks/ppo_speed.py --ablate --changes sb3_policy --rounds 4   # one of them
     python benchmarks/ppo_speed.py --versions --rounds 3   # PPO on v4 against v3, side by side
+    python benchmarks/ppo_speed.py --versions --physics-timestep 0.001   # and v4 at a finer step
 """
 
 from __future__ import annotations
@@ -86,9 +87,11 @@ def frames_per_second(venv, steps: int, undo: str | None = None) -> float:
     return rate
 
 
-def venvs(n_envs: int, undo: str | None = None, version: str = "v3") -> tuple[VecEnv, VecEnv]:
-    """The training envs of a run (on the task ``version``) and a null env with the same spaces
-    and vec env."""
+def venvs(
+    n_envs: int, undo: str | None = None, version: str = "v3", physics_timestep: float | None = None
+) -> tuple[VecEnv, VecEnv]:
+    """The training envs of a run (on the task ``version``, at its own physics timestep or at
+    ``physics_timestep``) and a null env with the same spaces and vec env."""
     if undo == "four_envs":
         n_envs = 4
     if undo == "deep_copied_infos":
@@ -98,6 +101,8 @@ def venvs(n_envs: int, undo: str | None = None, version: str = "v3") -> tuple[Ve
     else:
         overrides = version_overrides(version)
         kwargs = {"mode": "residual"} | ({"overrides": overrides} if overrides else {})
+        if physics_timestep is not None:
+            kwargs["physics_timestep"] = physics_timestep
         real = make_training_env(kwargs, n_envs, seed=0)
     vec_env = DummyVecEnv if undo == "deep_copied_infos" else FreshInfoDummyVecEnv
     spaces = (real.observation_space, real.action_space)
@@ -111,17 +116,31 @@ def measure(
     return frames_per_second(real, steps, undo), frames_per_second(null, steps, undo)
 
 
-def version_rates(steps: int, n_envs: int, rounds: int) -> list[tuple[float, float]]:
-    """PPO frames/s on ``v3`` and on ``v4`` (friction), measured back to back in alternating
-    order, ``rounds`` times: ``[(v3, v4), ...]``, one pair a round."""
-    pairs = []
+def version_setups(timesteps: list[float]) -> dict[str, tuple[str, float | None]]:
+    """What ``--versions`` measures, by label: ``v3``, ``v4`` and ``v4`` at each of
+    ``timesteps`` (s), as (version, physics timestep or None for the version's own)."""
+    setups: dict[str, tuple[str, float | None]] = {"v3": ("v3", None), "v4": ("v4", None)}
+    for seconds in timesteps:
+        setups[f"v4 at {1e3 * seconds:g} ms"] = ("v4", seconds)
+    return setups
+
+
+def version_rates(
+    steps: int, n_envs: int, rounds: int, timesteps: list[float] | None = None
+) -> list[dict[str, float]]:
+    """PPO frames/s on each of ``version_setups(timesteps)`` (``v3``, ``v4``, ``v4`` at finer
+    physics steps), measured back to back, the order reversed every other round, ``rounds``
+    times: one ``{label: frames/s}`` a round."""
+    setups = version_setups(timesteps or [])
+    measured = []
     for round_ in range(rounds):
-        order = ("v3", "v4") if round_ % 2 == 0 else ("v4", "v3")
+        order = list(setups) if round_ % 2 == 0 else list(reversed(setups))
         rate = {
-            version: frames_per_second(venvs(n_envs, None, version)[0], steps) for version in order
+            label: frames_per_second(venvs(n_envs, None, *setups[label])[0], steps)
+            for label in order
         }
-        pairs.append((rate["v3"], rate["v4"]))
-    return pairs
+        measured.append({label: rate[label] for label in setups})
+    return measured
 
 
 def ablation(
@@ -188,18 +207,44 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--versions", action="store_true", help="only PPO on v4 against v3, side by side"
     )
+    parser.add_argument(
+        "--physics-timestep",
+        type=float,
+        action="append",
+        default=[],
+        help="--versions: also v4 at this physics timestep (s; repeatable), e.g. 0.001",
+    )
     args = parser.parse_args(argv)
     if args.steps < 1 or args.n_envs < 1 or args.rounds < 1:
         parser.error("--steps, --n-envs and --rounds must be positive")
+    for seconds in args.physics_timestep:
+        if not seconds > 0:
+            parser.error(f"--physics-timestep must be positive, got {seconds}")
+        if not args.versions:
+            parser.error("--physics-timestep goes with --versions")
     torch.set_num_threads(1)
     if args.versions:
-        pairs = version_rates(args.steps, args.n_envs, args.rounds)
-        print("| round | v3 frames/s | v4 frames/s | v3 / v4 (time per frame, v4 over v3) |")
-        print("|---|---|---|---|")
-        for i, (v3, v4) in enumerate(pairs):
-            print(f"| {i} | {v3:,.0f} | {v4:,.0f} | {v3 / v4:.2f} |")
-        median = statistics.median(v3 / v4 for v3, v4 in pairs)
-        print(f"\nv4's training time per frame over v3's: {median:.2f} (median of {len(pairs)})")
+        rounds = version_rates(args.steps, args.n_envs, args.rounds, args.physics_timestep)
+        others = [label for label in rounds[0] if label != "v3"]
+        print(
+            "| round | "
+            + " | ".join(f"{label} frames/s" for label in rounds[0])
+            + " | "
+            + " | ".join(f"{label} / v3 (time per frame)" for label in others)
+            + " |"
+        )
+        print("|---|" + "---|" * (len(rounds[0]) + len(others)))
+        for i, rate in enumerate(rounds):
+            cells = [f"{r:,.0f}" for r in rate.values()]
+            cells += [f"{rate['v3'] / rate[label]:.2f}" for label in others]
+            print(f"| {i} | " + " | ".join(cells) + " |")
+        print()
+        for label in others:
+            median = statistics.median(rate["v3"] / rate[label] for rate in rounds)
+            print(
+                f"{label}'s training time per frame over v3's: {median:.2f} "
+                f"(median of {len(rounds)})"
+            )
         return 0
     fps_real, fps_null = measure(args.steps, args.n_envs)
     print(f"PPO on PegInHole-v3 ({args.n_envs} envs): {fps_real:,.0f} frames/s")

@@ -67,6 +67,24 @@ def test_ppo_speed_times_v4_against_v3_side_by_side(capsys):
     assert median == pytest.approx(sum(ratios) / 2, abs=0.01)
 
 
+def test_ppo_speed_times_v4_at_a_finer_step_beside_v3_and_refuses_it_alone(capsys):
+    real, _ = ppo_speed.venvs(2, None, "v4", 0.0015625)
+    env = real.venv.envs[0].unwrapped
+    assert env.model.opt.timestep == 0.0015625 and env.task_config.friction != (0.0, 0.0)
+    arguments = ["--steps", "256", "--n-envs", "2", "--versions", "--rounds", "1"]
+    assert ppo_speed.main([*arguments, "--physics-timestep", "0.0015625"]) == 0
+    out = capsys.readouterr().out
+    assert "| v4 at 1.5625 ms frames/s |" in out
+    assert re.search(r"v4 at 1.5625 ms's training time per frame over v3's: [0-9.]+", out)
+    for bad, message in (
+        (["--versions", "--physics-timestep", "0"], "must be positive, got 0.0"),
+        (["--physics-timestep", "0.001"], "--physics-timestep goes with --versions"),
+    ):
+        with pytest.raises(SystemExit):
+            ppo_speed.main(bad)
+        assert message in capsys.readouterr().err
+
+
 def test_friction_speed_times_v3_v4_and_v4_with_every_pair(capsys):
     arguments = ["--episodes", "1", "--repeats", "1", "--every-pair"]
     assert friction_speed.main(arguments) == 0
