@@ -10,9 +10,11 @@ episodes' total time is printed beside them.
     python benchmarks/friction_speed.py --policy random
     python benchmarks/friction_speed.py --every-pair      # and v4 without its pairs' broad phase
     python benchmarks/friction_speed.py --physics-timestep 0.0015625   # and v4 at a finer step
+    python benchmarks/friction_speed.py --coulomb-stop    # and v4 with Coulomb's stop
 
 ``--physics-timestep`` prices a finer timestep for ``v4`` (docs/friction.md, "Why the contact
-opens": what the per-step normal-force bound would cost).
+opens": what the per-step normal-force bound would cost); ``--coulomb-stop`` the physics step
+with ``coulomb_pass`` (``TaskConfig.coulomb_stop``, in plain Python; "Coulomb's stop, separated").
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from train.stored import DEFAULT_ROBOT
 
 VERSIONS = ("v3", "v4")
 EVERY_PAIR = "v4, every pair collided"  # --every-pair: envs.pair_broadphase off, the control
+COULOMB_STOP = "v4 with Coulomb's stop"  # --coulomb-stop: TaskConfig.coulomb_stop
 
 
 def at_timestep(seconds: float) -> str:
@@ -67,6 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         default=[],
         help="also v4 at this physics timestep (s; repeatable)",
     )
+    parser.add_argument(
+        "--coulomb-stop", action="store_true", help="also v4 with Coulomb's stop (coulomb_pass.py)"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.repeats < 1:
         parser.error("--episodes and --repeats must be positive")
@@ -82,6 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     for seconds in args.physics_timestep:
         made[at_timestep(seconds)] = gym.make(
             envs.env_id("v4", args.robot), mode=mode, physics_timestep=seconds
+        )
+    if args.coulomb_stop:
+        made[COULOMB_STOP] = gym.make(
+            envs.env_id("v4", args.robot), mode=mode, overrides={"task.coulomb_stop": True}
         )
     policies = {v: make_policy(args.policy, env) for v, env in made.items()}
     seeds = range(10_000, 10_000 + args.episodes)
@@ -116,6 +126,12 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"v4 / {at_timestep(seconds)} steps per second: {statistics.median(cost):.2f} "
             f"(passes {min(cost):.2f}-{max(cost):.2f})"
+        )
+    if args.coulomb_stop:
+        cost = [a / b for a, b in zip(rates["v4"], rates[COULOMB_STOP], strict=True)]
+        print(
+            f"v4 / {COULOMB_STOP} steps per second: {statistics.median(cost):.2f} (passes "
+            f"{min(cost):.2f}-{max(cost):.2f})"
         )
     for env in made.values():
         env.close()

@@ -12,6 +12,8 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+import types
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -146,6 +148,15 @@ def _advance(
 
 
 advance = numba.njit(nogil=True)(_advance) if COMPILED else _advance
+
+
+def plain_loop(step: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Callable:
+    """``advance`` as plain Python with ``step`` as its physics step (the same code, checks and
+    outputs): for a step that runs in Python (``coulomb_pass.coulomb_step``), which the compiled
+    loop, calling MuJoCo through ctypes, cannot take. It is given the model and the data
+    themselves (not ``addresses``) and no broad phase (``pair_arrays(..., active=False)``)."""
+    namespace = {**globals(), "_mj_step": step, "_mj_kinematics": mujoco.mj_kinematics}
+    return types.FunctionType(_advance.__code__, namespace, f"advance_{step.__name__}")
 
 
 def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:

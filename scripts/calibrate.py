@@ -162,6 +162,12 @@ def main(argv: list[str] | None = None) -> int:
         choices=tuple(VERSIONS),
         help="the task version calibrated",
     )
+    parser.add_argument(
+        "--coulomb-stop",
+        action="store_true",
+        help="also v4 with Coulomb's stop (TaskConfig.coulomb_stop: the friction rows re-solved "
+        "so that a slip stops as Coulomb's friction stops it; docs/friction.md)",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:
         parser.error("--episodes and --workers must be positive")
@@ -175,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
         settings |= {text: (dict([parse_setting(text)]), None) for text in args.set}
         settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
         settings |= {f"pairs {text}": ({}, pair_contact(text)) for text in args.pair_contact}
+        if args.coulomb_stop:
+            settings["Coulomb's stop"] = ({"coulomb_stop": True}, None)
         tasks = {
             name: (override(VERSIONS[args.version], changes), model_change)
             for name, (changes, model_change) in settings.items()

@@ -17,6 +17,7 @@ pressed with 5 N, the peg pushed along the wall at a share of ``mu N``: its cree
     python scripts/contact_fidelity.py --end 0.0345            # a longer slide
     python scripts/contact_fidelity.py --ramp 0.05             # the speed reached over 50 ms
     python scripts/contact_fidelity.py --ramp 0.09 --physics-timestep 0.001  # sliding at 1 ms
+    python scripts/contact_fidelity.py --coulomb-stop          # with Coulomb's stop
 
 The summary line: how many slides leave the bound of max(20%, 1 N) in a physics step after the
 first 30 ms (and counting those too), the last such step's time, the steps outside at 0.1-0.2
@@ -35,7 +36,7 @@ import sys
 import mujoco
 import numpy as np
 
-from envs.tasks.peg_in_hole import PegInHoleEnv
+from envs.tasks.peg_in_hole import PegInHoleEnv, coulomb_pass
 from envs.tasks.peg_in_hole.config import VERSIONS
 from envs.tasks.peg_in_hole.contact import PEG_BODY, check_pair_contact, set_pair_contact
 
@@ -73,11 +74,26 @@ def add_friction_damping_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def rig_env(mu: float, clearance: float, physics_timestep: float = 0.003125) -> PegInHoleEnv:
+def add_coulomb_stop_argument(parser: argparse.ArgumentParser) -> None:
+    """``--coulomb-stop``: the rig on ``v4`` with Coulomb's stop (``TaskConfig.coulomb_stop``, the
+    friction rows re-solved after MuJoCo's solver; a diagnostic of the rigs that build on this
+    one)."""
+    parser.add_argument(
+        "--coulomb-stop",
+        action="store_true",
+        help="v4 with Coulomb's stop: the friction rows re-solved after MuJoCo's solver so that a "
+        "slip stops as Coulomb's friction stops it (coulomb_pass.py)",
+    )
+
+
+def rig_env(
+    mu: float, clearance: float, physics_timestep: float = 0.003125, coulomb_stop: bool = False
+) -> PegInHoleEnv:
     """The v4 env of a contact rig: the hole centred and untilted, the given clearance (m, per
     side) and coefficient, the robot's joint friction and the cable off (the rig's forces are the
-    only ones)."""
-    env = PegInHoleEnv(mode="scratch", task=VERSIONS["v4"], physics_timestep=physics_timestep)
+    only ones); ``coulomb_stop``: with Coulomb's stop (step it with ``physics_step``)."""
+    task = dataclasses.replace(VERSIONS["v4"], coulomb_stop=coulomb_stop)
+    env = PegInHoleEnv(mode="scratch", task=task, physics_timestep=physics_timestep)
     env.reset(seed=0)
     episode = dataclasses.replace(
         env.episode,
@@ -92,6 +108,12 @@ def rig_env(mu: float, clearance: float, physics_timestep: float = 0.003125) -> 
     return env
 
 
+def physics_step(env: PegInHoleEnv):
+    """The physics step a rig takes on ``env``: ``coulomb_pass.coulomb_step`` where its task has
+    Coulomb's stop, else ``mj_step`` (either takes ``(model, data)``)."""
+    return coulomb_pass.coulomb_step if env.task_config.coulomb_stop else mujoco.mj_step
+
+
 def pressed_peg(
     mu: float,
     press: float,
@@ -101,14 +123,16 @@ def pressed_peg(
     friction_damping: float | None = None,
     normal_damping: float | None = None,
     impedance: float | None = None,
+    coulomb_stop: bool = False,
 ) -> tuple[PegInHoleEnv, list[int]]:
     """A v4 env whose peg is ``start`` deep in a centred, untilted hole (0.25 mm clearance), its
     tip pressed with ``press`` (N) against the +x wall by actuator k1; k2 and k3 hold y and z.
     The alternatives that look for the overshoot's cause: ``rigid_wrist`` (the wrist's hinges
     given a large armature), ``friction_damping`` (the pairs' friction rows' damping,
     ``solreffriction``'s second number negated; the task's is 5), ``normal_damping``
-    (``solref``'s; 160) and ``impedance`` (``solimp``'s constant; 0.5)."""
-    env = rig_env(mu, 0.25e-3, physics_timestep)
+    (``solref``'s; 160), ``impedance`` (``solimp``'s constant; 0.5) and ``coulomb_stop``
+    (``rig_env``'s)."""
+    env = rig_env(mu, 0.25e-3, physics_timestep, coulomb_stop)
     model, data = env.model, env.data
     if rigid_wrist:
         for name in ("rx", "ry", "rz"):
@@ -131,8 +155,9 @@ def pressed_peg(
     model.actuator_biasprm[actuators[0], :3] = [press, 0.0, -5.0]
     data.ctrl[actuators[1]], data.ctrl[actuators[2]] = 0.0, -start
     mujoco.mj_forward(model, data)
+    step = physics_step(env)
     for _ in range(int(SETTLE / model.opt.timestep)):
-        mujoco.mj_step(model, data)
+        step(model, data)
     return env, actuators
 
 
@@ -218,6 +243,7 @@ def slide(
     given, sees every step."""
     env, actuators = pressed_peg(mu, press, physics_timestep, **rig)
     model, data, dt = env.model, env.data, env.model.opt.timestep
+    step = physics_step(env)
     start = rig.get("start", START)
     normals, frictions, sliding = [], [], []
     steps = int(((end - start) / speed + ramp / 2) / dt)
@@ -225,7 +251,7 @@ def slide(
         t = k * dt
         travel = speed * (t * t / (2 * ramp) if t < ramp else t - ramp / 2)
         data.ctrl[actuators[2]] = -start - travel
-        mujoco.mj_step(model, data)
+        step(model, data)
         normal, _ = env.task.contact_load()
         normals.append(normal)
         frictions.append(friction_against_slip(env))
@@ -267,11 +293,11 @@ def creep(
     model, data = env.model, env.data
     model.actuator_gainprm[actuators[1], 0] = 0.0
     model.actuator_biasprm[actuators[1], :3] = [share * mu * press, 0.0, 0.0]
-    start = env.robot.tip[1]
+    start, step = env.robot.tip[1], physics_step(env)
     steps = int(seconds / model.opt.timestep)
     y = []
     for _ in range(steps):
-        mujoco.mj_step(model, data)
+        step(model, data)
         y.append(env.robot.tip[1])
     half = seconds - (steps // 2 + 1) * model.opt.timestep  # s from y[steps // 2] to y[-1]
     return (y[-1] - y[steps // 2]) / half, y[-1] - start
@@ -298,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         "--normal-damping", type=float, default=None, help="the pairs' normal damping (160)"
     )
     parser.add_argument("--impedance", type=float, default=None, help="the pairs' solimp (0.5)")
+    add_coulomb_stop_argument(parser)
     parser.add_argument("--mu", type=float, nargs="+", default=list(MUS), help="the grid's mu")
     parser.add_argument(
         "--press", type=float, nargs="+", default=list(PRESSES), help="the grid's presses (N)"
@@ -334,6 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         "friction_damping": args.friction_damping,
         "normal_damping": args.normal_damping,
         "impedance": args.impedance,
+        "coulomb_stop": args.coulomb_stop,
     }
     rig = contact | {"start": args.start, "end": args.end, "ramp": args.ramp}
     if args.trace is not None:

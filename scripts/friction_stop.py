@@ -11,6 +11,7 @@ peg runs in each and their ratio (1: Coulomb's).
     python scripts/friction_stop.py --friction-damping 50   # the friction rows' damping raised
     python scripts/friction_stop.py --physics-timestep 0.001
     python scripts/friction_stop.py --task-episodes 100   # and the task's own sliding contacts
+    python scripts/friction_stop.py --coulomb-stop   # v4 with Coulomb's stop (coulomb_pass.py)
 
 ``--task-episodes N`` also tables the task's own contacts (``v4``, the expert and the pure model on
 N calibration episodes, every physics step): of those that carry load and slide, the share whose
@@ -27,6 +28,7 @@ Coulomb's friction lets it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
 import mujoco
@@ -40,8 +42,10 @@ from envs.tasks.peg_in_hole.config import VERSIONS
 from envs.tasks.peg_in_hole.contact import PEG_BODY
 from envs.tasks.peg_in_hole.task import PhysicsOutcome
 from scripts.contact_fidelity import (
+    add_coulomb_stop_argument,
     add_friction_damping_argument,
     peg_contact_slips,
+    physics_step,
     pressed_peg,
     tip_velocity,
 )
@@ -65,24 +69,27 @@ def let_go(
     coulomb: bool = False,
     physics_timestep: float = 0.003125,
     friction_damping: float | None = None,
+    coulomb_stop: bool = False,
 ) -> tuple[float, float]:
     """Slide the pressed peg down at ``speed`` for ``DRIVEN`` s, let it go and return its speed
     then (m/s, down) and how far it runs (m) before it first stops (or in ``RUN`` s); with
     ``coulomb`` the pairs' friction is off and ``mu N`` is applied at the tip against its motion
-    instead."""
+    instead; ``coulomb_stop``: the task's contact with Coulomb's stop (``coulomb_pass``)."""
     env, actuators = pressed_peg(
         0.0 if coulomb else mu,
         PRESS,
         physics_timestep,
         start=START,
         friction_damping=friction_damping,
+        coulomb_stop=coulomb_stop,
     )
     model, data = env.model, env.data
+    step = physics_step(env)
     dt = model.opt.timestep
     peg = model.body(PEG_BODY).id
     for k in range(int(round(DRIVEN / dt))):
         data.ctrl[actuators[2]] = -START - speed * (k + 1) * dt
-        mujoco.mj_step(model, data)
+        step(model, data)
     model.actuator_gainprm[actuators[2], 0] = 0.0  # let go: k3 applies nothing
     model.actuator_biasprm[actuators[2], :3] = 0.0
     start, released = env.robot.tip[2], -tip_velocity(env)[2]
@@ -94,7 +101,7 @@ def let_go(
             mujoco.mj_applyFT(
                 model, data, force, np.zeros(3), env.robot.tip, peg, data.qfrc_applied
             )
-        mujoco.mj_step(model, data)
+        step(model, data)
         if tip_velocity(env)[2] > -STOPPED:
             break
     return released, start - env.robot.tip[2]
@@ -128,12 +135,15 @@ def record_every_physics_step(task, record) -> None:
     task.advance = advance
 
 
-def sliding_contacts(entry: MapEntry, robot: str, episodes: int) -> np.ndarray:
+def sliding_contacts(
+    entry: MapEntry, robot: str, episodes: int, coulomb_stop: bool = False
+) -> np.ndarray:
     """The task's own episodes (``v4``, calibration seeds): at every physics step, each contact of
     the peg that carries over ``LOAD`` and slips faster than ``SLIDING`` at its point, its friction
     against its slip over ``mu N`` (Coulomb's: 1 for every such contact; negative: the friction
-    pushes the peg along its slip)."""
-    env = envs.make(mode=entry.mode, robot=robot, task=VERSIONS["v4"])
+    pushes the peg along its slip). ``coulomb_stop``: ``v4`` with Coulomb's stop."""
+    task = dataclasses.replace(VERSIONS["v4"], coulomb_stop=coulomb_stop)
+    env = envs.make(mode=entry.mode, robot=robot, task=task)
     policy, unwrapped, ratios = policy_factory(entry)(env), env.unwrapped, []
 
     def record() -> None:
@@ -157,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--physics-timestep", type=float, default=0.003125, help="s")
     add_friction_damping_argument(parser)
+    add_coulomb_stop_argument(parser)
     parser.add_argument(
         "--task-episodes", type=int, default=0, help="also the task's sliding contacts (episodes)"
     )
@@ -173,7 +184,9 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|")
     for mu in MUS:
         for speed in SPEEDS:
-            released, ran = let_go(mu, speed, False, args.physics_timestep, args.friction_damping)
+            released, ran = let_go(
+                mu, speed, False, args.physics_timestep, args.friction_damping, args.coulomb_stop
+            )
             _, reference = let_go(mu, speed, True, args.physics_timestep)
             print(
                 f"| {mu} | {speed} | {released:.3f} | {1e3 * ran:.2f} | {1e3 * reference:.2f} "
@@ -191,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("|---|---|---|---|---|---|")
         for entry in ENTRIES:
-            ratios = sliding_contacts(entry, args.robot, args.task_episodes)
+            ratios = sliding_contacts(entry, args.robot, args.task_episodes, args.coulomb_stop)
             coulomb, along = ratios >= COULOMB, ratios < 0.0
             print(
                 f"| {entry.name} | {len(ratios)} | {np.mean(coulomb):.0%} "

@@ -69,8 +69,10 @@ from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import HOLE_DEPTH, PEG_HALF_WIDTH, VERSIONS
 from envs.tasks.peg_in_hole.contact import set_pair_contact
 from scripts.contact_fidelity import (
+    add_coulomb_stop_argument,
     add_friction_damping_argument,
     friction_against_slip,
+    physics_step,
     rig_env,
     tip_velocity,
 )
@@ -233,14 +235,15 @@ def tilted_peg(
     physics_timestep: float = 0.003125,
     wall_stiffness: float = 1.0,
     friction_damping: float | None = None,
+    coulomb_stop: bool = False,
 ) -> tuple[PegInHoleEnv, list[int]]:
     """The v4 env with its peg tilted by the case's tilt (its top towards -x), its lower +x corner
     on the +x wall ``START`` below the wall's top, held by the case's support. ``wall_stiffness``
     scales the pairs' normal stiffness (their damping by its square root, the same damping ratio):
     a diagnostic of the walls' give, not the task's contact; ``friction_damping`` sets the pairs'
     friction rows' damping (``set_pair_contact``; ``None``: the task's), a diagnostic of the
-    friction a slowing slide meets ("A slide let go")."""
-    env = rig_env(case.mu, case.clearance, physics_timestep)
+    friction a slowing slide meets ("A slide let go"); ``coulomb_stop``: ``rig_env``'s."""
+    env = rig_env(case.mu, case.clearance, physics_timestep, coulomb_stop)
     model, data = env.model, env.data
     model.pair_solref[:, 0] *= wall_stiffness
     model.pair_solref[:, 1] *= math.sqrt(wall_stiffness)
@@ -297,14 +300,16 @@ def simulate(
     physics_timestep: float = 0.003125,
     wall_stiffness: float = 1.0,
     friction_damping: float | None = None,
+    coulomb_stop: bool = False,
 ) -> Simulated:
     """Push the tilted peg for ``seconds``: inserted when the tip reaches 20 mm."""
-    env, _ = tilted_peg(case, physics_timestep, wall_stiffness, friction_damping)
+    env, _ = tilted_peg(case, physics_timestep, wall_stiffness, friction_damping, coulomb_stop)
     model, data = env.model, env.data
+    step = physics_step(env)
     peak, compliance, ratios = 0.0, 0.0, []
     depth = env.task.depth(env.robot.tip)
     for _ in range(int(round(seconds / model.opt.timestep))):
-        mujoco.mj_step(model, data)
+        step(model, data)
         depth = env.task.depth(env.robot.tip)
         normal = env.task.contact_load()[0]
         peak = max(peak, normal)
@@ -340,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         help="a factor on the pairs' normal stiffness (a diagnostic; the task's: 1)",
     )
     add_friction_damping_argument(parser)
+    add_coulomb_stop_argument(parser)
     args = parser.parse_args(argv)
     if not args.wall_stiffness > 0:
         parser.error(f"--wall-stiffness must be > 0, got {args.wall_stiffness}")
@@ -355,7 +361,12 @@ def main(argv: list[str] | None = None) -> int:
     for case in all_cases:
         prediction = predict(case, geometry)
         result = simulate(
-            case, args.seconds, args.physics_timestep, args.wall_stiffness, args.friction_damping
+            case,
+            args.seconds,
+            args.physics_timestep,
+            args.wall_stiffness,
+            args.friction_damping,
+            args.coulomb_stop,
         )
         match = prediction.outcome == result.outcome
         matches += match

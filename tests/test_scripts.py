@@ -137,3 +137,17 @@ def test_calibrate_tries_another_pair_contact_and_refuses_it_without_pairs(capsy
     assert len(re.findall(r"\d+% \([^)]*\) \[-(\d) \+(\d)\]", row)) == 5
     fresh = PegInHoleEnv(task=VERSIONS["v4"]).model  # the patch ends with the script
     assert (fresh.pair_solref[:, 1] == -160.0).all()
+
+
+def test_calibrate_tries_coulombs_stop_and_refuses_it_without_friction(capsys):
+    from scripts import calibrate
+
+    with pytest.raises(SystemExit):
+        calibrate.main(["--version", "v3", "--coulomb-stop"])
+    assert "TaskConfig.coulomb_stop needs friction" in capsys.readouterr().err
+    args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--coulomb-stop"]
+    assert calibrate.main(args) == 0
+    out = capsys.readouterr().out
+    row = re.search(r"\| Coulomb's stop \| .*", out).group()
+    assert len(re.findall(r"\d+% \([^)]*\) \[-(\d) \+(\d)\]", row)) == 5
+    assert re.search(r"as it is \d of 2 .*; Coulomb's stop \d of 2", out)

@@ -95,6 +95,14 @@ def test_friction_speed_times_v3_v4_and_v4_with_every_pair(capsys):
     assert re.search(r"v4 / v4 with every pair collided: [0-9.]+", out)
 
 
+def test_friction_speed_prices_coulombs_stop(capsys):
+    arguments = ["--episodes", "1", "--repeats", "1", "--coulomb-stop"]
+    assert friction_speed.main(arguments) == 0
+    out = capsys.readouterr().out
+    assert f"| `{friction_speed.COULOMB_STOP}` | " in out
+    assert re.search(r"v4 / v4 with Coulomb's stop steps per second: [0-9.]+", out)
+
+
 def test_friction_speed_prices_a_finer_timestep_and_refuses_a_bad_one(capsys):
     arguments = ["--episodes", "1", "--repeats", "1", "--physics-timestep", "0.0015625"]
     assert friction_speed.main(arguments) == 0

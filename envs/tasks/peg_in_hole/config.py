@@ -5,6 +5,7 @@ geometry they are checked against, read from the MJCF."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from collections.abc import Callable
@@ -82,6 +83,11 @@ class TaskConfig(Task):
     # than 5 mm/s) has stalled: failure "stall"; None: not checked
     stall_seconds: float | None = None
     stall_progress: float = 1e-4
+    # a diagnostic of v4's friction, off in v4: True re-solves the friction rows after MuJoCo's
+    # solver so that a slip stops as Coulomb's friction stops it, instead of MuJoCo's no-slip
+    # pass, which brakes it at the rows' damping (coulomb_pass.py; docs/friction.md "Coulomb's
+    # stop, separated"); its physics steps run in Python, several times slower
+    coulomb_stop: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.strategy, StrategyConfig):
@@ -89,7 +95,7 @@ class TaskConfig(Task):
         optional = ("friction", "normal_force_limit", "stall_seconds")
         check_config_ranges(
             self,
-            skip=("strategy", "stiffness_gain", "robot_gains", *optional),
+            skip=("strategy", "stiffness_gain", "robot_gains", "coulomb_stop", *optional),
             signed=("part_height",),
         )
         self._check_robot_gains()
@@ -158,6 +164,15 @@ class TaskConfig(Task):
                     f"TaskConfig.{name} needs friction (v4's contacts): give TaskConfig.friction, "
                     f"or {name}=None"
                 )
+        if not isinstance(self.coulomb_stop, bool):
+            raise ValueError(
+                f"TaskConfig.coulomb_stop must be True or False, got {self.coulomb_stop!r}"
+            )
+        if self.coulomb_stop and friction is None:
+            raise ValueError(
+                "TaskConfig.coulomb_stop needs friction (v4's contacts): give TaskConfig.friction, "
+                "or coulomb_stop=False"
+            )
         if not _positive_number(self.stall_progress):
             raise ValueError(f"TaskConfig.stall_progress must be > 0, got {self.stall_progress!r}")
         if self.stall_seconds is not None and self.stall_seconds >= self.episode_seconds:
@@ -167,8 +182,15 @@ class TaskConfig(Task):
             )
 
     def model_edit(self) -> Callable[[mujoco.MjSpec], None] | None:
-        """v4: the frictional contact pairs (``contact.add_friction``); v3: none."""
-        return None if self.friction is None else add_friction
+        """v4: the frictional contact pairs (``contact.add_friction``; with ``coulomb_stop``
+        MuJoCo's no-slip pass off, which ``coulomb_pass`` replaces); v3: none."""
+        if self.friction is None:
+            return None
+        return (
+            functools.partial(add_friction, noslip_iterations=0)
+            if self.coulomb_stop
+            else add_friction
+        )
 
     def sample_episodes(
         self, rng: np.random.Generator, control_dt: float, n_steps: int, count: int

@@ -38,12 +38,13 @@ def _collides(first: mujoco.MjsGeom, second: mujoco.MjsGeom) -> bool:
     return bool((first.contype & second.conaffinity) or (second.contype & first.conaffinity))
 
 
-def add_friction(spec: mujoco.MjSpec) -> None:
+def add_friction(spec: mujoco.MjSpec, noslip_iterations: int = NOSLIP_ITERATIONS) -> None:
     """Turn the peg's contacts with the part into explicit frictional pairs (one per pair of
     geoms that collide dynamically; an explicit pair replaces the dynamic contact between its
     geoms), turn on the no-slip pass and add the per-contact force sensor the summed normal force
     is read from. The coefficient is each episode's (``PegInHoleTask.apply`` writes
-    ``pair_friction``)."""
+    ``pair_friction``). ``noslip_iterations`` 0: MuJoCo's no-slip pass off (where
+    ``coulomb_pass`` replaces it)."""
     peg, part = spec.body(PEG_BODY), spec.body(PART_BODY)
     if peg is None or part is None:
         raise ValueError(f"the model has no body {PEG_BODY!r} or {PART_BODY!r}")
@@ -60,7 +61,7 @@ def add_friction(spec: mujoco.MjSpec) -> None:
             pair.solref = list(SOLREF)
             pair.solimp = list(SOLIMP)
             pair.solreffriction = list(SOLREFFRICTION)
-    spec.option.noslip_iterations = NOSLIP_ITERATIONS
+    spec.option.noslip_iterations = noslip_iterations
     sensor = spec.add_sensor()
     sensor.name = CONTACT_SENSOR
     sensor.type = mujoco.mjtSensor.mjSENS_CONTACT

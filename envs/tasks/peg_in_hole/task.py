@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 from envs import pair_broadphase, physics_loop
+from envs.tasks.peg_in_hole import coulomb_pass
 from envs.tasks.peg_in_hole.config import NOMINAL_HALF_GAP, PEG_HALF_WIDTH, SIDES, TaskConfig
 from envs.tasks.peg_in_hole.contact import CONTACT_SENSOR
 from envs.tasks.peg_in_hole.episodes import Episode
@@ -77,6 +78,10 @@ class PegInHoleTask:
         self._addresses = physics_loop.addresses(model, data)
         self._pairs = physics_loop.pair_arrays(model, data)  # v4's pairs' broad phase
         self._every_pair = physics_loop.pair_arrays(model, data, active=False)  # none
+        self._advance = physics_loop.advance
+        if config.coulomb_stop:  # the physics step with coulomb_pass, in plain Python
+            self._advance = physics_loop.plain_loop(coulomb_pass.coulomb_step)
+            self._addresses, self._pairs = (model, data), self._every_pair
         self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
         self._limits = physics_loop.end_limits(
             config.force_limit,
@@ -119,7 +124,7 @@ class PegInHoleTask:
         ``torque`` (a view of the robot's actuator joint torques) and ``torque_limit``: the steps
         in which a torque sat at its limit are counted. ``ctrl`` (a view of the impedance
         actuators' controls) moves by ``ctrl_step`` after each step (empty: held)."""
-        substeps, end, peak_sq, side_sq, peak_normal, depth, saturated = physics_loop.advance(
+        substeps, end, peak_sq, side_sq, peak_normal, depth, saturated = self._advance(
             *self._addresses,
             nstep,
             self._contact,

@@ -1,0 +1,159 @@
+"""Coulomb's stop for ``v4``'s friction: the friction rows re-solved after MuJoCo's solver, so that
+a slip stops as Coulomb's friction stops it (``TaskConfig.coulomb_stop``; a diagnostic, off in
+``v4``).
+
+Why. MuJoCo's no-slip pass (``noslip_iterations``, which ``v4`` runs) solves the friction rows with
+the normal forces fixed and the soft model's regulariser removed, against the rows' reference
+acceleration ``aref = -B v`` (``mj_solNoSlip`` reads ``efc_b = J qacc_smooth - aref``), where ``B``
+is the friction damping over ``d_max`` (``solreffriction``'s 5 over the pairs' impedance 0.5: 10
+1/s). So a sticking contact holds, but a slip decays as ``v (1 - B dt)^n`` and runs on ``v / B``
+(2 mm at 20 mm/s), with friction ``M B v`` below ``mu N`` meanwhile: below the friction cone the
+rows are a damper. A larger ``B`` brings Coulomb's stop back inside MuJoCo's main solver too,
+where the elliptic cone couples slip to normal motion and the contact chatters
+(docs/friction.md, "A slide let go").
+
+What this does instead. The same pass, MuJoCo's no-slip pass off, with the reference that stops
+the slip within the step, ``aref = -v / dt``: each contact's two friction rows solved against the
+others' forces (Gauss-Seidel sweeps, like MuJoCo's), inside its cone ``|f_t| <= mu f_n`` (an exact
+solve of the 2x2 problem on the disk). A contact whose slip the cone can stop sticks; one it
+cannot slides with ``mu f_n`` against its slip. The normal forces stay the main solver's, whose
+friction damping stays the task's, so a sliding contact's normal force is as steady as ``v4``'s.
+
+The step is MuJoCo's own ``mj_step`` taken apart (``mj_forward``, the pass, ``mj_sensorAcc``, the
+warm start, the integrator), bit for bit ``mj_step`` without the pass (tested). It runs in Python,
+a few times slower than ``v4``'s compiled loop, so it prices and measures Coulomb's stop; it is not
+yet a training setting."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # optional: the same sweeps then run as plain Python
+    numba = None
+
+SWEEPS = 50  # Gauss-Seidel sweeps at most (they converge in about 10)
+TOLERANCE = 1e-10  # N: the largest change of a friction force that ends the sweeps
+_IMPLICIT = (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
+
+
+def _disk_solve(h00, h01, h11, g0, g1, radius):
+    """``argmin 0.5 y'Hy + g'y`` over ``|y| <= radius``, H a 2x2 SPD matrix: the unconstrained
+    minimum if inside, else the boundary's point where ``(H + lam I) y = -g`` (Newton on the
+    secular equation ``1/radius - 1/|y(lam)|``, which is nearly linear in ``lam``)."""
+    det = h00 * h11 - h01 * h01
+    y0 = -(h11 * g0 - h01 * g1) / det
+    y1 = -(h00 * g1 - h01 * g0) / det
+    if y0 * y0 + y1 * y1 <= radius * radius:
+        return y0, y1
+    half_gap = math.sqrt(0.25 * (h00 - h11) ** 2 + h01 * h01)
+    e0, e1 = 0.5 * (h00 + h11) - half_gap, 0.5 * (h00 + h11) + half_gap  # H's eigenvalues
+    if abs(h01) > 1e-300:
+        q0, q1 = h01, e0 - h00
+    else:
+        q0, q1 = (1.0, 0.0) if h00 <= h11 else (0.0, 1.0)
+    norm = math.sqrt(q0 * q0 + q1 * q1)
+    q0, q1 = q0 / norm, q1 / norm  # e0's eigenvector; e1's is (-q1, q0)
+    c0, c1 = q0 * g0 + q1 * g1, -q1 * g0 + q0 * g1
+    lam = 0.0
+    for _ in range(60):
+        d0, d1 = e0 + lam, e1 + lam
+        size_sq = c0 * c0 / (d0 * d0) + c1 * c1 / (d1 * d1)
+        size = math.sqrt(size_sq)
+        phi = 1.0 / radius - 1.0 / size
+        if abs(phi) * radius < 1e-13:
+            break
+        slope = -(c0 * c0 / d0**3 + c1 * c1 / d1**3) / (size * size_sq)
+        lam = max(lam - phi / slope, 0.0)
+    z0, z1 = -c0 / (e0 + lam), -c1 / (e1 + lam)
+    return q0 * z0 - q1 * z1, q1 * z0 + q0 * z1
+
+
+def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance):
+    """Gauss-Seidel over the contacts: each one's friction rows (``normal_rows + 1, + 2``) solved
+    on its cone against the others' current forces; ``force`` is updated in place."""
+    for _ in range(sweeps):
+        change = 0.0
+        for k in range(normal_rows.shape[0]):
+            n = normal_rows[k]
+            r0, r1 = n + 1, n + 2
+            if force[n] <= 0.0:
+                force[r0] = 0.0
+                force[r1] = 0.0
+                continue
+            res0, res1 = bias[r0], bias[r1]
+            for j in range(force.shape[0]):
+                res0 += inertia[r0, j] * force[j]
+                res1 += inertia[r1, j] * force[j]
+            f0, f1 = force[r0], force[r1]
+            g0 = res0 - inertia[r0, r0] * f0 - inertia[r0, r1] * f1
+            g1 = res1 - inertia[r1, r0] * f0 - inertia[r1, r1] * f1
+            m0, m1 = mu[k, 0], mu[k, 1]  # in the cone's own units, y = f / mu: |y| <= f_n
+            y0, y1 = _disk_solve(
+                m0 * inertia[r0, r0] * m0 + 1e-12,
+                m0 * inertia[r0, r1] * m1,
+                m1 * inertia[r1, r1] * m1 + 1e-12,
+                m0 * g0,
+                m1 * g1,
+                force[n],
+            )
+            new0, new1 = m0 * y0, m1 * y1
+            change = max(change, abs(new0 - f0), abs(new1 - f1))
+            force[r0], force[r1] = new0, new1
+        if change < tolerance:
+            break
+
+
+if numba is not None:
+    _disk_solve = numba.njit(cache=True)(_disk_solve)
+    _sweeps = numba.njit(cache=True)(_sweeps)
+
+
+def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Re-solve the friction rows of the contacts with sliding friction (``condim`` 3, elliptic)
+    after ``mj_forward``, the normal forces fixed, against the reference that stops their slip in
+    one step; write the forces, the constraint's joint forces and the acceleration back."""
+    nefc, ncon = data.nefc, data.ncon
+    contacts = data.contact
+    sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
+    if not sliding.any():
+        return
+    if mujoco.mj_isSparse(model):
+        raise ValueError("coulomb_pass reads a dense constraint Jacobian: set jacobian='dense'")
+    jacobian = data.efc_J.reshape(nefc, model.nv)
+    inverse_mass_jt = np.empty((nefc, model.nv))
+    mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
+    inertia = jacobian @ inverse_mass_jt.T  # J M^-1 J': without MuJoCo's regulariser R
+    normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
+    friction_rows = np.concatenate((normal_rows + 1, normal_rows + 2))
+    bias = data.efc_b.copy()  # J qacc_smooth - aref: the rows' reference made -v / dt
+    bias[friction_rows] += data.efc_aref[friction_rows] + data.efc_vel[friction_rows] / (
+        model.opt.timestep
+    )
+    force = data.efc_force.copy()
+    mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
+    _sweeps(inertia, bias, force, normal_rows, mu, SWEEPS, TOLERANCE)
+    data.efc_force[:] = force
+    mujoco.mj_mulJacTVec(model, data, data.qfrc_constraint, force)
+    correction = np.empty((1, model.nv))
+    mujoco.mj_solveM(model, data, correction, data.qfrc_constraint.reshape(1, -1))
+    data.qacc[:] = data.qacc_smooth + correction[0]
+
+
+def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """One physics step with the pass: ``mj_step`` taken apart, ``friction_pass`` after the
+    solver (the model's own no-slip pass should be off: ``noslip_iterations`` 0)."""
+    mujoco.mj_forward(model, data)
+    friction_pass(model, data)
+    mujoco.mj_sensorAcc(model, data)  # the contact sensors read the pass's forces
+    data.qacc_warmstart[:] = data.qacc
+    if model.opt.integrator in _IMPLICIT:
+        mujoco.mj_implicit(model, data)
+    elif model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER:
+        mujoco.mj_Euler(model, data)
+    else:  # RK4 collides and solves at its inner stages, which the pass would not see
+        raise ValueError("coulomb_step integrates with Euler, implicit or implicitfast, not RK4")

@@ -1,0 +1,184 @@
+"""Coulomb's stop (``envs.tasks.peg_in_hole.coulomb_pass``, ``TaskConfig.coulomb_stop``): the step
+is MuJoCo's own without the pass, the pass gives Coulomb's friction on a box (sticking, sliding,
+stopping) where MuJoCo's no-slip pass brakes a slip at the friction rows' damping, and the task
+and the rigs take it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import envs
+from envs.tasks.peg_in_hole import coulomb_pass
+from envs.tasks.peg_in_hole.config import VERSIONS, TaskConfig
+from envs.tasks.peg_in_hole.contact import SOLIMP, SOLREF, SOLREFFRICTION
+from scripts import contact_fidelity, friction_stop, whitney
+
+G = 9.81
+BOX = """
+<mujoco>
+  <option timestep="0.003125" integrator="implicitfast" cone="elliptic"
+          noslip_iterations="{noslip}" gravity="{gx} 0 {gz}"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="2 2 0.1"/>
+    <body name="box" pos="0 0 0.02">
+      <freejoint/>
+      <geom name="box" type="box" size="0.05 0.05 0.02" mass="1.2" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+  <contact>
+    <pair geom1="box" geom2="floor" condim="3" friction="{mu} {mu} 0.005 0.0001 0.0001"
+          solref="{solref}" solimp="{solimp}" solreffriction="{solreffriction}"/>
+  </contact>
+</mujoco>"""
+
+
+def box(mu: float, theta: float = 0.0, noslip: int = 0) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """A 1.2 kg box on a floor with ``v4``'s pair settings, gravity tilted by ``theta`` along x."""
+    numbers = {
+        name: " ".join(f"{v:g}" for v in values)
+        for name, values in (
+            ("solref", SOLREF),
+            ("solimp", SOLIMP),
+            ("solreffriction", SOLREFFRICTION),
+        )
+    }
+    xml = BOX.format(
+        mu=mu, gx=G * math.sin(theta), gz=-G * math.cos(theta), noslip=noslip, **numbers
+    )
+    model = mujoco.MjModel.from_xml_string(xml)
+    return model, mujoco.MjData(model)
+
+
+def run_on(mu: float, speed: float, step, noslip: int) -> float:
+    """How far the settled box runs when set sliding at ``speed`` (m/s) along x."""
+    model, data = box(mu, noslip=noslip)
+    for _ in range(100):
+        step(model, data)
+    data.qvel[0], start = speed, data.qpos[0]
+    for _ in range(2000):
+        step(model, data)
+        if abs(data.qvel[0]) < 1e-4:
+            break
+    return data.qpos[0] - start
+
+
+def test_the_step_is_mujocos_own_without_the_pass(monkeypatch):
+    """``coulomb_step`` is ``mj_step`` taken apart: with the pass a no-op, a pressed, sliding peg
+    moves bit for bit as under ``mj_step`` (the no-slip pass off in both)."""
+    runs = []
+    for stepper in ("mj_step", "coulomb_step"):
+        if stepper == "coulomb_step":
+            monkeypatch.setattr(coulomb_pass, "friction_pass", lambda model, data: None)
+        step = mujoco.mj_step if stepper == "mj_step" else coulomb_pass.coulomb_step
+        env, actuators = contact_fidelity.pressed_peg(0.35, 5.0, start=0.01)
+        model, data = env.model, env.data
+        model.opt.noslip_iterations = 0
+        for k in range(200):
+            data.ctrl[actuators[2]] = -0.01 - 0.1 * (k + 1) * model.opt.timestep
+            step(model, data)
+        assert data.ncon > 0
+        runs.append(np.concatenate((data.qpos, data.qvel, data.sensordata)))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize(("mu", "theta"), [(0.35, 0.25), (0.6, 0.5), (0.35, 0.5), (0.6, 0.7)])
+def test_a_box_on_a_slope_sticks_or_slides_as_coulomb_says(mu, theta):
+    """Under ``tan(theta) < mu`` the box holds without creep; above it, it slides at
+    ``g (sin(theta) - mu cos(theta))``."""
+    model, data = box(mu, theta)
+    for _ in range(64):
+        coulomb_pass.coulomb_step(model, data)
+    speed, position = data.qvel[0], data.qpos[0]
+    for _ in range(64):
+        coulomb_pass.coulomb_step(model, data)
+    if math.tan(theta) < mu:
+        assert abs(data.qpos[0] - position) < 1e-9 and abs(data.qvel[0]) < 1e-9
+    else:
+        acceleration = (data.qvel[0] - speed) / (64 * model.opt.timestep)
+        coulomb = G * (math.sin(theta) - mu * math.cos(theta))
+        assert acceleration == pytest.approx(coulomb, rel=0.02)
+
+
+@pytest.mark.parametrize("mu", [0.1, 0.35, 0.6])
+@pytest.mark.parametrize("speed", [0.1, 0.2])
+def test_a_slide_let_go_stops_like_coulombs_with_the_pass_and_like_a_damper_without(mu, speed):
+    """With the pass the box stops where Coulomb's friction stops it in the same discrete steps
+    (the speed falls by ``mu g dt`` a step, the position follows the new speed; at 0.02-0.05 m/s,
+    a stop of 1-4 steps, the contact's own first steps count as much). With MuJoCo's
+    no-slip pass instead it runs on ``v (1 - B dt) / B``, whatever ``mu`` where ``B v < mu g``:
+    its reference brakes
+    the slip at ``B``, the friction damping over the pairs' impedance (5 / 0.5 = 10 1/s)."""
+    dt = 0.003125
+    coulomb, v = 0.0, speed
+    while v - mu * G * dt > 0.0:
+        v -= mu * G * dt
+        coulomb += v * dt
+    assert run_on(mu, speed, coulomb_pass.coulomb_step, 0) == pytest.approx(coulomb, rel=0.02)
+    rate = -SOLREFFRICTION[1] / SOLIMP[0]
+    if rate * speed < mu * G:  # the damper's braking inside the cone (else the cone caps it)
+        damper = speed * (1 - rate * dt) / rate
+        assert run_on(mu, speed, mujoco.mj_step, 5) == pytest.approx(damper, rel=0.02)
+
+
+def test_the_task_takes_coulombs_stop_and_refuses_it_without_friction():
+    with pytest.raises(ValueError, match="TaskConfig.coulomb_stop needs friction"):
+        TaskConfig(coulomb_stop=True)
+    with pytest.raises(ValueError, match="TaskConfig.coulomb_stop must be True or False, got 1"):
+        dataclasses.replace(VERSIONS["v4"], coulomb_stop=1)
+    env = gym.make(envs.env_id("v4", "floating_peg"), overrides={"task.coulomb_stop": True})
+    unwrapped = env.unwrapped
+    assert unwrapped.model.opt.noslip_iterations == 0  # the pass replaces MuJoCo's
+    plain = gym.make(envs.env_id("v4", "floating_peg")).unwrapped
+    assert plain.model.opt.noslip_iterations > 0 and not plain.task_config.coulomb_stop
+    runs = []
+    for _ in range(2):  # the same seed, the same episode
+        env.reset(seed=7)
+        rewards = [env.step(np.zeros(env.action_space.shape))[1] for _ in range(10)]
+        runs.append((rewards, unwrapped.data.qpos.copy()))
+    assert runs[0][0] == runs[1][0]
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    env.close()
+
+
+def test_the_rigs_run_with_coulombs_stop(capsys):
+    """The rigs' ``--coulomb-stop``: a slide let go runs as far as Coulomb's friction lets it
+    (the task's contact runs on 1.2-19 times as far), and the other two print their tables."""
+    released, ran = friction_stop.let_go(0.35, 0.05, coulomb_stop=True)
+    _, reference = friction_stop.let_go(0.35, 0.05, coulomb=True)
+    assert ran == pytest.approx(reference, rel=0.1)
+    _, task = friction_stop.let_go(0.35, 0.05)
+    assert task > 3 * reference
+    arguments = ["--mu", "0.35", "--press", "3", "--speed", "0.1", "--coulomb-stop"]
+    assert contact_fidelity.main(arguments) == 0
+    assert "slides outside max(20%, 1 N)" in capsys.readouterr().out
+    case = whitney.cases(0.1e-3, 2.0)[4]  # the stiff support at 0.02 rad, mu 0.35
+    assert (case.support.name, case.tilt, case.mu) == ("stiff", 0.02, 0.35)
+    assert whitney.simulate(case, coulomb_stop=True).outcome == "stall"  # the jam, as predicted
+    assert whitney.simulate(case).outcome == "insert"  # the task's contact coasts through it
+
+
+def test_the_plain_loop_runs_the_compiled_loops_episode():
+    """``physics_loop.plain_loop(mj_step)``, the loop ``coulomb_stop`` runs with its own step, is
+    ``v4``'s compiled loop as plain Python: the same episode, bit for bit."""
+    from envs import physics_loop
+
+    runs = []
+    for plain in (False, True):
+        env = gym.make(envs.env_id("v4", "floating_peg"))
+        task = env.unwrapped.task
+        if plain:
+            task._advance = physics_loop.plain_loop(mujoco.mj_step)
+            task._addresses, task._pairs = (task.model, task.data), task._every_pair
+        env.reset(seed=11)
+        rng = np.random.default_rng(0)
+        rewards = [env.step(rng.uniform(-1, 1, env.action_space.shape))[1] for _ in range(25)]
+        runs.append((rewards, env.unwrapped.data.qpos.copy()))
+        env.close()
+    assert runs[0][0] == runs[1][0]
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
