@@ -57,7 +57,7 @@ def test_outcome_depths_pairs_a_change_episode_by_episode(capsys):
     assert dragged and float(dragged[0][5]) > float(dragged[0][4])
     with pytest.raises(SystemExit):
         outcome_depths.main(["--set", "friction"])
-    assert "--set must be name=value or name=low,high" in capsys.readouterr().err
+    assert "--set must be name=value, name=low,high or name=true|false" in capsys.readouterr().err
 
 
 def test_outcome_depths_traces_the_experts_stick_slip_at_the_entry(capsys):

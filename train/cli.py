@@ -112,16 +112,20 @@ def positive_integers(args: Any, *names: str) -> None:
             raise RunError(f"{flag(name)} must be a positive integer, got {value}")
 
 
-def parse_setting(text: str) -> tuple[str, float | tuple[float, float]]:
-    """``--set``'s ``name=value`` or ``name=low,high``: a ``TaskConfig`` path (a field or
-    ``strategy.<field>``) and its number or range."""
+def parse_setting(text: str) -> tuple[str, bool | float | tuple[float, float]]:
+    """``--set``'s ``name=value``, ``name=low,high`` or ``name=true|false``: a ``TaskConfig`` path
+    (a field or ``strategy.<field>``) and its number, range or switch (``coulomb_stop=true``)."""
     name, _, value = text.partition("=")
+    if name and value.lower() in ("true", "false"):
+        return name, value.lower() == "true"
     try:
         numbers = tuple(float(v) for v in value.split(",")) if value else ()
     except ValueError:
         numbers = ()
     if not name or len(numbers) not in (1, 2):
-        raise ValueError(f"--set must be name=value or name=low,high, got {text!r}")
+        raise ValueError(
+            f"--set must be name=value, name=low,high or name=true|false, got {text!r}"
+        )
     return name, numbers[0] if len(numbers) == 1 else numbers
 
 
