@@ -87,6 +87,18 @@ def test_the_step_is_mujocos_own_without_the_pass(monkeypatch):
     np.testing.assert_array_equal(runs[0], runs[1])
 
 
+def test_mujocos_no_slip_pass_brakes_a_slip_at_the_damping_over_d_max():
+    """Why ``v4``'s slide let go runs on: each friction row's reference is ``-B v``, ``B`` the
+    pairs' friction damping over their impedance (5 / 0.5), which MuJoCo's no-slip pass solves
+    against (``efc_b = J qacc_smooth - aref``)."""
+    env, _ = contact_fidelity.pressed_peg(0.35, 5.0, start=0.01)
+    data = env.data
+    rows = np.concatenate([[a + 1, a + 2] for a in data.contact.efc_address[: data.ncon]])
+    assert len(rows) >= 8 and np.abs(data.efc_vel[rows]).max() > 0
+    rate = -SOLREFFRICTION[1] / SOLIMP[0]
+    np.testing.assert_allclose(data.efc_aref[rows], -rate * data.efc_vel[rows], rtol=1e-9)
+
+
 @pytest.mark.parametrize(("mu", "theta"), [(0.35, 0.25), (0.6, 0.5), (0.35, 0.5), (0.6, 0.7)])
 def test_a_box_on_a_slope_sticks_or_slides_as_coulomb_says(mu, theta):
     """Under ``tan(theta) < mu`` the box holds without creep; above it, it slides at

@@ -11,7 +11,8 @@ small damping (``solreffriction``), a lower impedance and a direct (stiffness, d
 measurements (``tests/test_friction.py`` checks them on the env's own model). The cost of the small
 friction damping: below the cone the friction rows are a damper of about 10 1/s, so a sliding
 contact whose drive falls under ``mu N`` is braked at that rate, not by ``mu N`` (it runs on 1.2-19
-times as far; "A slide let go").
+times as far; "A slide let go"): the rate is the reference MuJoCo's no-slip pass solves against,
+which ``coulomb_pass`` replaces with Coulomb's where ``TaskConfig.coulomb_stop`` asks for it.
 
 Only the pairs' model carries them: ``noslip_iterations`` is global in MuJoCo, so it is set on the
 ``v4`` model alone and ``v3``'s model is compiled from the MJCF unchanged."""
