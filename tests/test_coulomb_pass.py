@@ -194,3 +194,22 @@ def test_the_plain_loop_runs_the_compiled_loops_episode():
         env.close()
     assert runs[0][0] == runs[1][0]
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+def test_without_friction_coulombs_stop_changes_no_outcome():
+    """The control: at a coefficient of 0 there is no friction to re-solve, so the task with
+    Coulomb's stop ends its episodes as without it (up to round-off, which the pass's recomputed
+    acceleration can carry into the next step's warm start)."""
+    from agents.evaluation import evaluation_seeds
+    from agents.stiffness_choices import MapEntry, evaluate_entry_records
+
+    seeds = evaluation_seeds(4, "calibration")
+    records = []
+    for stop in (False, True):
+        task = dataclasses.replace(VERSIONS["v4"], friction=(0.0, 0.0), coulomb_stop=stop)
+        records.append(
+            evaluate_entry_records(MapEntry("expert", "expert"), seeds, {"task": task})[1]
+        )
+    for plain, stopped in zip(*records, strict=True):
+        assert plain.outcome == stopped.outcome
+        assert stopped.final_depth == pytest.approx(plain.final_depth, abs=1e-4)
