@@ -5,6 +5,7 @@ judged before the stiffness map is published.
 
     python scripts/calibrate.py --robot arm --gain 2.3 --gain 2.6 --gain 3.0
     python scripts/calibrate.py --set strategy.load_deflection=0.0015,0.0025
+    python scripts/calibrate.py --version v4 --set "coulomb_stop=true force_limit=1e9"  # one row
     python scripts/calibrate.py --robot arm --undo peg --undo lean --undo mount --undo gain
     python scripts/calibrate.py --version v4 --pair-contact 320:5 --pair-contact 180:4:0.3
 
@@ -147,7 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=200, help="calibration episodes")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--gain", type=float, action="append", default=[], help="a gain to try")
-    parser.add_argument("--set", action="append", default=[], help="name=value[,high] to try")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        help="name=value[,high] to try; several, space-separated, make one setting",
+    )
     parser.add_argument("--undo", action="append", default=[], choices=tuple(UNDO))
     parser.add_argument(
         "--pair-contact",
@@ -178,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     try:  # name -> (TaskConfig changes, model change)
         settings = {"as it is": ({}, None)}
         settings |= {f"gain {g:g}": ({"stiffness_gain": g}, None) for g in args.gain}
-        settings |= {text: (dict([parse_setting(text)]), None) for text in args.set}
+        settings |= {text: (dict(map(parse_setting, text.split())), None) for text in args.set}
         settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
         settings |= {f"pairs {text}": ({}, pair_contact(text)) for text in args.pair_contact}
         if args.coulomb_stop:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import envs
+from envs import physics_loop
 from envs.tasks.peg_in_hole import coulomb_pass
 from envs.tasks.peg_in_hole.config import VERSIONS, TaskConfig
 from envs.tasks.peg_in_hole.contact import SOLIMP, SOLREF, SOLREFFRICTION
@@ -178,7 +179,6 @@ def test_the_rigs_run_with_coulombs_stop(capsys):
 def test_the_plain_loop_runs_the_compiled_loops_episode():
     """``physics_loop.plain_loop(mj_step)``, the loop ``coulomb_stop`` runs with its own step, is
     ``v4``'s compiled loop as plain Python: the same episode, bit for bit."""
-    from envs import physics_loop
 
     runs = []
     for plain in (False, True):
@@ -213,3 +213,68 @@ def test_without_friction_coulombs_stop_changes_no_outcome():
     for plain, stopped in zip(*records, strict=True):
         assert plain.outcome == stopped.outcome
         assert stopped.final_depth == pytest.approx(plain.final_depth, abs=1e-4)
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_the_step_matrix_is_the_integrators(robot):
+    """The pass predicts the step's velocity with ``M - h D``, as ``implicitfast`` integrates it
+    (``D`` MuJoCo's ``qDeriv``: the impedance's and the joints' damping)."""
+    env = gym.make(envs.env_id("v4", robot)).unwrapped
+    env.reset(seed=3)
+    for _ in range(3):
+        env.step(np.zeros(env.action_space.shape))
+    model, data = env.model, env.data
+    mujoco.mj_forward(model, data)
+    matrix = coulomb_pass.step_matrix(model, data)
+    mass, derivative = np.empty((model.nv, model.nv)), np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    mujoco.mj_implicit(model, data)  # computes qDeriv at the same state
+    mujoco.mju_sparse2dense(derivative, data.qDeriv, model.D_rownnz, model.D_rowadr, model.D_colind)
+    assert np.abs(derivative).max() > 10.0
+    np.testing.assert_allclose(matrix, mass - model.opt.timestep * derivative, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_in_the_task_a_contact_inside_its_cone_sticks_and_friction_never_pushes(robot, monkeypatch):
+    """On the task's own episodes (the expert, its impedance's damping integrated implicitly):
+    after each step a contact the pass left inside its cone has stopped (its slip, on the step's
+    Jacobian, under 0.1 mm/s), and no contact's friction does work on its slip."""
+    from agents.evaluation import evaluation_seeds, run_episode
+    from agents.stiffness_choices import MapEntry, policy_factory
+
+    pass_ = coulomb_pass.friction_pass
+    seen, slips, powers = {}, [], []
+
+    def recorded(model, data):
+        pass_(model, data)
+        contacts, force = data.contact, data.efc_force
+        jacobian = data.efc_J.reshape(data.nefc, model.nv)
+        seen["rows"] = []
+        for i in range(data.ncon):
+            n = contacts.efc_address[i]
+            if contacts.dim[i] != 3 or n < 0:
+                continue
+            friction = force[n + 1 : n + 3].copy()
+            inside = (
+                force[n] > 0.5 and np.hypot(*friction) < 0.999 * contacts.friction[i, 0] * force[n]
+            )
+            seen["rows"].append((jacobian[n + 1 : n + 3].copy(), friction, inside))
+
+    def step(model, data):
+        coulomb_pass.coulomb_step(model, data)
+        for rows, friction, inside in seen.pop("rows", []):
+            slip = rows @ data.qvel
+            powers.append(friction @ slip)
+            if inside:
+                slips.append(np.linalg.norm(slip))
+
+    monkeypatch.setattr(coulomb_pass, "friction_pass", recorded)
+    entry = MapEntry("expert", "expert")
+    env = gym.make(envs.env_id("v4", robot), mode=entry.mode, overrides={"task.coulomb_stop": True})
+    env.unwrapped.task._advance = physics_loop.plain_loop(step)
+    policy = policy_factory(entry)(env)
+    for seed in evaluation_seeds(2, "calibration"):
+        run_episode(env, policy, seed)
+    assert len(slips) > 50
+    assert max(slips) < 1e-4
+    assert max(powers) < 1e-5  # W: friction against the slip, or none

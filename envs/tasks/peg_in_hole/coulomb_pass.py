@@ -113,10 +113,48 @@ if numba is not None:
     _sweeps = numba.njit(cache=True)(_sweeps)
 
 
+def step_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """The matrix the integrator finds the step's acceleration with, ``(nv, nv)``: implicit and
+    implicitfast solve with ``M - h D``, ``D`` the velocity derivative of the actuators' and the
+    joints' damping forces (MuJoCo's ``qDeriv`` for these models: affine actuators, joint damping;
+    tested against it), Euler with ``M + h diag(dof_damping)`` (its implicit joint damping). The
+    pass has to predict the step's velocity as the integrator will make it: with ``M`` alone, the
+    impedance's damping (its ``kv`` of 50-360 N s/m) would leave contacts the pass stopped
+    creeping by up to mm/s."""
+    nv, h = model.nv, model.opt.timestep
+    matrix = np.empty((nv, nv))
+    mujoco.mj_fullM(model, data, matrix)
+    damping = -np.diag(model.dof_damping)
+    if model.opt.integrator in _IMPLICIT:
+        plain = (
+            (model.actuator_gaintype == mujoco.mjtGain.mjGAIN_FIXED)
+            & (model.actuator_biastype != mujoco.mjtBias.mjBIAS_MUSCLE)
+            & (model.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE)
+        )
+        if not plain.all() or model.ntendon:
+            raise ValueError(
+                "coulomb_pass's step matrix takes fixed-gain, affine-bias actuators without "
+                "dynamics and no tendons"
+            )
+        moment = np.empty((model.nu, nv))
+        mujoco.mju_sparse2dense(
+            moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind
+        )
+        affine = model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE
+        damping += (moment.T * np.where(affine, model.actuator_biasprm[:, 2], 0.0)) @ moment
+    elif model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP:
+        return matrix
+    else:
+        damping = np.diag(damping.diagonal())  # Euler: the joints' damping alone, implicitly
+    return matrix - h * damping
+
+
 def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """Re-solve the friction rows of the contacts with sliding friction (``condim`` 3, elliptic)
-    after ``mj_forward``, the normal forces fixed, against the reference that stops their slip in
-    one step; write the forces, the constraint's joint forces and the acceleration back."""
+    after ``mj_forward``, the normal forces fixed, so that their slip after the step (the
+    integrator's, ``step_matrix``) is zero where their cones allow it; write the forces, the
+    constraint's joint forces and the acceleration (``M``'s, as MuJoCo's forward pass has it)
+    back."""
     nefc, ncon = data.nefc, data.ncon
     contacts = data.contact
     sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
@@ -124,16 +162,17 @@ def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> None:
         return
     if mujoco.mj_isSparse(model):
         raise ValueError("coulomb_pass reads a dense constraint Jacobian: set jacobian='dense'")
+    if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+        raise ValueError("coulomb_pass solves on elliptic cones (option cone='elliptic')")
     jacobian = data.efc_J.reshape(nefc, model.nv)
-    inverse_mass_jt = np.empty((nefc, model.nv))
-    mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
-    inertia = jacobian @ inverse_mass_jt.T  # J M^-1 J': without MuJoCo's regulariser R
+    matrix = step_matrix(model, data)
+    response = np.linalg.solve(matrix, jacobian.T)  # H^-1 J'
+    inertia = jacobian @ response  # J H^-1 J': without MuJoCo's regulariser R
     normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
     friction_rows = np.concatenate((normal_rows + 1, normal_rows + 2))
-    bias = data.efc_b.copy()  # J qacc_smooth - aref: the rows' reference made -v / dt
-    bias[friction_rows] += data.efc_aref[friction_rows] + data.efc_vel[friction_rows] / (
-        model.opt.timestep
-    )
+    # the rows' slip after the step, over h: J v / h + J H^-1 (qfrc_smooth + J' f)
+    bias = jacobian @ np.linalg.solve(matrix, data.qfrc_smooth)
+    bias[friction_rows] += data.efc_vel[friction_rows] / model.opt.timestep
     force = data.efc_force.copy()
     mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
     _sweeps(inertia, bias, force, normal_rows, mu, SWEEPS, TOLERANCE)
@@ -145,11 +184,15 @@ def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 
 
 def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
-    """One physics step with the pass: ``mj_step`` taken apart, ``friction_pass`` after the
-    solver (the model's own no-slip pass should be off: ``noslip_iterations`` 0)."""
+    """One physics step with the pass: ``mj_step`` taken apart (its checks, ``mj_forward``, the
+    warm start, the integrator), ``friction_pass`` after the solver (the model's own no-slip pass
+    should be off: ``noslip_iterations`` 0)."""
+    mujoco.mj_checkPos(model, data)
+    mujoco.mj_checkVel(model, data)
     mujoco.mj_forward(model, data)
     friction_pass(model, data)
     mujoco.mj_sensorAcc(model, data)  # the contact sensors read the pass's forces
+    mujoco.mj_checkAcc(model, data)
     data.qacc_warmstart[:] = data.qacc
     if model.opt.integrator in _IMPLICIT:
         mujoco.mj_implicit(model, data)
