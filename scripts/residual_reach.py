@@ -119,7 +119,9 @@ def print_bounds(n_episodes: int, version: str) -> None:
     print()
 
 
-def source_gaps(n_episodes: int, source: str, robot: str, version: str) -> dict[str, np.ndarray]:
+def source_gaps(
+    n_episodes: int, source: str, robot: str = DEFAULT_ROBOT, version: str = TOP_VERSION
+) -> dict[str, np.ndarray]:
     """``log K_star - log K_prior`` at every control step of ``n_episodes`` calibration episodes,
     ``(episodes, steps, 3, 3)``, in the task frame and in the prior's axes, for the prior of
     ``source`` (``"constant"``, ``"recentred"``: on the floating peg's best constant) against
