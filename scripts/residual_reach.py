@@ -124,8 +124,8 @@ def source_gaps(
 ) -> dict[str, np.ndarray]:
     """``log K_star - log K_prior`` at every control step of ``n_episodes`` calibration episodes,
     ``(episodes, steps, 3, 3)``, in the task frame and in the prior's axes, for the prior of
-    ``source`` (``"constant"``, ``"recentred"``: on the floating peg's best constant) against
-    each episode's own ``K_star``."""
+    ``source`` (``"constant"``, ``"recentred"``: on the best constant of the robot's map on
+    ``version``) against each episode's own ``K_star``."""
     kwargs = {"mode": "residual", "stiffness_source": source}
     if source in CONSTANT_SOURCES:
         kwargs["constant_stiffness"] = THE_BEST_CONSTANT
