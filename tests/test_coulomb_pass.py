@@ -102,7 +102,8 @@ def test_mujocos_no_slip_pass_brakes_a_slip_at_the_damping_over_d_max():
 
 @pytest.mark.parametrize(("mu", "theta"), [(0.35, 0.25), (0.6, 0.5), (0.35, 0.5), (0.6, 0.7)])
 def test_a_box_on_a_slope_sticks_or_slides_as_coulomb_says(mu, theta):
-    """Under ``tan(theta) < mu`` the box holds without creep; above it, it slides at
+    """Under ``tan(theta) < mu`` the box holds, creeping slower than the pass's tolerance (0.01
+    mm/s, a fifth of the issue's creep bound); above it, it slides at
     ``g (sin(theta) - mu cos(theta))``."""
     model, data = box(mu, theta)
     for _ in range(64):
@@ -111,7 +112,9 @@ def test_a_box_on_a_slope_sticks_or_slides_as_coulomb_says(mu, theta):
     for _ in range(64):
         coulomb_pass.coulomb_step(model, data)
     if math.tan(theta) < mu:
-        assert abs(data.qpos[0] - position) < 1e-9 and abs(data.qvel[0]) < 1e-9
+        seconds = 64 * model.opt.timestep
+        assert abs(data.qpos[0] - position) / seconds < coulomb_pass.TOLERANCE
+        assert abs(data.qvel[0]) < coulomb_pass.TOLERANCE
     else:
         acceleration = (data.qvel[0] - speed) / (64 * model.opt.timestep)
         coulomb = G * (math.sin(theta) - mu * math.cos(theta))
@@ -236,45 +239,56 @@ def test_the_step_matrix_is_the_integrators(robot):
 
 @pytest.mark.parametrize("robot", ["floating_peg", "arm"])
 def test_in_the_task_a_contact_inside_its_cone_sticks_and_friction_never_pushes(robot, monkeypatch):
-    """On the task's own episodes (the expert, its impedance's damping integrated implicitly):
-    after each step a contact the pass left inside its cone has stopped (its slip, on the step's
-    Jacobian, under 0.1 mm/s), and no contact's friction does work on its slip."""
+    """On the task's own episodes (the expert and the pure model, the impedance's damping
+    integrated implicitly), measured on the velocity the integrator made: after each step a
+    contact the pass left inside its cone slips under ``TOLERANCE`` (0.01 mm/s), and one on its
+    cone slips against its friction (within the same tolerance); none does work on its slip."""
     from agents.evaluation import evaluation_seeds, run_episode
     from agents.stiffness_choices import MapEntry, policy_factory
 
     pass_ = coulomb_pass.friction_pass
-    seen, slips, powers = {}, [], []
+    seen, departures, powers = {}, [], []
 
     def recorded(model, data):
-        pass_(model, data)
+        sweeps = pass_(model, data)
         contacts, force = data.contact, data.efc_force
         jacobian = data.efc_J.reshape(data.nefc, model.nv)
         seen["rows"] = []
         for i in range(data.ncon):
             n = contacts.efc_address[i]
-            if contacts.dim[i] != 3 or n < 0:
-                continue
-            friction = force[n + 1 : n + 3].copy()
-            inside = (
-                force[n] > 0.5 and np.hypot(*friction) < 0.999 * contacts.friction[i, 0] * force[n]
-            )
-            seen["rows"].append((jacobian[n + 1 : n + 3].copy(), friction, inside))
+            if contacts.dim[i] == 3 and n >= 0 and force[n] > 0.0:
+                limit = contacts.friction[i, 0] * force[n]
+                seen["rows"].append(
+                    (jacobian[n + 1 : n + 3].copy(), force[n + 1 : n + 3].copy(), limit)
+                )
+        return sweeps
 
     def step(model, data):
         coulomb_pass.coulomb_step(model, data)
-        for rows, friction, inside in seen.pop("rows", []):
+        for rows, friction, limit in seen.pop("rows", []):
             slip = rows @ data.qvel
             powers.append(friction @ slip)
-            if inside:
-                slips.append(np.linalg.norm(slip))
+            size, speed = np.hypot(*friction), np.hypot(*slip)
+            if size < limit * (1 - 1e-9):
+                departures.append(speed)
+            elif speed > 0.0:
+                departures.append(speed * 0.5 * (1 + friction @ slip / (size * speed)))
 
     monkeypatch.setattr(coulomb_pass, "friction_pass", recorded)
-    entry = MapEntry("expert", "expert")
-    env = gym.make(envs.env_id("v4", robot), mode=entry.mode, overrides={"task.coulomb_stop": True})
-    env.unwrapped.task._advance = physics_loop.plain_loop(step)
-    policy = policy_factory(entry)(env)
-    for seed in evaluation_seeds(2, "calibration"):
-        run_episode(env, policy, seed)
-    assert len(slips) > 50
-    assert max(slips) < 1e-4
-    assert max(powers) < 1e-5  # W: friction against the slip, or none
+    for entry, episodes in (
+        (MapEntry("expert", "expert"), 3),
+        (MapEntry("pure", "prior", mode="residual"), 2),
+    ):
+        env = gym.make(
+            envs.env_id("v4", robot),
+            mode=entry.mode,
+            stiffness_source=entry.source,
+            overrides={"task.coulomb_stop": True},
+        )
+        env.unwrapped.task._advance = physics_loop.plain_loop(step)
+        policy = policy_factory(entry)(env)
+        for seed in evaluation_seeds(episodes, "calibration"):
+            run_episode(env, policy, seed)
+    assert len(departures) > 500
+    assert max(departures) < coulomb_pass.TOLERANCE * 1.01
+    assert max(powers) < 1e-4  # W: at most a tolerance's slip against a few newtons

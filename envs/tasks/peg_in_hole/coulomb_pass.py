@@ -36,8 +36,13 @@ try:
 except ImportError:  # optional: the same sweeps then run as plain Python
     numba = None
 
-SWEEPS = 50  # Gauss-Seidel sweeps at most (they converge in about 10)
-TOLERANCE = 1e-10  # N: the largest change of a friction force that ends the sweeps
+SWEEPS = 2000  # Gauss-Seidel sweeps at most (the task's passes take 1-2, at most about 1,100)
+# m/s: the sweeps end when no contact departs from Coulomb's friction after the step by more
+# (``_violation``; a fifth of the issue's creep bound, 0.05 mm/s). Not a force's change: where a
+# face's contact points outnumber what they constrain, the forces' split drifts while the slips
+# have converged (the independent review: 50 sweeps stopped on that left contacts creeping at up to
+# 0.26 mm/s). At the cap the pass keeps its last forces.
+TOLERANCE = 1e-5
 _IMPLICIT = (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
 
 
@@ -73,11 +78,38 @@ def _disk_solve(h00, h01, h11, g0, g1, radius):
     return q0 * z0 - q1 * z1, q1 * z0 + q0 * z1
 
 
-def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance):
+def _violation(inertia, bias, force, normal_rows, mu, timestep):
+    """The largest departure from Coulomb's friction after the step (m/s): a contact inside its
+    cone by its slip, one on it by its slip times ``(1 + cos)/2``, the angle between its friction
+    and its slip in the cone's own units (0 where the friction opposes the slip)."""
+    worst = 0.0
+    for k in range(normal_rows.shape[0]):
+        n = normal_rows[k]
+        if force[n] <= 0.0:
+            continue
+        r0, r1 = n + 1, n + 2
+        res0, res1 = bias[r0], bias[r1]
+        for j in range(force.shape[0]):
+            res0 += inertia[r0, j] * force[j]
+            res1 += inertia[r1, j] * force[j]
+        slip = timestep * math.sqrt(res0 * res0 + res1 * res1)
+        m0, m1 = mu[k, 0], mu[k, 1]
+        y0, y1 = force[r0] / m0, force[r1] / m1
+        size = math.sqrt(y0 * y0 + y1 * y1)
+        if size < force[n] * (1.0 - 1e-9):  # inside the cone: it should stick
+            worst = max(worst, slip)
+        elif slip > 0.0:
+            g0, g1 = m0 * res0, m1 * res1
+            cosine = (y0 * g0 + y1 * g1) / (size * math.sqrt(g0 * g0 + g1 * g1))
+            worst = max(worst, slip * 0.5 * (1.0 + cosine))
+    return worst
+
+
+def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance, timestep):
     """Gauss-Seidel over the contacts: each one's friction rows (``normal_rows + 1, + 2``) solved
-    on its cone against the others' current forces; ``force`` is updated in place."""
-    for _ in range(sweeps):
-        change = 0.0
+    on its cone against the others' current forces, until ``_violation`` is under ``tolerance``;
+    ``force`` is updated in place. Returns the sweeps taken."""
+    for sweep in range(1, sweeps + 1):
         for k in range(normal_rows.shape[0]):
             n = normal_rows[k]
             r0, r1 = n + 1, n + 2
@@ -101,15 +133,15 @@ def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance):
                 m1 * g1,
                 force[n],
             )
-            new0, new1 = m0 * y0, m1 * y1
-            change = max(change, abs(new0 - f0), abs(new1 - f1))
-            force[r0], force[r1] = new0, new1
-        if change < tolerance:
-            break
+            force[r0], force[r1] = m0 * y0, m1 * y1
+        if _violation(inertia, bias, force, normal_rows, mu, timestep) < tolerance:
+            return sweep
+    return sweeps
 
 
 if numba is not None:
     _disk_solve = numba.njit(cache=True)(_disk_solve)
+    _violation = numba.njit(cache=True)(_violation)
     _sweeps = numba.njit(cache=True)(_sweeps)
 
 
@@ -149,17 +181,17 @@ def step_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return matrix - h * damping
 
 
-def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     """Re-solve the friction rows of the contacts with sliding friction (``condim`` 3, elliptic)
     after ``mj_forward``, the normal forces fixed, so that their slip after the step (the
     integrator's, ``step_matrix``) is zero where their cones allow it; write the forces, the
     constraint's joint forces and the acceleration (``M``'s, as MuJoCo's forward pass has it)
-    back."""
+    back. Returns the sweeps taken (0: no contact with sliding friction)."""
     nefc, ncon = data.nefc, data.ncon
     contacts = data.contact
     sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
     if not sliding.any():
-        return
+        return 0
     if mujoco.mj_isSparse(model):
         raise ValueError("coulomb_pass reads a dense constraint Jacobian: set jacobian='dense'")
     if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
@@ -175,12 +207,13 @@ def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     bias[friction_rows] += data.efc_vel[friction_rows] / model.opt.timestep
     force = data.efc_force.copy()
     mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
-    _sweeps(inertia, bias, force, normal_rows, mu, SWEEPS, TOLERANCE)
+    sweeps = _sweeps(inertia, bias, force, normal_rows, mu, SWEEPS, TOLERANCE, model.opt.timestep)
     data.efc_force[:] = force
     mujoco.mj_mulJacTVec(model, data, data.qfrc_constraint, force)
     correction = np.empty((1, model.nv))
     mujoco.mj_solveM(model, data, correction, data.qfrc_constraint.reshape(1, -1))
     data.qacc[:] = data.qacc_smooth + correction[0]
+    return sweeps
 
 
 def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
