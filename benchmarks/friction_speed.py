@@ -42,6 +42,12 @@ def at_timestep(seconds: float) -> str:
     return f"v4 at {1e3 * seconds:g} ms"
 
 
+def ratio_line(text: str, first: list[float], second: list[float]) -> str:
+    """``text: median (passes low-high)`` of the passes' ratios ``first / second``."""
+    ratios = [a / b for a, b in zip(first, second, strict=True)]
+    return f"{text}: {statistics.median(ratios):.2f} (passes {min(ratios):.2f}-{max(ratios):.2f})"
+
+
 def measure(env: gym.Env, policy, seeds: range) -> tuple[int, float]:
     """Steps and seconds (reset and step, not the policy) of ``seeds``' episodes."""
     rng = np.random.default_rng(0)
@@ -104,35 +110,21 @@ def main(argv: list[str] | None = None) -> int:
             steps, seconds = measure(made[version], policies[version], seeds)
             rates[version].append(steps / seconds)
             totals[version].append(seconds)
-    ratios = [v4 / v3 for v3, v4 in zip(rates["v3"], rates["v4"], strict=True)]
     print(f"{args.robot}, {args.policy} policy, {args.episodes} episodes x {args.repeats} passes\n")
     print("| version | env steps/s (median) | the episodes' time (s, median) |")
     print("|---|---|---|")
     for version in made:
         rate, total = statistics.median(rates[version]), statistics.median(totals[version])
         print(f"| `{version}` | {rate:,.0f} | {total:.2f} |")
-    print(
-        f"\nv4 / v3 steps per second: {statistics.median(ratios):.2f} (passes {min(ratios):.2f}"
-        f"-{max(ratios):.2f})"
-    )
+    print()
+    print(ratio_line("v4 / v3 steps per second", rates["v4"], rates["v3"]))
     if args.every_pair:
-        gains = [a / b for a, b in zip(rates["v4"], rates[EVERY_PAIR], strict=True)]
-        print(
-            f"v4 / v4 with every pair collided: {statistics.median(gains):.2f} (passes "
-            f"{min(gains):.2f}-{max(gains):.2f})"
-        )
+        print(ratio_line("v4 / v4 with every pair collided", rates["v4"], rates[EVERY_PAIR]))
     for seconds in args.physics_timestep:
-        cost = [a / b for a, b in zip(rates["v4"], rates[at_timestep(seconds)], strict=True)]
-        print(
-            f"v4 / {at_timestep(seconds)} steps per second: {statistics.median(cost):.2f} "
-            f"(passes {min(cost):.2f}-{max(cost):.2f})"
-        )
+        label = at_timestep(seconds)
+        print(ratio_line(f"v4 / {label} steps per second", rates["v4"], rates[label]))
     if args.coulomb_stop:
-        cost = [a / b for a, b in zip(rates["v4"], rates[COULOMB_STOP], strict=True)]
-        print(
-            f"v4 / {COULOMB_STOP} steps per second: {statistics.median(cost):.2f} (passes "
-            f"{min(cost):.2f}-{max(cost):.2f})"
-        )
+        print(ratio_line(f"v4 / {COULOMB_STOP} steps per second", rates["v4"], rates[COULOMB_STOP]))
     for env in made.values():
         env.close()
     return 0

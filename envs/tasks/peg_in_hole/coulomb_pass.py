@@ -12,17 +12,20 @@ rows are a damper. A larger ``B`` brings Coulomb's stop back inside MuJoCo's mai
 where the elliptic cone couples slip to normal motion and the contact chatters
 (docs/friction.md, "A slide let go").
 
-What this does instead. The same pass, MuJoCo's no-slip pass off, with the reference that stops
-the slip within the step, ``aref = -v / dt``: each contact's two friction rows solved against the
-others' forces (Gauss-Seidel sweeps, like MuJoCo's), inside its cone ``|f_t| <= mu f_n`` (an exact
-solve of the 2x2 problem on the disk). A contact whose slip the cone can stop sticks; one it
-cannot slides with ``mu f_n`` against its slip. The normal forces stay the main solver's, whose
-friction damping stays the task's, so a sliding contact's normal force is as steady as ``v4``'s.
+What this does instead. The same pass, MuJoCo's no-slip pass off, against the reference that stops
+the slip within the step: each contact's two friction rows solved against the others' forces
+(Gauss-Seidel sweeps, like MuJoCo's), inside its cone ``|f_t| <= mu f_n`` (an exact solve of the
+2x2 problem on the disk), until no contact departs from Coulomb's friction after the step by more
+than ``TOLERANCE``. The step's velocity is predicted as the integrator will make it
+(``step_matrix``: ``M - h D`` for implicitfast). A contact whose slip the cone can stop sticks; one
+it cannot slides with ``mu f_n`` against its slip. The normal forces stay the main solver's, whose
+friction damping stays the task's, so a sliding contact's normal force is about as steady as
+``v4``'s (docs/friction.md, "Coulomb's stop, separated").
 
-The step is MuJoCo's own ``mj_step`` taken apart (``mj_forward``, the pass, ``mj_sensorAcc``, the
-warm start, the integrator), bit for bit ``mj_step`` without the pass (tested). It runs in Python,
-a few times slower than ``v4``'s compiled loop, so it prices and measures Coulomb's stop; it is not
-yet a training setting."""
+The step is MuJoCo's own ``mj_step`` taken apart (its checks, ``mj_forward``, the pass,
+``mj_sensorAcc``, the warm start, the integrator), bit for bit ``mj_step`` without the pass
+(tested). It runs in Python, about five times slower than ``v4``'s compiled loop, so it prices and
+measures Coulomb's stop; it is not yet a training setting."""
 
 from __future__ import annotations
 
@@ -78,6 +81,14 @@ def _disk_solve(h00, h01, h11, g0, g1, radius):
     return q0 * z0 - q1 * z1, q1 * z0 + q0 * z1
 
 
+def _slip_rate(inertia, bias, force, row):
+    """Row ``row``'s slip after the step over ``h``: ``bias + inertia @ force`` there."""
+    rate = bias[row]
+    for j in range(force.shape[0]):
+        rate += inertia[row, j] * force[j]
+    return rate
+
+
 def _violation(inertia, bias, force, normal_rows, mu, timestep):
     """The largest departure from Coulomb's friction after the step (m/s): a contact inside its
     cone by its slip, one on it by its slip times ``(1 + cos)/2``, the angle between its friction
@@ -88,10 +99,8 @@ def _violation(inertia, bias, force, normal_rows, mu, timestep):
         if force[n] <= 0.0:
             continue
         r0, r1 = n + 1, n + 2
-        res0, res1 = bias[r0], bias[r1]
-        for j in range(force.shape[0]):
-            res0 += inertia[r0, j] * force[j]
-            res1 += inertia[r1, j] * force[j]
+        res0 = _slip_rate(inertia, bias, force, r0)
+        res1 = _slip_rate(inertia, bias, force, r1)
         slip = timestep * math.sqrt(res0 * res0 + res1 * res1)
         m0, m1 = mu[k, 0], mu[k, 1]
         y0, y1 = force[r0] / m0, force[r1] / m1
@@ -117,10 +126,8 @@ def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance, timestep):
                 force[r0] = 0.0
                 force[r1] = 0.0
                 continue
-            res0, res1 = bias[r0], bias[r1]
-            for j in range(force.shape[0]):
-                res0 += inertia[r0, j] * force[j]
-                res1 += inertia[r1, j] * force[j]
+            res0 = _slip_rate(inertia, bias, force, r0)
+            res1 = _slip_rate(inertia, bias, force, r1)
             f0, f1 = force[r0], force[r1]
             g0 = res0 - inertia[r0, r0] * f0 - inertia[r0, r1] * f1
             g1 = res1 - inertia[r1, r0] * f0 - inertia[r1, r1] * f1
@@ -141,6 +148,7 @@ def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance, timestep):
 
 if numba is not None:
     _disk_solve = numba.njit(cache=True)(_disk_solve)
+    _slip_rate = numba.njit(cache=True)(_slip_rate)
     _violation = numba.njit(cache=True)(_violation)
     _sweeps = numba.njit(cache=True)(_sweeps)
 
@@ -197,13 +205,15 @@ def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
         raise ValueError("coulomb_pass solves on elliptic cones (option cone='elliptic')")
     jacobian = data.efc_J.reshape(nefc, model.nv)
-    matrix = step_matrix(model, data)
-    response = np.linalg.solve(matrix, jacobian.T)  # H^-1 J'
-    inertia = jacobian @ response  # J H^-1 J': without MuJoCo's regulariser R
+    # H^-1 [J' qfrc_smooth], one factorisation of the integrator's matrix H for both
+    solved = np.linalg.solve(
+        step_matrix(model, data), np.column_stack((jacobian.T, data.qfrc_smooth))
+    )
+    inertia = jacobian @ solved[:, :nefc]  # J H^-1 J': without MuJoCo's regulariser R
     normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
     friction_rows = np.concatenate((normal_rows + 1, normal_rows + 2))
     # the rows' slip after the step, over h: J v / h + J H^-1 (qfrc_smooth + J' f)
-    bias = jacobian @ np.linalg.solve(matrix, data.qfrc_smooth)
+    bias = jacobian @ solved[:, nefc]
     bias[friction_rows] += data.efc_vel[friction_rows] / model.opt.timestep
     force = data.efc_force.copy()
     mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
