@@ -48,7 +48,7 @@ from envs.tasks.peg_in_hole import PegInHoleEnv
 from envs.tasks.peg_in_hole.config import VERSIONS
 from human_prior.metrics import spd_log
 from train.cli import RunError
-from train.learner_record import THE_BEST_CONSTANT
+from train.learner_record import THE_BEST_CONSTANT, with_the_best_constant
 from train.stored import DEFAULT_ROBOT, TOP_VERSION, best_constant
 
 LOG_EUCLIDEAN = {"mode": "residual", "residual_parameterization": "log_euclidean"}
@@ -78,9 +78,9 @@ def on_task(env_kwargs: dict, robot: str, version: str) -> dict:
     constant of the robot's map on that version (``train.stored.best_constant``, which refuses a
     robot without one)."""
     kwargs = env_kwargs | {"robot": robot, "task": VERSIONS[version]}
-    if kwargs.get("constant_stiffness") == THE_BEST_CONSTANT:
-        kwargs["constant_stiffness"] = best_constant(robot, version)
-    return kwargs
+    if THE_BEST_CONSTANT not in kwargs.values():  # a robot without a map needs none
+        return kwargs
+    return with_the_best_constant(kwargs, best_constant(robot, version))
 
 
 def corrections(

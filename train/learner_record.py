@@ -14,6 +14,19 @@ THE_BEST_CONSTANT = "the best constant"
 robot and task version (``Learner.env_kwargs`` puts it in): a learner that builds on the best
 constant is one record for every map."""
 
+STIFFNESS_KWARGS = ("origin_stiffness", "constant_stiffness")
+"""The env kwargs that can hold ``THE_BEST_CONSTANT``."""
+
+
+def with_the_best_constant(
+    kwargs: dict[str, Any], best_constant: Sequence[Sequence[float]]
+) -> dict[str, Any]:
+    """``kwargs`` with each ``THE_BEST_CONSTANT`` made ``best_constant``."""
+    return kwargs | {
+        name: best_constant for name in STIFFNESS_KWARGS if kwargs.get(name) == THE_BEST_CONSTANT
+    }
+
+
 GROUPS = ("main", "control", "extra", "variant")
 """A learner's group: the study's modes, its controls, its experiments (``--seeds-extra`` seeds)
 and the variants it does not run by default (the tuning's and ``--learners``')."""
@@ -86,10 +99,8 @@ class Learner:
     ) -> dict[str, Any]:
         """The env's kwargs, ``THE_BEST_CONSTANT`` made ``best_constant`` (by default the floating
         peg's on v3, the study's first map)."""
-        kwargs = {"mode": self.mode} | dict(self.env)
-        for name in ("origin_stiffness", "constant_stiffness"):  # 3x3s, as JSON lists
-            if kwargs.get(name) == THE_BEST_CONSTANT:
-                kwargs[name] = best_constant
+        kwargs = with_the_best_constant({"mode": self.mode} | dict(self.env), best_constant)
+        for name in STIFFNESS_KWARGS:  # 3x3s, as JSON lists
             if name in kwargs:
                 kwargs[name] = [list(row) for row in kwargs[name]]
         return kwargs
