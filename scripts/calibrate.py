@@ -171,8 +171,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--coulomb-stop",
         action="store_true",
-        help="also v4 with Coulomb's stop (TaskConfig.coulomb_stop: the friction rows re-solved "
-        "so that a slip stops as Coulomb's friction stops it; docs/friction.md)",
+        help="also v4 with Coulomb's contact (TaskConfig.coulomb_stop: each contact's normal row "
+        "re-solved on its own and its friction on that normal's cone, so that a slip stops as "
+        "Coulomb's friction stops it and a slide does not push the contact open; "
+        "docs/friction.md)",
     )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1:

@@ -75,14 +75,15 @@ def add_friction_damping_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def add_coulomb_stop_argument(parser: argparse.ArgumentParser) -> None:
-    """``--coulomb-stop``: the rig on ``v4`` with Coulomb's stop (``TaskConfig.coulomb_stop``, the
-    friction rows re-solved after MuJoCo's solver; a diagnostic of the rigs that build on this
-    one)."""
+    """``--coulomb-stop``: the rig on ``v4`` with Coulomb's contact (``TaskConfig.coulomb_stop``,
+    each contact's rows re-solved after MuJoCo's solver; a diagnostic of the rigs that build on
+    this one)."""
     parser.add_argument(
         "--coulomb-stop",
         action="store_true",
-        help="v4 with Coulomb's stop: the friction rows re-solved after MuJoCo's solver so that a "
-        "slip stops as Coulomb's friction stops it (coulomb_pass.py)",
+        help="v4 with Coulomb's contact: each contact's normal row re-solved on its own after "
+        "MuJoCo's solver and its friction on that normal's cone, so that a slip stops as "
+        "Coulomb's friction stops it and a slide does not push the contact open (coulomb_pass.py)",
     )
 
 

@@ -75,7 +75,7 @@ def test_the_step_is_mujocos_own_without_the_pass(monkeypatch):
     runs = []
     for stepper in ("mj_step", "coulomb_step"):
         if stepper == "coulomb_step":
-            monkeypatch.setattr(coulomb_pass, "friction_pass", lambda model, data: None)
+            monkeypatch.setattr(coulomb_pass, "contact_pass", lambda model, data: None)
         step = mujoco.mj_step if stepper == "mj_step" else coulomb_pass.coulomb_step
         env, actuators = contact_fidelity.pressed_peg(0.35, 5.0, start=0.01)
         model, data = env.model, env.data
@@ -246,7 +246,7 @@ def test_in_the_task_a_contact_inside_its_cone_sticks_and_friction_never_pushes(
     from agents.evaluation import evaluation_seeds, run_episode
     from agents.stiffness_choices import MapEntry, policy_factory
 
-    pass_ = coulomb_pass.friction_pass
+    pass_ = coulomb_pass.contact_pass
     seen, departures, powers = {}, [], []
 
     def recorded(model, data):
@@ -274,7 +274,7 @@ def test_in_the_task_a_contact_inside_its_cone_sticks_and_friction_never_pushes(
             elif speed > 0.0:
                 departures.append(speed * 0.5 * (1 + friction @ slip / (size * speed)))
 
-    monkeypatch.setattr(coulomb_pass, "friction_pass", recorded)
+    monkeypatch.setattr(coulomb_pass, "contact_pass", recorded)
     for entry, episodes in (
         (MapEntry("expert", "expert"), 3),
         (MapEntry("pure", "prior", mode="residual"), 2),
@@ -292,3 +292,34 @@ def test_in_the_task_a_contact_inside_its_cone_sticks_and_friction_never_pushes(
     assert len(departures) > 500
     assert max(departures) < coulomb_pass.TOLERANCE * 1.01
     assert max(powers) < 1e-4  # W: at most a tolerance's slip against a few newtons
+
+
+def test_without_friction_the_pass_solves_the_normal_rows_as_mujocos_solver():
+    """The normal rows are MuJoCo's own soft constraint: at a coefficient of 0 (no friction to
+    re-solve, no coupling to remove) the pass, started from nothing, finds the solver's normal
+    forces on the pressed peg."""
+    env, _ = contact_fidelity.pressed_peg(0.0, 5.0, start=0.01)
+    model, data = env.model, env.data
+    mujoco.mj_forward(model, data)
+    rows = data.contact.efc_address[: data.ncon]
+    solver = data.efc_force[rows].copy()
+    assert data.ncon >= 4 and solver.sum() == pytest.approx(5.0, rel=0.05)
+    data.efc_force[:] = 0.0
+    assert coulomb_pass.contact_pass(model, data) > 1
+    np.testing.assert_allclose(data.efc_force[rows], solver, atol=5e-3)  # N: the tolerance's
+    assert data.efc_force[rows].sum() == pytest.approx(solver.sum(), abs=1e-3)
+
+
+@pytest.mark.parametrize(("mu", "press", "speed"), [(0.35, 3.0, 0.2), (0.6, 3.0, 0.1)])
+def test_a_fast_slide_keeps_its_press_with_coulombs_contact(mu, press, speed):
+    """With the normal rows re-solved on their own the slide no longer pushes the contact open:
+    every step from the slide's start on the wall, its acceleration included, within max(20%, 1
+    N) of the press. The control: ``v4``'s contact, where the elliptic cone couples the slip to
+    the normal, leaves that bound in the same slide."""
+    bounded = {}
+    for stop in (False, True):
+        run = contact_fidelity.slide(mu, press, speed, start=0.01, coulomb_stop=stop)
+        bounded[stop] = not contact_fidelity.outside_bound(run.normal, press).any()
+        if stop:
+            assert np.all(run.friction_ratio(mu) == pytest.approx(1.0, abs=0.05))
+    assert bounded == {False: False, True: True}

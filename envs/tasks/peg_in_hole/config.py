@@ -83,10 +83,11 @@ class TaskConfig(Task):
     # than 5 mm/s) has stalled: failure "stall"; None: not checked
     stall_seconds: float | None = None
     stall_progress: float = 1e-4
-    # a diagnostic of v4's friction, off in v4: True re-solves the friction rows after MuJoCo's
-    # solver so that a slip stops as Coulomb's friction stops it, instead of MuJoCo's no-slip
-    # pass, which brakes it at the rows' damping (coulomb_pass.py; docs/friction.md "Coulomb's
-    # stop, separated"); its physics steps run in Python, several times slower
+    # a diagnostic of v4's friction, off in v4: True re-solves each contact's rows after MuJoCo's
+    # solver (its normal row on its own, its friction on that normal's cone) so that a slip stops
+    # as Coulomb's friction stops it, instead of MuJoCo's no-slip pass, which brakes it at the
+    # rows' damping, and a slide does not push the contact open (coulomb_pass.py; docs/friction.md
+    # "Coulomb's contact"); its physics steps run in Python, several times slower
     coulomb_stop: bool = False
 
     def __post_init__(self) -> None:

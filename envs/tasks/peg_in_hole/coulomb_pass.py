@@ -1,31 +1,39 @@
-"""Coulomb's stop for ``v4``'s friction: the friction rows re-solved after MuJoCo's solver, so that
-a slip stops as Coulomb's friction stops it (``TaskConfig.coulomb_stop``; a diagnostic, off in
-``v4``).
+"""Coulomb's contact for ``v4``'s friction: each contact's rows re-solved after MuJoCo's solver,
+the normal row as MuJoCo's soft constraint alone and the friction rows on the cone of that normal
+force, so that a slip stops as Coulomb's friction stops it and a slide does not push the contact
+open (``TaskConfig.coulomb_stop``; a diagnostic, off in ``v4``).
 
-Why. MuJoCo's no-slip pass (``noslip_iterations``, which ``v4`` runs) solves the friction rows with
-the normal forces fixed and the soft model's regulariser removed, against the rows' reference
-acceleration ``aref = -B v`` (``mj_solNoSlip`` reads ``efc_b = J qacc_smooth - aref``), where ``B``
-is the friction damping over ``d_max`` (``solreffriction``'s 5 over the pairs' impedance 0.5: 10
-1/s). So a sticking contact holds, but a slip decays as ``v (1 - B dt)^n`` and runs on ``v / B``
-(2 mm at 20 mm/s), with friction ``M B v`` below ``mu N`` meanwhile: below the friction cone the
-rows are a damper. A larger ``B`` brings Coulomb's stop back inside MuJoCo's main solver too,
-where the elliptic cone couples slip to normal motion and the contact chatters
-(docs/friction.md, "A slide let go").
+Why. MuJoCo's contact is a convex soft model, and it departs from Coulomb's friction twice:
 
-What this does instead. The same pass, MuJoCo's no-slip pass off, against the reference that stops
-the slip within the step: each contact's two friction rows solved against the others' forces
-(Gauss-Seidel sweeps, like MuJoCo's), inside its cone ``|f_t| <= mu f_n`` (an exact solve of the
-2x2 problem on the disk), until no contact departs from Coulomb's friction after the step by more
-than ``TOLERANCE``. The step's velocity is predicted as the integrator will make it
-(``step_matrix``: ``M - h D`` for implicitfast). A contact whose slip the cone can stop sticks; one
-it cannot slides with ``mu f_n`` against its slip. The normal forces stay the main solver's, whose
-friction damping stays the task's, so a sliding contact's normal force is about as steady as
-``v4``'s (docs/friction.md, "Coulomb's stop, separated").
+- Below the cone its friction rows are a damper. MuJoCo's no-slip pass (``noslip_iterations``,
+  which ``v4`` runs) solves them with the normal forces fixed and the regulariser removed, but
+  against their reference ``aref = -B v`` (``mj_solNoSlip`` reads ``efc_b = J qacc_smooth -
+  aref``), ``B`` the friction damping over ``d_max`` (5 / 0.5 = 10 1/s). So a slip decays as ``v
+  (1 - B dt)^n`` and runs on ``v / B`` (docs/friction.md, "A slide let go").
+- On the cone the convex problem couples the slip with the normal motion ("the only way to
+  initiate slip is to generate some motion in the normal direction", MuJoCo's computation docs),
+  so a sliding contact, more so one that speeds up, is pushed apart: it opens, re-impacts and
+  overshoots its press in single steps.
+
+What this does instead. Gauss-Seidel sweeps over the contacts (like MuJoCo's no-slip pass),
+starting from the solver's forces. A contact's normal row is solved as MuJoCo's own frictionless
+soft constraint (its impedance, reference and regulariser ``efc_R``, with ``J M^-1 J'`` as the
+solver has it), at least 0; its two friction rows against the others' forces inside the cone of
+that normal force, ``|f_t| <= mu f_n`` (an exact solve of the 2x2 problem on the disk), against
+zero slip after the step, the step's velocity predicted as the integrator will make it
+(``step_matrix``: ``M - h D`` for implicitfast). That is Signorini's condition with Coulomb's
+friction, the non-convex contact of the projected Gauss-Seidel engines: a contact whose slip the
+cone can stop sticks, one it cannot slides with ``mu f_n`` against its slip, and the friction no
+longer pushes the normal. The sweeps end when no normal row departs from its soft constraint and
+no contact from Coulomb's friction, after the step, by more than ``TOLERANCE``. Re-solving the
+friction rows alone (this pass's first version) stopped a slip but kept the coupling: 13 of the
+rig's 18 slides overshot, against none with the normal rows re-solved (docs/friction.md,
+"Coulomb's contact").
 
 The step is MuJoCo's own ``mj_step`` taken apart (its checks, ``mj_forward``, the pass,
 ``mj_sensorAcc``, the warm start, the integrator), bit for bit ``mj_step`` without the pass
 (tested). It runs in Python, about five times slower than ``v4``'s compiled loop, so it prices and
-measures Coulomb's stop; it is not yet a training setting."""
+measures Coulomb's contact; it is not yet a training setting."""
 
 from __future__ import annotations
 
@@ -39,12 +47,13 @@ try:
 except ImportError:  # optional: the same sweeps then run as plain Python
     numba = None
 
-SWEEPS = 2000  # Gauss-Seidel sweeps at most (the task's passes take 1-2, at most about 1,100)
+SWEEPS = 2000  # sweeps at most (the task's passes: medians 5-17, at most 1,494 in 80 episodes)
 # m/s: the sweeps end when no contact departs from Coulomb's friction after the step by more
-# (``_violation``; a fifth of the issue's creep bound, 0.05 mm/s). Not a force's change: where a
-# face's contact points outnumber what they constrain, the forces' split drifts while the slips
-# have converged (the independent review: 50 sweeps stopped on that left contacts creeping at up to
-# 0.26 mm/s). At the cap the pass keeps its last forces.
+# (``_violation``; a fifth of the issue's creep bound, 0.05 mm/s) and no normal row from its soft
+# constraint (``_normal_departure``, over the step). Not a force's change: where a face's contact
+# points outnumber what they constrain, the forces' split drifts while the slips have converged (the
+# independent review: 50 sweeps stopped on that left contacts creeping at up to 0.26 mm/s). At the
+# cap the pass keeps its last forces.
 TOLERANCE = 1e-5
 _IMPLICIT = (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
 
@@ -114,13 +123,54 @@ def _violation(inertia, bias, force, normal_rows, mu, timestep):
     return worst
 
 
-def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance, timestep):
-    """Gauss-Seidel over the contacts: each one's friction rows (``normal_rows + 1, + 2``) solved
-    on its cone against the others' current forces, until ``_violation`` is under ``tolerance``;
-    ``force`` is updated in place. Returns the sweeps taken."""
+def _normal_residual(normal_inertia, normal_bias, regulariser, force, normal_rows, k):
+    """Contact ``k``'s normal row's gradient in MuJoCo's soft problem (m/s^2):
+    ``(A + R) f + J qacc_smooth - aref`` there, ``A`` with ``M`` as MuJoCo's solver has it."""
+    n = normal_rows[k]
+    gradient = normal_bias[k] + regulariser[n] * force[n]
+    for j in range(force.shape[0]):
+        gradient += normal_inertia[k, j] * force[j]
+    return gradient
+
+
+def _normal_departure(normal_inertia, normal_bias, regulariser, force, normal_rows, timestep):
+    """The largest departure of a normal row from its soft constraint's solution, over one step
+    (m/s): ``h`` times its gradient where it pushes, its negative part where it is open."""
+    worst = 0.0
+    for k in range(normal_rows.shape[0]):
+        gradient = _normal_residual(normal_inertia, normal_bias, regulariser, force, normal_rows, k)
+        if force[normal_rows[k]] > 0.0:
+            worst = max(worst, timestep * abs(gradient))
+        else:
+            worst = max(worst, -timestep * gradient)
+    return worst
+
+
+def _sweeps(
+    inertia,
+    bias,
+    normal_inertia,
+    normal_bias,
+    regulariser,
+    force,
+    normal_rows,
+    mu,
+    sweeps,
+    tolerance,
+    timestep,
+):
+    """Gauss-Seidel over the contacts: each one's normal row solved as MuJoCo's soft constraint
+    (``_normal_residual``; its force at least 0), then its friction rows (``normal_rows + 1, +
+    2``) on its cone's disk of that normal force, both against the others' current forces, until
+    neither ``_violation`` nor ``_normal_departure`` is over ``tolerance``; ``force`` is updated
+    in place. Returns the sweeps taken."""
     for sweep in range(1, sweeps + 1):
         for k in range(normal_rows.shape[0]):
             n = normal_rows[k]
+            gradient = _normal_residual(
+                normal_inertia, normal_bias, regulariser, force, normal_rows, k
+            )
+            force[n] = max(0.0, force[n] - gradient / (normal_inertia[k, n] + regulariser[n]))
             r0, r1 = n + 1, n + 2
             if force[n] <= 0.0:
                 force[r0] = 0.0
@@ -141,7 +191,13 @@ def _sweeps(inertia, bias, force, normal_rows, mu, sweeps, tolerance, timestep):
                 force[n],
             )
             force[r0], force[r1] = m0 * y0, m1 * y1
-        if _violation(inertia, bias, force, normal_rows, mu, timestep) < tolerance:
+        normal = _normal_departure(
+            normal_inertia, normal_bias, regulariser, force, normal_rows, timestep
+        )
+        if (
+            normal < tolerance
+            and _violation(inertia, bias, force, normal_rows, mu, timestep) < tolerance
+        ):
             return sweep
     return sweeps
 
@@ -150,6 +206,8 @@ if numba is not None:
     _disk_solve = numba.njit(cache=True)(_disk_solve)
     _slip_rate = numba.njit(cache=True)(_slip_rate)
     _violation = numba.njit(cache=True)(_violation)
+    _normal_residual = numba.njit(cache=True)(_normal_residual)
+    _normal_departure = numba.njit(cache=True)(_normal_departure)
     _sweeps = numba.njit(cache=True)(_sweeps)
 
 
@@ -189,12 +247,14 @@ def step_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return matrix - h * damping
 
 
-def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
-    """Re-solve the friction rows of the contacts with sliding friction (``condim`` 3, elliptic)
-    after ``mj_forward``, the normal forces fixed, so that their slip after the step (the
-    integrator's, ``step_matrix``) is zero where their cones allow it; write the forces, the
-    constraint's joint forces and the acceleration (``M``'s, as MuJoCo's forward pass has it)
-    back. Returns the sweeps taken (0: no contact with sliding friction)."""
+def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
+    """Re-solve the rows of the contacts with sliding friction (``condim`` 3, elliptic) after
+    ``mj_forward``: each normal row as MuJoCo's soft constraint alone (its impedance, reference
+    and regulariser, with ``M``), each pair of friction rows so that its slip after the step (the
+    integrator's, ``step_matrix``) is zero where the cone of that normal force allows it; write
+    the forces, the constraint's joint forces and the acceleration (``M``'s, as MuJoCo's forward
+    pass has it) back. The other rows keep the solver's forces. Returns the sweeps taken (0: no
+    contact with sliding friction)."""
     nefc, ncon = data.nefc, data.ncon
     contacts = data.contact
     sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
@@ -205,19 +265,36 @@ def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
         raise ValueError("coulomb_pass solves on elliptic cones (option cone='elliptic')")
     jacobian = data.efc_J.reshape(nefc, model.nv)
+    normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
+    friction_rows = np.concatenate((normal_rows + 1, normal_rows + 2))
     # H^-1 [J' qfrc_smooth], one factorisation of the integrator's matrix H for both
     solved = np.linalg.solve(
         step_matrix(model, data), np.column_stack((jacobian.T, data.qfrc_smooth))
     )
     inertia = jacobian @ solved[:, :nefc]  # J H^-1 J': without MuJoCo's regulariser R
-    normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
-    friction_rows = np.concatenate((normal_rows + 1, normal_rows + 2))
     # the rows' slip after the step, over h: J v / h + J H^-1 (qfrc_smooth + J' f)
     bias = jacobian @ solved[:, nefc]
     bias[friction_rows] += data.efc_vel[friction_rows] / model.opt.timestep
+    # the normal rows' soft problem as MuJoCo's solver poses it: J M^-1 J', J qacc_smooth - aref
+    inverse_mass_jt = np.empty((nefc, model.nv))
+    mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
+    normal_inertia = jacobian[normal_rows] @ inverse_mass_jt.T
+    normal_bias = jacobian[normal_rows] @ data.qacc_smooth - data.efc_aref[normal_rows]
     force = data.efc_force.copy()
     mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
-    sweeps = _sweeps(inertia, bias, force, normal_rows, mu, SWEEPS, TOLERANCE, model.opt.timestep)
+    sweeps = _sweeps(
+        inertia,
+        bias,
+        np.ascontiguousarray(normal_inertia),
+        normal_bias,
+        np.ascontiguousarray(data.efc_R),
+        force,
+        normal_rows,
+        mu,
+        SWEEPS,
+        TOLERANCE,
+        model.opt.timestep,
+    )
     data.efc_force[:] = force
     mujoco.mj_mulJacTVec(model, data, data.qfrc_constraint, force)
     correction = np.empty((1, model.nv))
@@ -228,12 +305,12 @@ def friction_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
 
 def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """One physics step with the pass: ``mj_step`` taken apart (its checks, ``mj_forward``, the
-    warm start, the integrator), ``friction_pass`` after the solver (the model's own no-slip pass
+    warm start, the integrator), ``contact_pass`` after the solver (the model's own no-slip pass
     should be off: ``noslip_iterations`` 0)."""
     mujoco.mj_checkPos(model, data)
     mujoco.mj_checkVel(model, data)
     mujoco.mj_forward(model, data)
-    friction_pass(model, data)
+    contact_pass(model, data)
     mujoco.mj_sensorAcc(model, data)  # the contact sensors read the pass's forces
     mujoco.mj_checkAcc(model, data)
     data.qacc_warmstart[:] = data.qacc
