@@ -190,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         settings |= {f"v2 without its {u}": UNDO[u] for u in args.undo}
         settings |= {f"pairs {text}": ({}, pair_contact(text)) for text in args.pair_contact}
         if args.coulomb_stop:
-            settings["Coulomb's stop"] = ({"coulomb_stop": True}, None)
+            settings["Coulomb's contact"] = ({"coulomb_stop": True}, None)
         tasks = {
             name: (override(VERSIONS[args.version], changes), model_change)
             for name, (changes, model_change) in settings.items()

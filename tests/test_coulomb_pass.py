@@ -5,6 +5,7 @@ and the rigs take it."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -323,3 +324,65 @@ def test_a_fast_slide_keeps_its_press_with_coulombs_contact(mu, press, speed):
         if stop:
             assert np.all(run.friction_ratio(mu) == pytest.approx(1.0, abs=0.05))
     assert bounded == {False: False, True: True}
+
+
+def sliding_state(mu: float, press: float, speed: float, step: int):
+    """The pressed peg's env and its data ``step`` physics steps into a slide on the wall with
+    Coulomb's contact (a copy: the env goes on with its own)."""
+    got = {}
+
+    def keep(k, env):
+        if k == step:
+            got["data"] = copy.deepcopy(env.data)
+
+    contact_fidelity.slide(mu, press, speed, start=0.01, coulomb_stop=True, trace=keep, end=0.02)
+    env, _ = contact_fidelity.pressed_peg(mu, press, start=0.01, coulomb_stop=True)
+    return env.model, got["data"]
+
+
+def test_the_wrist_sensor_reads_the_pass_forces():
+    """The observation's wrench (``ft_force``) reads the pass's contact forces, not the solver's:
+    ``mj_forward`` leaves its constraint-side body forces computed, and the step recomputes them
+    after the pass (the review found the sensor 1.2 N off here without that)."""
+    model, state = sliding_state(0.6, 3.0, 0.2, 2)
+    sensor = model.sensor("ft_force")
+    rows = slice(sensor.adr[0], sensor.adr[0] + 3)
+    stepped = copy.deepcopy(state)
+    coulomb_pass.coulomb_step(model, stepped)
+    recomputed = copy.deepcopy(state)
+    mujoco.mj_forward(model, recomputed)
+    solver = recomputed.sensordata[rows].copy()
+    coulomb_pass.contact_pass(model, recomputed)
+    mujoco.mj_rnePostConstraint(model, recomputed)  # the body forces from the pass's forces
+    mujoco.mj_sensorAcc(model, recomputed)
+    np.testing.assert_allclose(stepped.sensordata[rows], recomputed.sensordata[rows], atol=1e-9)
+    assert np.abs(stepped.sensordata[rows] - solver).max() > 0.5
+
+
+def test_the_normal_rows_are_mujocos_own_with_the_friction_coupled_in():
+    """An independent check of the normal solve, friction on: MuJoCo's PGS solver, on the same
+    state with the contacts frictionless (``condim`` 1) and the pass's friction forces applied as
+    a generalized force, finds the pass's normal forces (the review's check)."""
+    model, data = sliding_state(0.6, 3.0, 0.2, 3)
+    mujoco.mj_forward(model, data)
+    assert coulomb_pass.contact_pass(model, data) > 0
+    rows = data.contact.efc_address[: data.ncon]
+    friction = np.concatenate((rows + 1, rows + 2))
+    jacobian = data.efc_J.reshape(data.nefc, model.nv)
+    frictionless = copy.deepcopy(model)
+    frictionless.pair_dim[:] = 1
+    frictionless.opt.solver = mujoco.mjtSolver.mjSOL_PGS
+    frictionless.opt.iterations, frictionless.opt.tolerance = 20_000, 1e-14
+    other = mujoco.MjData(frictionless)
+    other.qpos[:], other.qvel[:], other.ctrl[:], other.act[:] = (
+        data.qpos,
+        data.qvel,
+        data.ctrl,
+        data.act,
+    )
+    other.qfrc_applied[:] = data.qfrc_applied + jacobian[friction].T @ data.efc_force[friction]
+    mujoco.mj_forward(frictionless, other)
+    assert other.ncon == data.ncon >= 4
+    pgs = other.efc_force[other.contact.efc_address[: other.ncon]]
+    np.testing.assert_allclose(data.efc_force[rows], pgs, atol=5e-3)  # N, of 3 N
+    assert data.efc_force[rows].sum() == pytest.approx(pgs.sum(), abs=1e-3)

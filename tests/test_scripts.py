@@ -148,9 +148,9 @@ def test_calibrate_tries_coulombs_stop_and_refuses_it_without_friction(capsys):
     args = ["--version", "v4", "--episodes", "2", "--workers", "1", "--coulomb-stop"]
     assert calibrate.main(args) == 0
     out = capsys.readouterr().out
-    row = re.search(r"\| Coulomb's stop \| .*", out).group()
+    row = re.search(r"\| Coulomb's contact \| .*", out).group()
     assert len(re.findall(r"\d+% \([^)]*\) \[-(\d) \+(\d)\]", row)) == 5
-    assert re.search(r"as it is \d of 2 .*; Coulomb's stop \d of 2", out)
+    assert re.search(r"as it is \d of 2 .*; Coulomb's contact \d of 2", out)
     both = "coulomb_stop=true force_limit=1e9"  # one row of two changes
     assert (
         calibrate.main(["--version", "v4", "--episodes", "2", "--workers", "1", "--set", both]) == 0

@@ -32,7 +32,7 @@ rig's 18 slides overshot, against none with the normal rows re-solved (docs/fric
 
 The step is MuJoCo's own ``mj_step`` taken apart (its checks, ``mj_forward``, the pass,
 ``mj_sensorAcc``, the warm start, the integrator), bit for bit ``mj_step`` without the pass
-(tested). It runs in Python, about five times slower than ``v4``'s compiled loop, so it prices and
+(tested). It runs in Python, five to six times slower than ``v4``'s compiled loop, so it prices and
 measures Coulomb's contact; it is not yet a training setting."""
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ try:
 except ImportError:  # optional: the same sweeps then run as plain Python
     numba = None
 
-SWEEPS = 2000  # sweeps at most (the task's passes: medians 5-17, at most 1,494 in 80 episodes)
+SWEEPS = 10_000  # sweeps at most (the task's: medians 5-17, at most 1,918 in 400 episodes)
 # m/s: the sweeps end when no contact departs from Coulomb's friction after the step by more
 # (``_violation``; a fifth of the issue's creep bound, 0.05 mm/s) and no normal row from its soft
 # constraint (``_normal_departure``, over the step). Not a force's change: where a face's contact
@@ -310,8 +310,11 @@ def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     mujoco.mj_checkPos(model, data)
     mujoco.mj_checkVel(model, data)
     mujoco.mj_forward(model, data)
-    contact_pass(model, data)
-    mujoco.mj_sensorAcc(model, data)  # the contact sensors read the pass's forces
+    if contact_pass(model, data):
+        # mj_forward's constraint-side body forces are the solver's: recompute them, so that the
+        # wrist's force-torque sensor reads the pass's forces like the contact sensors
+        data.flg_rnepost = 0
+    mujoco.mj_sensorAcc(model, data)
     mujoco.mj_checkAcc(model, data)
     data.qacc_warmstart[:] = data.qacc
     if model.opt.integrator in _IMPLICIT:
