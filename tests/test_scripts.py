@@ -139,7 +139,7 @@ def test_calibrate_tries_another_pair_contact_and_refuses_it_without_pairs(capsy
     assert (fresh.pair_solref[:, 1] == -160.0).all()
 
 
-def test_calibrate_tries_coulombs_stop_and_refuses_it_without_friction(capsys):
+def test_calibrate_tries_coulombs_contact_and_refuses_it_without_friction(capsys):
     from scripts import calibrate
 
     with pytest.raises(SystemExit):

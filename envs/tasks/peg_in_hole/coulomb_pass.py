@@ -26,9 +26,9 @@ friction, the non-convex contact of the projected Gauss-Seidel engines: a contac
 cone can stop sticks, one it cannot slides with ``mu f_n`` against its slip, and the friction no
 longer pushes the normal. The sweeps end when no normal row departs from its soft constraint and
 no contact from Coulomb's friction, after the step, by more than ``TOLERANCE``. Re-solving the
-friction rows alone (this pass's first version) stopped a slip but kept the coupling: 13 of the
-rig's 18 slides overshot, against none with the normal rows re-solved (docs/friction.md,
-"Coulomb's contact").
+friction rows alone (this pass's first version) stopped a slip but kept the coupling: after the
+slide's first 30 ms 13 of the rig's 18 slides overshot, against none with the normal rows
+re-solved (7 of 18 from the start, on the entry's fillet; docs/friction.md, "Coulomb's contact").
 
 The step is MuJoCo's own ``mj_step`` taken apart (its checks, ``mj_forward``, the pass,
 ``mj_sensorAcc``, the warm start, the integrator), bit for bit ``mj_step`` without the pass
@@ -306,7 +306,8 @@ def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
 def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """One physics step with the pass: ``mj_step`` taken apart (its checks, ``mj_forward``, the
     warm start, the integrator), ``contact_pass`` after the solver (the model's own no-slip pass
-    should be off: ``noslip_iterations`` 0)."""
+    should be off: ``noslip_iterations`` 0) and the constraint-side body forces recomputed from the
+    pass's forces before the sensors read them."""
     mujoco.mj_checkPos(model, data)
     mujoco.mj_checkVel(model, data)
     mujoco.mj_forward(model, data)
