@@ -327,17 +327,16 @@ def test_a_fast_slide_keeps_its_press_with_coulombs_contact(mu, press, speed):
 
 
 def sliding_state(mu: float, press: float, speed: float, step: int):
-    """The pressed peg's env and its data ``step`` physics steps into a slide on the wall with
-    Coulomb's contact (a copy: the env goes on with its own)."""
+    """The pressed peg's model and its data ``step`` physics steps into a slide on the wall with
+    Coulomb's contact (a copy: the slide goes on with its own)."""
     got = {}
 
     def keep(k, env):
         if k == step:
-            got["data"] = copy.deepcopy(env.data)
+            got["model"], got["data"] = env.model, copy.deepcopy(env.data)
 
     contact_fidelity.slide(mu, press, speed, start=0.01, coulomb_stop=True, trace=keep, end=0.02)
-    env, _ = contact_fidelity.pressed_peg(mu, press, start=0.01, coulomb_stop=True)
-    return env.model, got["data"]
+    return got["model"], got["data"]
 
 
 def test_the_wrist_sensor_reads_the_pass_forces():

@@ -278,8 +278,9 @@ def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     # the normal rows' soft problem as MuJoCo's solver poses it: J M^-1 J', J qacc_smooth - aref
     inverse_mass_jt = np.empty((nefc, model.nv))
     mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
-    normal_inertia = jacobian[normal_rows] @ inverse_mass_jt.T
-    normal_bias = jacobian[normal_rows] @ data.qacc_smooth - data.efc_aref[normal_rows]
+    normal_jacobian = jacobian[normal_rows]
+    normal_inertia = normal_jacobian @ inverse_mass_jt.T
+    normal_bias = normal_jacobian @ data.qacc_smooth - data.efc_aref[normal_rows]
     force = data.efc_force.copy()
     mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
     sweeps = _sweeps(
