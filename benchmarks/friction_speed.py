@@ -14,7 +14,8 @@ episodes' total time is printed beside them.
 
 ``--physics-timestep`` prices a finer timestep for ``v4`` (docs/friction.md, "Why the contact
 opens": what the per-step normal-force bound would cost); ``--coulomb-stop`` the physics step
-with ``coulomb_pass`` (``TaskConfig.coulomb_stop``, in plain Python; "Coulomb's stop, separated").
+with ``coulomb_pass`` (``TaskConfig.coulomb_stop``, compiled by ``coulomb_compiled``; "Coulomb's
+contact").
 """
 
 from __future__ import annotations

@@ -33,14 +33,15 @@ N_X, N_Y, N_Z = 5, 8, 11
 FORCE_SQ, SIDE_LOAD_SQ, SUCCESS_DEPTH, HALF_WIDTH, NORMAL_SUM = 0, 1, 2, 3, 4
 
 
-def _load(name: str):
-    """A function of MuJoCo's taking ``(model, data)`` (``mj_step``, ``mj_kinematics``) from the
-    library the bindings use (same process, same symbols)."""
+def load(name: str, *more: type):
+    """A function of MuJoCo's taking ``(model, data)`` (``mj_step``, ``mj_kinematics``), then
+    arguments of the ctypes types ``more`` (pointers as ``c_void_p``), from the library the
+    bindings use (same process, same symbols); None where the library is not found."""
     folder = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(glob.glob(os.path.join(folder, pattern))):
             function = getattr(ctypes.CDLL(path), name)
-            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, *more]
             function.restype = None
             return function
     return None
@@ -51,7 +52,7 @@ try:
 except ImportError:  # optional: the same loop then runs as plain Python
     numba = None
 
-_ctypes_step, _ctypes_kinematics = _load("mj_step"), _load("mj_kinematics")
+_ctypes_step, _ctypes_kinematics = load("mj_step"), load("mj_kinematics")
 COMPILED = numba is not None and _ctypes_step is not None and _ctypes_kinematics is not None
 _mj_step = _ctypes_step if COMPILED else mujoco.mj_step
 _mj_kinematics = _ctypes_kinematics if COMPILED else mujoco.mj_kinematics
@@ -150,13 +151,28 @@ def _advance(
 advance = numba.njit(nogil=True)(_advance) if COMPILED else _advance
 
 
-def plain_loop(step: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Callable:
-    """``advance`` as plain Python with ``step`` as its physics step (the same code, checks and
-    outputs): for a step that runs in Python (``coulomb_pass.coulomb_step``), which the compiled
-    loop, calling MuJoCo through ctypes, cannot take. It is given the model and the data
-    themselves (not ``addresses``) and no broad phase (``pair_arrays(..., active=False)``)."""
-    namespace = {**globals(), "_mj_step": step, "_mj_kinematics": mujoco.mj_kinematics}
+def loop(step: Callable, kinematics: Callable = mujoco.mj_kinematics) -> Callable:
+    """``advance``'s code with ``step`` as its physics step and ``kinematics`` as its broad phase's
+    (the same checks and outputs), as plain Python: to run as it is (``plain_loop``) or to be
+    compiled with compiled ones (``coulomb_compiled``)."""
+    namespace = {**globals(), "_mj_step": step, "_mj_kinematics": kinematics}
     return types.FunctionType(_advance.__code__, namespace, f"advance_{step.__name__}")
+
+
+def compiled_loop(step: Callable) -> Callable:
+    """``advance`` compiled with ``step``, a compiled function of the model's and the data's
+    addresses (``coulomb_compiled.coulomb_step_at``), as its physics step."""
+    if not COMPILED:
+        raise RuntimeError("physics_loop.compiled_loop needs numba and MuJoCo's library")
+    return numba.njit(nogil=True)(loop(step, _mj_kinematics))
+
+
+def plain_loop(step: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Callable:
+    """``advance`` as plain Python with ``step`` as its physics step (``loop``): for a step that
+    runs in Python (``coulomb_pass.coulomb_step``), which the compiled loop, calling MuJoCo
+    through ctypes, cannot take. It is given the model and the data themselves (not
+    ``addresses``) and no broad phase (``pair_arrays(..., active=False)``)."""
+    return loop(step)
 
 
 def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple:

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 import envs
-from envs import physics_loop
 from envs.tasks.peg_in_hole import coulomb_pass
 from envs.tasks.peg_in_hole.config import VERSIONS, TaskConfig
 from envs.tasks.peg_in_hole.contact import SOLIMP, SOLREF, SOLREFFRICTION
@@ -189,8 +188,7 @@ def test_the_plain_loop_runs_the_compiled_loops_episode():
         env = gym.make(envs.env_id("v4", "floating_peg"))
         task = env.unwrapped.task
         if plain:
-            task._advance = physics_loop.plain_loop(mujoco.mj_step)
-            task._addresses, task._pairs = (task.model, task.data), task._every_pair
+            task.step_in_python(mujoco.mj_step)
         env.reset(seed=11)
         rng = np.random.default_rng(0)
         rewards = [env.step(rng.uniform(-1, 1, env.action_space.shape))[1] for _ in range(25)]
@@ -286,7 +284,7 @@ def test_in_the_task_a_contact_inside_its_cone_sticks_and_friction_never_pushes(
             stiffness_source=entry.source,
             overrides={"task.coulomb_stop": True},
         )
-        env.unwrapped.task._advance = physics_loop.plain_loop(step)
+        env.unwrapped.task.step_in_python(step)
         policy = policy_factory(entry)(env)
         for seed in evaluation_seeds(episodes, "calibration"):
             run_episode(env, policy, seed)

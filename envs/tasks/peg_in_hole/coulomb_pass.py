@@ -32,8 +32,8 @@ re-solved (7 of 18 from the start, on the entry's fillet; docs/friction.md, "Cou
 
 The step is MuJoCo's own ``mj_step`` taken apart (its checks, ``mj_forward``, the pass,
 ``mj_sensorAcc``, the warm start, the integrator), bit for bit ``mj_step`` without the pass
-(tested). It runs in Python, five to six times slower than ``v4``'s compiled loop, so it prices and
-measures Coulomb's contact; it is not yet a training setting."""
+(tested). The task runs it compiled (``coulomb_compiled``: the same kernels below, through MuJoCo's
+C API; 1.3-1.6x ``v4``'s time, against 5.3-6.1x in Python); it is a diagnostic, off in ``v4``."""
 
 from __future__ import annotations
 
@@ -41,6 +41,12 @@ import math
 
 import mujoco
 import numpy as np
+
+from envs.tasks.peg_in_hole.integrator_matrix import (
+    IMPLICIT_INTEGRATORS,
+    integrator_kind,
+    step_matrix,
+)
 
 try:
     import numba
@@ -55,7 +61,6 @@ SWEEPS = 10_000  # sweeps at most (the task's: medians 5-17, at most 1,918 in 40
 # independent review: 50 sweeps stopped on that left contacts creeping at up to 0.26 mm/s). At the
 # cap the pass keeps its last forces.
 TOLERANCE = 1e-5
-_IMPLICIT = (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
 
 
 def _disk_solve(h00, h01, h11, g0, g1, radius):
@@ -202,6 +207,60 @@ def _sweeps(
     return sweeps
 
 
+def solve_rows(
+    matrix,
+    jacobian,
+    inverse_mass_jt,
+    qfrc_smooth,
+    qacc_smooth,
+    efc_vel,
+    efc_aref,
+    efc_R,
+    force,
+    normal_rows,
+    mu,
+    timestep,
+):
+    """The pass's problem posed and swept (``_sweeps``; ``force`` updated in place): the rows'
+    slip after the step with the integrator's ``matrix``, the normal rows' soft problem with
+    ``inverse_mass_jt`` (``M^-1 J'`` transposed, ``mj_solveM``) as MuJoCo's solver has it.
+    Returns the sweeps taken."""
+    nefc, nv = jacobian.shape
+    rhs = np.empty((nv, nefc + 1))  # H^-1 [J' qfrc_smooth]: one factorisation for both
+    rhs[:, :nefc] = jacobian.T
+    rhs[:, nefc] = qfrc_smooth
+    solved = np.linalg.solve(matrix, rhs)
+    inertia = jacobian @ np.ascontiguousarray(solved[:, :nefc])  # J H^-1 J', without R
+    # the rows' slip after the step, over h: J v / h + J H^-1 (qfrc_smooth + J' f)
+    bias = jacobian @ np.ascontiguousarray(solved[:, nefc])
+    count = normal_rows.shape[0]
+    normal_jacobian = np.empty((count, nv))
+    normal_bias = np.empty(count)
+    for k in range(count):
+        n = normal_rows[k]
+        bias[n + 1] += efc_vel[n + 1] / timestep
+        bias[n + 2] += efc_vel[n + 2] / timestep
+        normal_jacobian[k] = jacobian[n]
+    # the normal rows' soft problem as MuJoCo's solver poses it: J M^-1 J', J qacc_smooth - aref
+    normal_inertia = normal_jacobian @ np.ascontiguousarray(inverse_mass_jt.T)
+    smooth = normal_jacobian @ qacc_smooth
+    for k in range(count):
+        normal_bias[k] = smooth[k] - efc_aref[normal_rows[k]]
+    return _sweeps(
+        inertia,
+        bias,
+        normal_inertia,
+        normal_bias,
+        efc_R,
+        force,
+        normal_rows,
+        mu,
+        SWEEPS,
+        TOLERANCE,
+        timestep,
+    )
+
+
 if numba is not None:
     _disk_solve = numba.njit(cache=True)(_disk_solve)
     _slip_rate = numba.njit(cache=True)(_slip_rate)
@@ -209,42 +268,17 @@ if numba is not None:
     _normal_residual = numba.njit(cache=True)(_normal_residual)
     _normal_departure = numba.njit(cache=True)(_normal_departure)
     _sweeps = numba.njit(cache=True)(_sweeps)
+    solve_rows = numba.njit(cache=True)(solve_rows)
 
 
-def step_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """The matrix the integrator finds the step's acceleration with, ``(nv, nv)``: implicit and
-    implicitfast solve with ``M - h D``, ``D`` the velocity derivative of the actuators' and the
-    joints' damping forces (MuJoCo's ``qDeriv`` for these models: affine actuators, joint damping;
-    tested against it), Euler with ``M + h diag(dof_damping)`` (its implicit joint damping). The
-    pass has to predict the step's velocity as the integrator will make it: with ``M`` alone, the
-    impedance's damping (its ``kv`` of 50-360 N s/m) would leave contacts the pass stopped
-    creeping by up to mm/s."""
-    nv, h = model.nv, model.opt.timestep
-    matrix = np.empty((nv, nv))
-    mujoco.mj_fullM(model, data, matrix)
-    damping = -np.diag(model.dof_damping)
-    if model.opt.integrator in _IMPLICIT:
-        plain = (
-            (model.actuator_gaintype == mujoco.mjtGain.mjGAIN_FIXED)
-            & (model.actuator_biastype != mujoco.mjtBias.mjBIAS_MUSCLE)
-            & (model.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE)
-        )
-        if not plain.all() or model.ntendon:
-            raise ValueError(
-                "coulomb_pass's step matrix takes fixed-gain, affine-bias actuators without "
-                "dynamics and no tendons"
-            )
-        moment = np.empty((model.nu, nv))
-        mujoco.mju_sparse2dense(
-            moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind
-        )
-        affine = model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE
-        damping += (moment.T * np.where(affine, model.actuator_biasprm[:, 2], 0.0)) @ moment
-    elif model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP:
-        return matrix
-    else:
-        damping = np.diag(damping.diagonal())  # Euler: the joints' damping alone, implicitly
-    return matrix - h * damping
+def check_model(model: mujoco.MjModel) -> int:
+    """``ValueError`` unless the pass can run on ``model`` (a dense Jacobian, elliptic cones and
+    ``integrator_kind``'s conditions); returns ``integrator_kind``."""
+    if mujoco.mj_isSparse(model):
+        raise ValueError("coulomb_pass reads a dense constraint Jacobian: set jacobian='dense'")
+    if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+        raise ValueError("coulomb_pass solves on elliptic cones (option cone='elliptic')")
+    return integrator_kind(model)
 
 
 def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
@@ -254,46 +288,29 @@ def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     integrator's, ``step_matrix``) is zero where the cone of that normal force allows it; write
     the forces, the constraint's joint forces and the acceleration (``M``'s, as MuJoCo's forward
     pass has it) back. The other rows keep the solver's forces. Returns the sweeps taken (0: no
-    contact with sliding friction)."""
+    contact with sliding friction). ``coulomb_compiled`` runs the same through MuJoCo's C API."""
     nefc, ncon = data.nefc, data.ncon
     contacts = data.contact
     sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
     if not sliding.any():
         return 0
-    if mujoco.mj_isSparse(model):
-        raise ValueError("coulomb_pass reads a dense constraint Jacobian: set jacobian='dense'")
-    if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
-        raise ValueError("coulomb_pass solves on elliptic cones (option cone='elliptic')")
+    check_model(model)
     jacobian = data.efc_J.reshape(nefc, model.nv)
-    normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
-    friction_rows = np.concatenate((normal_rows + 1, normal_rows + 2))
-    # H^-1 [J' qfrc_smooth], one factorisation of the integrator's matrix H for both
-    solved = np.linalg.solve(
-        step_matrix(model, data), np.column_stack((jacobian.T, data.qfrc_smooth))
-    )
-    inertia = jacobian @ solved[:, :nefc]  # J H^-1 J': without MuJoCo's regulariser R
-    # the rows' slip after the step, over h: J v / h + J H^-1 (qfrc_smooth + J' f)
-    bias = jacobian @ solved[:, nefc]
-    bias[friction_rows] += data.efc_vel[friction_rows] / model.opt.timestep
-    # the normal rows' soft problem as MuJoCo's solver poses it: J M^-1 J', J qacc_smooth - aref
     inverse_mass_jt = np.empty((nefc, model.nv))
     mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
-    normal_jacobian = jacobian[normal_rows]
-    normal_inertia = normal_jacobian @ inverse_mass_jt.T
-    normal_bias = normal_jacobian @ data.qacc_smooth - data.efc_aref[normal_rows]
     force = data.efc_force.copy()
-    mu = np.ascontiguousarray(contacts.friction[:ncon, :2][sliding])
-    sweeps = _sweeps(
-        inertia,
-        bias,
-        np.ascontiguousarray(normal_inertia),
-        normal_bias,
-        np.ascontiguousarray(data.efc_R),
+    sweeps = solve_rows(
+        step_matrix(model, data),
+        jacobian,
+        inverse_mass_jt,
+        data.qfrc_smooth,
+        data.qacc_smooth,
+        data.efc_vel,
+        data.efc_aref,
+        data.efc_R,
         force,
-        normal_rows,
-        mu,
-        SWEEPS,
-        TOLERANCE,
+        contacts.efc_address[:ncon][sliding].astype(np.int64),
+        np.ascontiguousarray(contacts.friction[:ncon, :2][sliding]),
         model.opt.timestep,
     )
     data.efc_force[:] = force
@@ -319,7 +336,7 @@ def coulomb_step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     mujoco.mj_sensorAcc(model, data)
     mujoco.mj_checkAcc(model, data)
     data.qacc_warmstart[:] = data.qacc
-    if model.opt.integrator in _IMPLICIT:
+    if model.opt.integrator in IMPLICIT_INTEGRATORS:
         mujoco.mj_implicit(model, data)
     elif model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER:
         mujoco.mj_Euler(model, data)

@@ -4,13 +4,14 @@ rules that end an episode checked at every physics step (``envs.physics_loop``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from envs import pair_broadphase, physics_loop
-from envs.tasks.peg_in_hole import coulomb_pass
+from envs.tasks.peg_in_hole import coulomb_compiled, coulomb_pass
 from envs.tasks.peg_in_hole.config import NOMINAL_HALF_GAP, PEG_HALF_WIDTH, SIDES, TaskConfig
 from envs.tasks.peg_in_hole.contact import CONTACT_SENSOR
 from envs.tasks.peg_in_hole.episodes import Episode
@@ -79,9 +80,10 @@ class PegInHoleTask:
         self._pairs = physics_loop.pair_arrays(model, data)  # v4's pairs' broad phase
         self._every_pair = physics_loop.pair_arrays(model, data, active=False)  # none
         self._advance = physics_loop.advance
-        if config.coulomb_stop:  # the physics step with coulomb_pass, in plain Python
-            self._advance = physics_loop.plain_loop(coulomb_pass.coulomb_step)
-            self._addresses, self._pairs = (model, data), self._every_pair
+        if config.coulomb_stop and coulomb_compiled.usable(model, data):
+            self._advance = coulomb_compiled.advance  # the physics step with coulomb_pass
+        elif config.coulomb_stop:  # the same step in plain Python
+            self.step_in_python(coulomb_pass.coulomb_step)
         self._frame = physics_loop.hole_frame(np.zeros(3), np.eye(3))
         self._limits = physics_loop.end_limits(
             config.force_limit,
@@ -148,6 +150,13 @@ class PegInHoleTask:
             depth=max(depth, 0.0),
             saturated_substeps=saturated,
         )
+
+    def step_in_python(self, step: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> None:
+        """Take each physics step with ``step`` (``mujoco.mj_step``, ``coulomb_pass.coulomb_step``
+        or a wrapper that watches it) in the loop as plain Python (``physics_loop.plain_loop``,
+        with no broad phase): the episode's checks and outputs are the compiled loop's."""
+        self._advance = physics_loop.plain_loop(step)
+        self._addresses, self._pairs = (self.model, self.data), self._every_pair
 
     def contact_load(self) -> tuple[float, float]:
         """The contacts' summed normal force (N) and the friction they use, ``sum |f_t| / (mu sum

@@ -1,0 +1,126 @@
+"""Coulomb's contact compiled (``coulomb_compiled``) against the same step in Python
+(``coulomb_pass``), and the struct layout it reads MuJoCo's arrays through (``mujoco_layout``)."""
+
+from __future__ import annotations
+
+import ctypes
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import envs
+from envs import mujoco_layout
+from envs.tasks.peg_in_hole import coulomb_compiled, coulomb_pass
+
+pytestmark = pytest.mark.skipif(not coulomb_compiled.AVAILABLE, reason="needs numba")
+
+
+def coulomb_env(robot: str = "floating_peg", python: bool = False) -> gym.Env:
+    env = gym.make(envs.env_id("v4", robot), overrides={"task.coulomb_stop": True})
+    if python:
+        env.unwrapped.task.step_in_python(coulomb_pass.coulomb_step)
+    return env
+
+
+def pressed_state(robot: str = "floating_peg") -> gym.Env:
+    """An expert episode stepped until the peg has sliding contacts on the part."""
+    env = coulomb_env(robot)
+    env.reset(seed=20_001)
+    unwrapped = env.unwrapped
+    for _ in range(60):
+        env.step(unwrapped.reference_action("expert"))
+        contacts = unwrapped.data.contact
+        if ((contacts.dim == 3) & (contacts.efc_address >= 0)).sum() >= 2:
+            return env
+    raise AssertionError("the expert never pressed the part")
+
+
+def test_the_task_runs_the_compiled_step():
+    assert coulomb_env().unwrapped.task._advance is coulomb_compiled.advance
+
+
+def test_the_layout_reads_what_the_bindings_read():
+    """Offsets built from ``mujoco.introspect`` give the bindings' sizes, scalars and pointers
+    (``verify``) and the constraint arrays' values, at a state with contacts."""
+    env = pressed_state()
+    model, data = env.unwrapped.model, env.unwrapped.data
+    mujoco_layout.verify(model, data)
+    address = ctypes.c_size_t.from_address(data._address + coulomb_compiled.EFC_FORCE).value
+    forces = np.ctypeslib.as_array((ctypes.c_double * data.nefc).from_address(address))
+    np.testing.assert_array_equal(forces, data.efc_force)
+    timestep = ctypes.c_double.from_address(model._address + coulomb_compiled.TIMESTEP).value
+    assert timestep == model.opt.timestep
+
+
+def test_a_wrong_offset_is_caught(monkeypatch):
+    env = pressed_state()
+    true_offset = mujoco_layout.offset
+    monkeypatch.setattr(
+        mujoco_layout,
+        "offset",
+        lambda name, field: true_offset(name, field) + 4 * (field == "nefc"),
+    )
+    with pytest.raises(RuntimeError, match="do not read what the bindings read"):
+        mujoco_layout.verify(env.unwrapped.model, env.unwrapped.data)
+
+
+@pytest.mark.parametrize(("name", "field"), [("mjData", "no_such_field"), ("mjNothing", "ncon")])
+def test_an_unknown_field_is_a_value_error(name, field):
+    with pytest.raises(ValueError, match="no_such_field|mjNothing"):
+        mujoco_layout.offset(name, field)
+
+
+def test_a_layout_that_does_not_check_falls_back_to_python(monkeypatch):
+    def wrong(model, data):
+        raise RuntimeError("mujoco_layout: a wrong layout")
+
+    monkeypatch.setattr(mujoco_layout, "verify", wrong)
+    with pytest.warns(RuntimeWarning, match="runs in Python"):
+        env = coulomb_env()
+    assert env.unwrapped.task._advance is not coulomb_compiled.advance
+    env.reset(seed=1)
+    env.step(env.unwrapped.reference_action("expert"))
+
+
+def test_the_compiled_pass_is_the_python_pass_on_one_state():
+    """At one pressed state, the compiled pass writes the Python pass's forces, joint forces and
+    accelerations, bit for bit, after as many sweeps."""
+    env = pressed_state()
+    model, data = env.unwrapped.model, env.unwrapped.data
+    copies = [mujoco.MjData(model), mujoco.MjData(model)]
+    for copy in copies:
+        mujoco.mj_copyData(copy, model, data)
+        mujoco.mj_forward(model, copy)
+    python_sweeps = coulomb_pass.contact_pass(model, copies[0])
+    compiled_sweeps = coulomb_compiled.contact_pass_at(model._address, copies[1]._address)
+    assert python_sweeps == compiled_sweeps > 0
+    for field in ("efc_force", "qfrc_constraint", "qacc"):
+        np.testing.assert_array_equal(getattr(copies[0], field), getattr(copies[1], field))
+
+
+@pytest.mark.parametrize("robot", ["floating_peg", "arm"])
+def test_the_compiled_step_runs_the_python_steps_episodes(robot):
+    """The expert's episodes under Coulomb's contact, compiled and in Python: the same states,
+    rewards and outcomes, bit for bit (the compiled loop with the pairs' broad phase)."""
+    runs = {}
+    for python in (False, True):
+        env = coulomb_env(robot, python)
+        unwrapped = env.unwrapped
+        for seed in (20_000, 20_001):
+            env.reset(seed=seed)
+            states, terminated, truncated = [], False, False
+            while not (terminated or truncated):
+                _, reward, terminated, truncated, info = env.step(
+                    unwrapped.reference_action("expert")
+                )
+                states.append((reward, info["failure"], unwrapped.data.qpos.copy()))
+            runs.setdefault(python, []).append(states)
+    for compiled, plain in zip(runs[False], runs[True], strict=True):
+        assert len(compiled) == len(plain) > 5
+        for (reward, failure, qpos), (reward_, failure_, qpos_) in zip(
+            compiled, plain, strict=True
+        ):
+            assert (reward, failure) == (reward_, failure_)
+            np.testing.assert_array_equal(qpos, qpos_)
