@@ -9,6 +9,7 @@ thread, as a study run has (two runs share the 2 cores).
     python benchmarks/ppo_speed.py --ablate --changes sb3_policy --rounds 4   # one of them
     python benchmarks/ppo_speed.py --versions --rounds 3   # PPO on v4 against v3, side by side
     python benchmarks/ppo_speed.py --versions --physics-timestep 0.001   # and v4 at a finer step
+    python benchmarks/ppo_speed.py --versions --coulomb-stop   # and v4 with Coulomb's contact
 """
 
 from __future__ import annotations
@@ -88,10 +89,15 @@ def frames_per_second(venv, steps: int, undo: str | None = None) -> float:
 
 
 def venvs(
-    n_envs: int, undo: str | None = None, version: str = "v3", physics_timestep: float | None = None
+    n_envs: int,
+    undo: str | None = None,
+    version: str = "v3",
+    physics_timestep: float | None = None,
+    coulomb_stop: bool = False,
 ) -> tuple[VecEnv, VecEnv]:
     """The training envs of a run (on the task ``version``, at its own physics timestep or at
-    ``physics_timestep``) and a null env with the same spaces and vec env."""
+    ``physics_timestep``, with Coulomb's contact if ``coulomb_stop``) and a null env with the
+    same spaces and vec env."""
     if undo == "four_envs":
         n_envs = 4
     if undo == "deep_copied_infos":
@@ -99,7 +105,9 @@ def venvs(
             make_vec_env("envs:PegInHole-v3", n_envs, 0, env_kwargs={"mode": "residual"})
         )
     else:
-        overrides = version_overrides(version)
+        overrides = version_overrides(version) | (
+            {"task.coulomb_stop": True} if coulomb_stop else {}
+        )
         kwargs = {"mode": "residual"} | ({"overrides": overrides} if overrides else {})
         if physics_timestep is not None:
             kwargs["physics_timestep"] = physics_timestep
@@ -116,22 +124,34 @@ def measure(
     return frames_per_second(real, steps, undo), frames_per_second(null, steps, undo)
 
 
-def version_setups(timesteps: list[float]) -> dict[str, tuple[str, float | None]]:
-    """What ``--versions`` measures, by label: ``v3``, ``v4`` and ``v4`` at each of
-    ``timesteps`` (s), as (version, physics timestep or None for the version's own)."""
-    setups: dict[str, tuple[str, float | None]] = {"v3": ("v3", None), "v4": ("v4", None)}
+COULOMB_STOP = "v4, Coulomb's contact"  # --coulomb-stop: TaskConfig.coulomb_stop
+
+
+def version_setups(
+    timesteps: list[float], coulomb_stop: bool = False
+) -> dict[str, tuple[str, float | None, bool]]:
+    """What ``--versions`` measures, by label: ``v3``, ``v4``, ``v4`` at each of ``timesteps``
+    (s) and, if asked, ``v4`` with Coulomb's contact, as (version, physics timestep or None for
+    the version's own, ``TaskConfig.coulomb_stop``)."""
+    setups = {"v3": ("v3", None, False), "v4": ("v4", None, False)}
     for seconds in timesteps:
-        setups[f"v4 at {1e3 * seconds:g} ms"] = ("v4", seconds)
+        setups[f"v4 at {1e3 * seconds:g} ms"] = ("v4", seconds, False)
+    if coulomb_stop:
+        setups[COULOMB_STOP] = ("v4", None, True)
     return setups
 
 
 def version_rates(
-    steps: int, n_envs: int, rounds: int, timesteps: list[float] | None = None
+    steps: int,
+    n_envs: int,
+    rounds: int,
+    timesteps: list[float] | None = None,
+    coulomb_stop: bool = False,
 ) -> list[dict[str, float]]:
     """PPO frames/s on each of ``version_setups(timesteps)`` (``v3``, ``v4``, ``v4`` at finer
     physics steps), measured back to back, the order reversed every other round, ``rounds``
     times: one ``{label: frames/s}`` a round."""
-    setups = version_setups(timesteps or [])
+    setups = version_setups(timesteps or [], coulomb_stop)
     measured = []
     for round_ in range(rounds):
         order = list(setups) if round_ % 2 == 0 else list(reversed(setups))
@@ -214,6 +234,11 @@ def main(argv: list[str] | None = None) -> int:
         default=[],
         help="--versions: also v4 at this physics timestep (s; repeatable), e.g. 0.001",
     )
+    parser.add_argument(
+        "--coulomb-stop",
+        action="store_true",
+        help="--versions: also v4 with Coulomb's contact (TaskConfig.coulomb_stop)",
+    )
     args = parser.parse_args(argv)
     if args.steps < 1 or args.n_envs < 1 or args.rounds < 1:
         parser.error("--steps, --n-envs and --rounds must be positive")
@@ -222,9 +247,13 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--physics-timestep must be positive, got {seconds}")
         if not args.versions:
             parser.error("--physics-timestep goes with --versions")
+    if args.coulomb_stop and not args.versions:
+        parser.error("--coulomb-stop goes with --versions")
     torch.set_num_threads(1)
     if args.versions:
-        rounds = version_rates(args.steps, args.n_envs, args.rounds, args.physics_timestep)
+        rounds = version_rates(
+            args.steps, args.n_envs, args.rounds, args.physics_timestep, args.coulomb_stop
+        )
         others = [label for label in rounds[0] if label != "v3"]
         print(
             "| round | "
