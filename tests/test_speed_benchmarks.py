@@ -85,6 +85,24 @@ def test_ppo_speed_times_v4_at_a_finer_step_beside_v3_and_refuses_it_alone(capsy
         assert message in capsys.readouterr().err
 
 
+def test_ppo_speed_times_coulombs_contact_beside_v3_and_refuses_it_alone(capsys):
+    from envs.tasks.peg_in_hole import coulomb_compiled
+
+    real, _ = ppo_speed.venvs(2, None, "v4", None, coulomb_stop=True)
+    task = real.venv.envs[0].unwrapped.task
+    assert task.config.coulomb_stop
+    if coulomb_compiled.AVAILABLE:
+        assert task._advance is coulomb_compiled.advance
+    arguments = ["--steps", "256", "--n-envs", "2", "--versions", "--rounds", "1"]
+    assert ppo_speed.main([*arguments, "--coulomb-stop"]) == 0
+    out = capsys.readouterr().out
+    assert f"| {ppo_speed.COULOMB_STOP} frames/s |" in out
+    assert re.search(f"{ppo_speed.COULOMB_STOP}'s training time per frame over v3's: [0-9.]+", out)
+    with pytest.raises(SystemExit):
+        ppo_speed.main(["--coulomb-stop"])
+    assert "--coulomb-stop goes with --versions" in capsys.readouterr().err
+
+
 def test_friction_speed_times_v3_v4_and_v4_with_every_pair(capsys):
     arguments = ["--episodes", "1", "--repeats", "1", "--every-pair"]
     assert friction_speed.main(arguments) == 0
