@@ -67,42 +67,88 @@ def _read(address: int, name: str, field: str, kind: type):
     return kind.from_address(address + offset(name, field)).value
 
 
+_SCALAR_READS = {
+    "mjtNum": ctypes.c_double,
+    "int": ctypes.c_int,
+    "mjtSize": ctypes.c_int64,
+    "mjtBool": ctypes.c_bool,
+}
+
+# a box resting on a plane: four contacts with elliptic cones, so the contact and constraint arrays
+# (empty in a task's data when it is built) are checked too
+_PROBE = """<mujoco><option cone="elliptic" jacobian="dense"/><worldbody>
+<geom type="plane" size="1 1 0.1" friction="0.4"/>
+<body pos="0 0 0.099"><freejoint/><geom type="box" size="0.1 0.1 0.1"/></body>
+</worldbody></mujoco>"""
+
+
+def _checks(name: str, address: int, binding) -> list[tuple[str, object, object]]:
+    """``(field, read through the offset, the bindings' value)`` for each of ``name``'s fields
+    the bindings give: the pointer of every non-empty array (a NULL pointer, where the bindings
+    give an array of their own, is skipped), every ``mjtNum``, ``int``, ``mjtSize`` and
+    ``mjtBool``, and those of a nested struct (``mjModel.opt``)."""
+    found = []
+    for field in structs.STRUCTS[name].fields:
+        value = getattr(binding, field.name, None)
+        kind = field.type
+        if isinstance(kind, ast_nodes.PointerType):
+            if not isinstance(value, np.ndarray) or value.size == 0:
+                continue
+            pointer = _read(address, name, field.name, ctypes.c_size_t)
+            if pointer:
+                found.append((field.name, pointer, value.ctypes.data))
+        elif not isinstance(kind, ast_nodes.ValueType) or value is None:
+            continue
+        elif kind.name in _SCALAR_READS and isinstance(value, (int, float, np.number)):
+            read = _read(address, name, field.name, _SCALAR_READS[kind.name])
+            found.append((field.name, read, type(read)(value)))
+        elif kind.name in structs.STRUCTS and kind.name not in ("mjVisual",):
+            inner = _checks(kind.name, address + offset(name, field.name), value)
+            found += [(f"{field.name}.{f}", read, expected) for f, read, expected in inner]
+    return found
+
+
+def _contact_checks(data: mujoco.MjData) -> list[tuple[str, object, object]]:
+    """Each contact's fields, read at the contact array's address and the struct's size."""
+    base = _read(data._address, "mjData", "contact", ctypes.c_size_t)
+    found = [("contact", base, data.contact.dist.ctypes.data)]
+    if found[0][1] != found[0][2]:
+        return found  # not dereferenced: the pointer itself is wrong
+    size = ctypes.sizeof(struct("mjContact"))
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        for field in ("dim", "efc_address", "geom1", "geom2"):
+            read = _read(base + i * size, "mjContact", field, ctypes.c_int)
+            found.append((f"contact[{i}].{field}", read, getattr(contact, field)))
+        for field in ("dist", "includemargin", "mu"):
+            read = _read(base + i * size, "mjContact", field, ctypes.c_double)
+            found.append((f"contact[{i}].{field}", read, getattr(contact, field)))
+        friction = (ctypes.c_double * 5).from_address(
+            base + i * size + offset("mjContact", "friction")
+        )
+        found.append((f"contact[{i}].friction", list(friction), list(contact.friction)))
+    return found
+
+
 def verify(model: mujoco.MjModel, data: mujoco.MjData) -> None:
-    """Raise ``RuntimeError`` unless the offsets read what the bindings read, for sizes, scalars
-    and pointers of both structs (the contact and constraint arrays where there are any)."""
-    m, d = model._address, data._address
-    pointers = [("mjModel", m, "dof_damping", model.dof_damping)]
-    pointers += [("mjData", d, "qacc", data.qacc), ("mjData", d, "qfrc_smooth", data.qfrc_smooth)]
-    if data.nefc:
-        pointers.append(("mjData", d, "efc_J", data.efc_J))
-    checks = [
-        (_read(m, "mjModel", "nv", ctypes.c_int64), model.nv),
-        (_read(m, "mjModel", "nu", ctypes.c_int64), model.nu),
-        (_read(m, "mjModel", "opt.timestep", ctypes.c_double), model.opt.timestep),
-        (_read(m, "mjModel", "opt.integrator", ctypes.c_int), model.opt.integrator),
-        (_read(d, "mjData", "ncon", ctypes.c_int), data.ncon),
-        (_read(d, "mjData", "nefc", ctypes.c_int), data.nefc),
-        (_read(d, "mjData", "time", ctypes.c_double), data.time),
-    ]
-    checks += [(_read(a, s, f, ctypes.c_size_t), array.ctypes.data) for s, a, f, array in pointers]
-    if data.ncon:
-        contact = _read(d, "mjData", "contact", ctypes.c_size_t)
-        for i in range(min(data.ncon, 2)):
-            address = contact + i * ctypes.sizeof(struct("mjContact"))
-            for field, value in (
-                ("dim", data.contact.dim[i]),
-                ("efc_address", data.contact.efc_address[i]),
-            ):
-                checks.append((_read(address, "mjContact", field, ctypes.c_int), value))
-            checks.append(
-                (
-                    _read(address, "mjContact", "friction", ctypes.c_double),
-                    data.contact.friction[i, 0],
-                )
-            )
-    for found, expected in checks:
-        if found != expected:
+    """Raise ``RuntimeError`` unless the offsets read what the bindings read: every array pointer
+    and scalar of ``model``'s and ``data``'s structs (``_checks``) and of a probe scene's, a box
+    resting on a plane, stepped so that its contact and constraint arrays, its sizes and its time
+    are not empty or zero (``_PROBE``), with each of its contacts' fields."""
+    probe_model = mujoco.MjModel.from_xml_string(_PROBE)
+    probe = mujoco.MjData(probe_model)
+    for _ in range(3):
+        mujoco.mj_step(probe_model, probe)
+    found = _checks("mjModel", model._address, model) + _checks("mjData", data._address, data)
+    found += _checks("mjModel", probe_model._address, probe_model)
+    found += _checks("mjData", probe._address, probe)
+    if probe.ncon < 2 or probe.nefc < 8:
+        raise RuntimeError(f"mujoco_layout: the probe scene has {probe.ncon} contacts, not 4")
+    found += _contact_checks(probe)
+    for field, read, expected in found:
+        if read != expected:
             raise RuntimeError(
                 "mujoco_layout: the struct offsets built from mujoco.introspect do not read what "
-                f"the bindings read ({found!r} against {expected!r}; mujoco {mujoco.__version__})"
+                f"the bindings read ({field}: {read!r} against {expected!r}; mujoco "
+                f"{mujoco.__version__})"
             )

@@ -40,7 +40,9 @@ def load(name: str, *more: type):
     folder = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(glob.glob(os.path.join(folder, pattern))):
-            function = getattr(ctypes.CDLL(path), name)
+            function = getattr(ctypes.CDLL(path), name, None)
+            if function is None:
+                return None
             function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, *more]
             function.restype = None
             return function

@@ -54,16 +54,35 @@ def test_the_layout_reads_what_the_bindings_read():
     assert timestep == model.opt.timestep
 
 
-def test_a_wrong_offset_is_caught(monkeypatch):
-    env = pressed_state()
+@pytest.mark.parametrize(
+    ("name", "field"),
+    [
+        ("mjData", "nefc"),
+        ("mjData", "efc_J"),
+        ("mjData", "efc_force"),
+        ("mjData", "contact"),
+        ("mjData", "flg_rnepost"),
+        ("mjContact", "dim"),
+        ("mjContact", "friction"),
+        ("mjModel", "actuator_biasprm"),
+        ("mjOption", "cone"),
+    ],
+)
+def test_a_wrong_offset_is_caught_when_the_task_is_built(name, field, monkeypatch):
+    """``verify`` at a task's first state, with no contact yet, still reads the contact and
+    constraint arrays (on its probe scene): one offset moved by 8 bytes is caught, not read."""
+    env = gym.make(envs.env_id("v4", "arm"))
+    model, data = env.unwrapped.model, env.unwrapped.data
+    assert data.ncon == 0 and data.nefc == 0
+    mujoco_layout.verify(model, data)
     true_offset = mujoco_layout.offset
     monkeypatch.setattr(
         mujoco_layout,
         "offset",
-        lambda name, field: true_offset(name, field) + 4 * (field == "nefc"),
+        lambda struct, part: true_offset(struct, part) + 8 * ((struct, part) == (name, field)),
     )
     with pytest.raises(RuntimeError, match="do not read what the bindings read"):
-        mujoco_layout.verify(env.unwrapped.model, env.unwrapped.data)
+        mujoco_layout.verify(model, data)
 
 
 @pytest.mark.parametrize(("name", "field"), [("mjData", "no_such_field"), ("mjNothing", "ncon")])
@@ -82,6 +101,34 @@ def test_a_layout_that_does_not_check_falls_back_to_python(monkeypatch):
     assert env.unwrapped.task._advance is not coulomb_compiled.advance
     env.reset(seed=1)
     env.step(env.unwrapped.reference_action("expert"))
+
+
+def test_a_layout_mujoco_layout_cannot_build_falls_back_to_python(monkeypatch):
+    monkeypatch.setattr(coulomb_compiled, "LAYOUT_ERROR", ValueError("no struct 'uint16_t'"))
+    monkeypatch.setattr(coulomb_compiled, "AVAILABLE", False)
+    with pytest.warns(RuntimeWarning, match="uint16_t"):
+        env = coulomb_env()
+    assert env.unwrapped.task._advance is not coulomb_compiled.advance
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("integrator", mujoco.mjtIntegrator.mjINT_RK4, "not RK4"),
+        ("cone", mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic"),
+        ("jacobian", mujoco.mjtJacobian.mjJAC_SPARSE, "dense"),
+    ],
+)
+def test_the_compiled_step_refuses_an_option_changed_after_the_task_is_built(
+    option, value, message
+):
+    """As the Python pass does at each step: RK4, a pyramidal cone or a sparse Jacobian set on
+    the built task's model is a ``ValueError``, not a silent step."""
+    env = coulomb_env()
+    env.reset(seed=1)
+    setattr(env.unwrapped.model.opt, option, value)
+    with pytest.raises(ValueError, match=message):
+        env.step(env.unwrapped.reference_action("expert"))
 
 
 def test_the_compiled_pass_is_the_python_pass_on_one_state():

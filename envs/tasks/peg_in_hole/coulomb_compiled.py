@@ -38,7 +38,17 @@ _IMPLICIT_STEP, _EULER_STEP = physics_loop.load("mj_implicit"), physics_loop.loa
 _FULL_M = physics_loop.load("mj_fullM", _POINTER)
 _SOLVE_M = physics_loop.load("mj_solveM", _POINTER, _POINTER, ctypes.c_int)
 _MUL_JAC_T_VEC = physics_loop.load("mj_mulJacTVec", _POINTER, _POINTER)
-AVAILABLE = numba is not None and _FULL_M is not None and physics_loop.COMPILED
+_FUNCTIONS = (
+    _CHECK_POS,
+    _CHECK_VEL,
+    _CHECK_ACC,
+    _FORWARD,
+    _SENSOR_ACC,
+    _IMPLICIT_STEP,
+    _EULER_STEP,
+)
+_FUNCTIONS += (_FULL_M, _SOLVE_M, _MUL_JAC_T_VEC)
+AVAILABLE = numba is not None and physics_loop.COMPILED and None not in _FUNCTIONS
 
 
 def _data(field: str) -> int:
@@ -49,33 +59,40 @@ def _model(field: str) -> int:
     return mujoco_layout.offset("mjModel", field)
 
 
-NCON, NEFC, CONTACT, FLG_RNEPOST = (
-    _data("ncon"),
-    _data("nefc"),
-    _data("contact"),
-    _data("flg_rnepost"),
-)
-EFC_J, EFC_FORCE, EFC_R = _data("efc_J"), _data("efc_force"), _data("efc_R")
-EFC_AREF, EFC_VEL = _data("efc_aref"), _data("efc_vel")
-QACC, QACC_SMOOTH, QACC_WARMSTART = _data("qacc"), _data("qacc_smooth"), _data("qacc_warmstart")
-QFRC_SMOOTH, QFRC_CONSTRAINT = _data("qfrc_smooth"), _data("qfrc_constraint")
-MOMENT, MOMENT_ROWNNZ = _data("actuator_moment"), _data("moment_rownnz")
-MOMENT_ROWADR, MOMENT_COLIND = _data("moment_rowadr"), _data("moment_colind")
-NV, NU, TIMESTEP = _model("nv"), _model("nu"), _model("opt.timestep")
-INTEGRATOR, DISABLEFLAGS = _model("opt.integrator"), _model("opt.disableflags")
-DOF_DAMPING, BIASTYPE, BIASPRM = (
-    _model("dof_damping"),
-    _model("actuator_biastype"),
-    _model("actuator_biasprm"),
-)
-CONTACT_SIZE = ctypes.sizeof(mujoco_layout.struct("mjContact"))
-CONTACT_DIM = mujoco_layout.offset("mjContact", "dim")
-CONTACT_EFC = mujoco_layout.offset("mjContact", "efc_address")
-CONTACT_FRICTION = mujoco_layout.offset("mjContact", "friction")
+try:  # a field type mujoco_layout does not know (a later MuJoCo): the task runs the Python step
+    NCON, NEFC, CONTACT, FLG_RNEPOST = (
+        _data("ncon"),
+        _data("nefc"),
+        _data("contact"),
+        _data("flg_rnepost"),
+    )
+    EFC_J, EFC_FORCE, EFC_R = _data("efc_J"), _data("efc_force"), _data("efc_R")
+    EFC_AREF, EFC_VEL = _data("efc_aref"), _data("efc_vel")
+    QACC, QACC_SMOOTH, QACC_WARMSTART = _data("qacc"), _data("qacc_smooth"), _data("qacc_warmstart")
+    QFRC_SMOOTH, QFRC_CONSTRAINT = _data("qfrc_smooth"), _data("qfrc_constraint")
+    MOMENT, MOMENT_ROWNNZ = _data("actuator_moment"), _data("moment_rownnz")
+    MOMENT_ROWADR, MOMENT_COLIND = _data("moment_rowadr"), _data("moment_colind")
+    NV, NU, TIMESTEP = _model("nv"), _model("nu"), _model("opt.timestep")
+    INTEGRATOR, DISABLEFLAGS = _model("opt.integrator"), _model("opt.disableflags")
+    CONE, JACOBIAN = _model("opt.cone"), _model("opt.jacobian")
+    DOF_DAMPING, BIASTYPE, BIASPRM = (
+        _model("dof_damping"),
+        _model("actuator_biastype"),
+        _model("actuator_biasprm"),
+    )
+    CONTACT_SIZE = ctypes.sizeof(mujoco_layout.struct("mjContact"))
+    CONTACT_DIM = mujoco_layout.offset("mjContact", "dim")
+    CONTACT_EFC = mujoco_layout.offset("mjContact", "efc_address")
+    CONTACT_FRICTION = mujoco_layout.offset("mjContact", "friction")
+    LAYOUT_ERROR = None
+except ValueError as error:
+    AVAILABLE, LAYOUT_ERROR = False, error
 NBIAS = mujoco.mjNBIAS
 IMPLICIT_INTEGRATORS = tuple(int(i) for i in integrator_matrix.IMPLICIT_INTEGRATORS)
 EULER_INTEGRATOR = int(mujoco.mjtIntegrator.mjINT_EULER)
 EULERDAMP_BIT = int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+ELLIPTIC = int(mujoco.mjtCone.mjCONE_ELLIPTIC)
+SPARSE, AUTO_JACOBIAN = int(mujoco.mjtJacobian.mjJAC_SPARSE), int(mujoco.mjtJacobian.mjJAC_AUTO)
 
 
 def usable(model: mujoco.MjModel, data: mujoco.MjData) -> bool:
@@ -83,7 +100,9 @@ def usable(model: mujoco.MjModel, data: mujoco.MjData) -> bool:
     model one the pass takes (``coulomb_pass.check_model``, else ``ValueError``) and the fields'
     offsets reading what the bindings read (else a warning, and False)."""
     coulomb_pass.check_model(model)
-    if not AVAILABLE:
+    if LAYOUT_ERROR is not None:
+        warnings.warn(f"{LAYOUT_ERROR}; Coulomb's contact runs in Python", RuntimeWarning, 2)
+    if not AVAILABLE:  # without numba or MuJoCo's library: the Python step, as the loop's
         return False
     try:
         mujoco_layout.verify(model, data)
@@ -139,6 +158,22 @@ if numba is not None:
         if _int(m + DISABLEFLAGS) & EULERDAMP_BIT:
             return integrator_matrix.EULER_UNDAMPED
         return integrator_matrix.EULER
+
+    @numba.njit
+    def _refuse_what_the_pass_cannot_take(m):
+        """``coulomb_pass.check_model``'s options, read at every step as the Python pass reads
+        them (an option can change after the task is built): ``ValueError`` for RK4, a cone other
+        than elliptic or a sparse Jacobian."""
+        integrator = _int(m + INTEGRATOR)
+        if integrator != EULER_INTEGRATOR and integrator not in IMPLICIT_INTEGRATORS:
+            raise ValueError(
+                "coulomb_step integrates with Euler, implicit or implicitfast, not RK4"
+            )
+        if _int(m + CONE) != ELLIPTIC:
+            raise ValueError("coulomb_pass solves on elliptic cones (option cone='elliptic')")
+        jacobian = _int(m + JACOBIAN)
+        if jacobian == SPARSE or (jacobian == AUTO_JACOBIAN and _word(m + NV) >= 60):
+            raise ValueError("coulomb_pass reads a dense constraint Jacobian: set jacobian='dense'")
 
     @numba.njit
     def contact_pass_at(m, d):
@@ -211,6 +246,7 @@ if numba is not None:
     @numba.njit
     def coulomb_step_at(m, d):
         """``coulomb_pass.coulomb_step`` on the model and data at addresses ``m`` and ``d``."""
+        _refuse_what_the_pass_cannot_take(m)
         _CHECK_POS(m, d)
         _CHECK_VEL(m, d)
         _FORWARD(m, d)
