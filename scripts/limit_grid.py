@@ -31,6 +31,7 @@ import numpy as np
 import envs
 from agents.evaluation import evaluation_seeds, run_episode
 from agents.stiffness_choices import MapEntry, constant_entry, policy_factory
+from envs import physics_loop
 from envs.robots import ROBOTS
 from envs.tasks.peg_in_hole import coulomb_pass
 from train.stored import DEFAULT_ROBOT
@@ -78,7 +79,7 @@ def recorded_episodes(robot: str, entry: MapEntry, seeds, overrides: dict) -> li
         trace.clear()
         record = run_episode(env, policy, seed)
         values = np.array(trace).reshape(-1, 4)
-        axis = task.hole_frame[[5, 8, 11]]  # the hole's axis n (physics_loop's frame layout)
+        axis = task.hole_frame[[physics_loop.N_X, physics_loop.N_Y, physics_loop.N_Z]]
         net = np.linalg.norm(values[:, :3], axis=1)
         side = np.sqrt(np.maximum(net**2 - (values[:, :3] @ axis) ** 2, 0.0))
         episodes.append(
@@ -96,11 +97,24 @@ def peak(loads: np.ndarray, steps: int) -> np.ndarray:
     return np.array([np.convolve(column, kernel, "valid").max() for column in loads.T])
 
 
+def windowed(episodes: list[dict], steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each episode's success with the limits off and its loads' ``peak`` over ``steps`` physics
+    steps, ``(episodes,)`` and ``(episodes, 3)``: what every limit read over that window needs."""
+    success = np.array([e["success"] for e in episodes])
+    return success, np.array([peak(e["loads"], steps) for e in episodes])
+
+
+def share_under(peaks: tuple[np.ndarray, np.ndarray], limits: tuple[float, float, float]) -> float:
+    """The share of episodes that succeed under ``limits`` (net, side, summed normal), from
+    ``windowed``'s successes and peaks."""
+    success, loads = peaks
+    return float(np.mean(success & np.all(loads <= limits, axis=1)))
+
+
 def success_under(episodes: list[dict], limits: tuple[float, float, float], steps: int) -> float:
     """The share of ``episodes`` that succeed with the limits (net, side, summed normal) read as
     means over ``steps`` physics steps."""
-    wins = sum(e["success"] and np.all(peak(e["loads"], steps) <= limits) for e in episodes)
-    return wins / len(episodes)
+    return share_under(windowed(episodes, steps), limits)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -135,15 +149,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"with the limits read over each window; summed normal force at {args.normal:g} N\n")
     print("| window (ms) | net / side (N) | " + " | ".join(names) + " | best constant (which) |")
     print("|---|---|" + "---|" * (len(names) + 1))
-    for window, net, side in itertools.product(args.window_ms, args.net, args.side):
+    for window in args.window_ms:
         steps = max(1, round(window * 1e-3 / timestep))
-        limits = (net, side, args.normal)
-        rates = [success_under(runs[name], limits, steps) for name in names]
-        best = max(constants, key=lambda e: success_under(runs[e.name], limits, steps))
-        best_rate = success_under(runs[best.name], limits, steps)
-        cells = " | ".join(f"{r:.1%}" for r in rates)
-        best_cell = f"{best_rate:.1%} ({best.name})"
-        print(f"| {steps * timestep * 1e3:g} | {net:g} / {side:g} | {cells} | {best_cell} |")
+        peaks = {name: windowed(episodes, steps) for name, episodes in runs.items()}
+        for net, side in itertools.product(args.net, args.side):
+            limits = (net, side, args.normal)
+            rates = {name: share_under(peaks[name], limits) for name in runs}
+            best = max((e.name for e in constants), key=rates.__getitem__)
+            cells = " | ".join(f"{rates[name]:.1%}" for name in names)
+            best_cell = f"{rates[best]:.1%} ({best})"
+            print(f"| {steps * timestep * 1e3:g} | {net:g} / {side:g} | {cells} | {best_cell} |")
     return 0
 
 
