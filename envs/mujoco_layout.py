@@ -67,12 +67,7 @@ def _read(address: int, name: str, field: str, kind: type):
     return kind.from_address(address + offset(name, field)).value
 
 
-_SCALAR_READS = {
-    "mjtNum": ctypes.c_double,
-    "int": ctypes.c_int,
-    "mjtSize": ctypes.c_int64,
-    "mjtBool": ctypes.c_bool,
-}
+_SCALAR_READS = {name: _SCALARS[name] for name in ("mjtNum", "int", "mjtSize", "mjtBool")}
 
 # a box resting on a plane: four contacts with elliptic cones, so the contact and constraint arrays
 # (empty in a task's data when it is built) are checked too
@@ -130,21 +125,27 @@ def _contact_checks(data: mujoco.MjData) -> list[tuple[str, object, object]]:
     return found
 
 
-def verify(model: mujoco.MjModel, data: mujoco.MjData) -> None:
-    """Raise ``RuntimeError`` unless the offsets read what the bindings read: every array pointer
-    and scalar of ``model``'s and ``data``'s structs (``_checks``) and of a probe scene's, a box
-    resting on a plane, stepped so that its contact and constraint arrays, its sizes and its time
-    are not empty or zero (``_PROBE``), with each of its contacts' fields."""
+@functools.cache
+def _probe() -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The probe scene (``_PROBE``), stepped so that its contact and constraint arrays, its sizes
+    and its time are not empty or zero: the same for every model, so built once a process."""
     probe_model = mujoco.MjModel.from_xml_string(_PROBE)
     probe = mujoco.MjData(probe_model)
     for _ in range(3):
         mujoco.mj_step(probe_model, probe)
-    found = _checks("mjModel", model._address, model) + _checks("mjData", data._address, data)
-    found += _checks("mjModel", probe_model._address, probe_model)
-    found += _checks("mjData", probe._address, probe)
     if probe.ncon < 2 or probe.nefc < 8:
         raise RuntimeError(f"mujoco_layout: the probe scene has {probe.ncon} contacts, not 4")
-    found += _contact_checks(probe)
+    return probe_model, probe
+
+
+def verify(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Raise ``RuntimeError`` unless the offsets read what the bindings read: every array pointer
+    and scalar of ``model``'s and ``data``'s structs (``_checks``) and of a probe scene's, a box
+    resting on a plane, with each of its contacts' fields (``_probe``)."""
+    probe_model, probe = _probe()
+    found = _checks("mjModel", model._address, model) + _checks("mjData", data._address, data)
+    found += _checks("mjModel", probe_model._address, probe_model)
+    found += _checks("mjData", probe._address, probe) + _contact_checks(probe)
     for field, read, expected in found:
         if read != expected:
             raise RuntimeError(
