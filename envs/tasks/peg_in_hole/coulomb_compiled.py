@@ -47,7 +47,7 @@ _FUNCTIONS = (
     _IMPLICIT_STEP,
     _EULER_STEP,
 )
-_FUNCTIONS += (_FULL_M, _SOLVE_M, _MUL_JAC_T_VEC)
+_FUNCTIONS += (_FULL_M, _SOLVE_M, _MUL_JAC_T_VEC)  # the pass's
 AVAILABLE = numba is not None and physics_loop.COMPILED and None not in _FUNCTIONS
 
 
@@ -150,7 +150,7 @@ if numba is not None:
 
     @numba.njit
     def _integrator_kind(m):
-        """``coulomb_pass.integrator_kind`` read from the model (RK4 refused when the task is
+        """``integrator_matrix.integrator_kind`` read from the model (RK4 refused when the task is
         built, ``usable``)."""
         integrator = _int(m + INTEGRATOR)
         if integrator == IMPLICIT_INTEGRATORS[0] or integrator == IMPLICIT_INTEGRATORS[1]:
