@@ -70,8 +70,8 @@ def _read(address: int, name: str, field: str, kind: type):
 _SCALAR_READS = {name: _SCALARS[name] for name in ("mjtNum", "int", "mjtSize", "mjtBool")}
 
 # a box resting on a plane: four contacts with elliptic cones, so the contact and constraint arrays
-# (empty in a task's data when it is built) are checked too
-_PROBE = """<mujoco><option cone="elliptic" jacobian="dense"/><worldbody>
+# (empty in a task's data when it is built) are checked too, and user data (a task may have none)
+_PROBE = """<mujoco><option cone="elliptic" jacobian="dense"/><size nuserdata="4"/><worldbody>
 <geom type="plane" size="1 1 0.1" friction="0.4"/>
 <body pos="0 0 0.099"><freejoint/><geom type="box" size="0.1 0.1 0.1"/></body>
 </worldbody></mujoco>"""
@@ -118,10 +118,11 @@ def _contact_checks(data: mujoco.MjData) -> list[tuple[str, object, object]]:
         for field in ("dist", "includemargin", "mu"):
             read = _read(base + i * size, "mjContact", field, ctypes.c_double)
             found.append((f"contact[{i}].{field}", read, getattr(contact, field)))
-        friction = (ctypes.c_double * 5).from_address(
-            base + i * size + offset("mjContact", "friction")
-        )
-        found.append((f"contact[{i}].friction", list(friction), list(contact.friction)))
+        for field, length in (("friction", 5), ("pos", 3), ("frame", 9)):
+            values = (ctypes.c_double * length).from_address(
+                base + i * size + offset("mjContact", field)
+            )
+            found.append((f"contact[{i}].{field}", list(values), list(getattr(contact, field))))
     return found
 
 

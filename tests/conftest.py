@@ -1,4 +1,5 @@
-"""Shared fixtures and hypothesis strategies: reachable arm configurations.
+"""Shared fixtures and hypothesis strategies: reachable arm configurations; ``v4`` under Coulomb's
+contact, pressed on the part.
 
 Before anything imports MuJoCo: offscreen rendering through EGL on a machine without a display
 (the env chooses it too; this is the belt-and-braces for a fresh clone), and MuJoCo's warnings go
@@ -20,12 +21,15 @@ import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import gymnasium as gym  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+import envs  # noqa: E402
+from envs.tasks.peg_in_hole import coulomb_pass  # noqa: E402
 from human_prior.kinematics import elbow_position  # noqa: E402
 
 mujoco.set_mju_user_warning(logging.getLogger("mujoco").warning)
@@ -135,3 +139,26 @@ def start_script(script: str, args: list[str], folder: Path, own_group: bool = F
             preexec_fn=_default_ctrl_c if own_group else None,
         )
     return Child(proc, out, err)
+
+
+def coulomb_env(robot: str = "floating_peg", python: bool = False) -> gym.Env:
+    """``v4`` under Coulomb's contact (``TaskConfig.coulomb_stop``), its step compiled where it can
+    be, or in Python."""
+    env = gym.make(envs.env_id("v4", robot), overrides={"task.coulomb_stop": True})
+    if python:
+        env.unwrapped.task.step_in_python(coulomb_pass.coulomb_step)
+    return env
+
+
+def pressed_state(robot: str = "floating_peg") -> gym.Env:
+    """An expert episode under Coulomb's contact stepped until the peg has sliding contacts on the
+    part."""
+    env = coulomb_env(robot)
+    env.reset(seed=20_001)
+    unwrapped = env.unwrapped
+    for _ in range(60):
+        env.step(unwrapped.reference_action("expert"))
+        contacts = unwrapped.data.contact
+        if ((contacts.dim == 3) & (contacts.efc_address >= 0)).sum() >= 2:
+            return env
+    raise AssertionError("the expert never pressed the part")

@@ -13,28 +13,9 @@ import pytest
 import envs
 from envs import mujoco_layout
 from envs.tasks.peg_in_hole import coulomb_compiled, coulomb_pass
+from tests.conftest import coulomb_env, pressed_state
 
 pytestmark = pytest.mark.skipif(not coulomb_compiled.AVAILABLE, reason="needs numba")
-
-
-def coulomb_env(robot: str = "floating_peg", python: bool = False) -> gym.Env:
-    env = gym.make(envs.env_id("v4", robot), overrides={"task.coulomb_stop": True})
-    if python:
-        env.unwrapped.task.step_in_python(coulomb_pass.coulomb_step)
-    return env
-
-
-def pressed_state(robot: str = "floating_peg") -> gym.Env:
-    """An expert episode stepped until the peg has sliding contacts on the part."""
-    env = coulomb_env(robot)
-    env.reset(seed=20_001)
-    unwrapped = env.unwrapped
-    for _ in range(60):
-        env.step(unwrapped.reference_action("expert"))
-        contacts = unwrapped.data.contact
-        if ((contacts.dim == 3) & (contacts.efc_address >= 0)).sum() >= 2:
-            return env
-    raise AssertionError("the expert never pressed the part")
 
 
 def test_the_task_runs_the_compiled_step():
@@ -64,6 +45,9 @@ def test_the_layout_reads_what_the_bindings_read():
         ("mjData", "flg_rnepost"),
         ("mjContact", "dim"),
         ("mjContact", "friction"),
+        ("mjContact", "pos"),
+        ("mjContact", "frame"),
+        ("mjData", "userdata"),
         ("mjModel", "actuator_biasprm"),
         ("mjOption", "cone"),
     ],
@@ -132,8 +116,8 @@ def test_the_compiled_step_refuses_an_option_changed_after_the_task_is_built(
 
 
 def test_the_compiled_pass_is_the_python_pass_on_one_state():
-    """At one pressed state, the compiled pass writes the Python pass's forces, joint forces and
-    accelerations, bit for bit, after as many sweeps."""
+    """At one pressed state, the compiled pass writes the Python pass's forces, joint forces,
+    accelerations and warm start (``contact_memory``), bit for bit, after as many sweeps."""
     env = pressed_state()
     model, data = env.unwrapped.model, env.unwrapped.data
     copies = [mujoco.MjData(model), mujoco.MjData(model)]
@@ -143,7 +127,7 @@ def test_the_compiled_pass_is_the_python_pass_on_one_state():
     python_sweeps = coulomb_pass.contact_pass(model, copies[0])
     compiled_sweeps = coulomb_compiled.contact_pass_at(model._address, copies[1]._address)
     assert python_sweeps == compiled_sweeps > 0
-    for field in ("efc_force", "qfrc_constraint", "qacc"):
+    for field in ("efc_force", "qfrc_constraint", "qacc", "userdata"):
         np.testing.assert_array_equal(getattr(copies[0], field), getattr(copies[1], field))
 
 

@@ -1,6 +1,6 @@
 """The speed benchmarks run end to end: ``env_speed.py``'s ratio and breakdown, ``ppo_speed.py``'s
-and ``friction_speed.py``'s ratios are measured figures (not asserted fast: timings belong to the
-benchmarks, not to the tests)."""
+and ``friction_speed.py``'s ratios and ``coulomb_pass_time.py``'s times are measured figures (not
+asserted fast: timings belong to the benchmarks, not to the tests)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import re
 
 import pytest
 
-from benchmarks import env_speed, friction_speed, ppo_speed, study_speed
+from benchmarks import coulomb_pass_time, env_speed, friction_speed, ppo_speed, study_speed
+from envs.tasks.peg_in_hole import coulomb_compiled
 
 
 @pytest.mark.parametrize(
@@ -158,3 +159,13 @@ def test_study_speed_times_runs_alone_and_in_pairs_against_another_checkout(caps
     assert re.search(r"speed-up, 2 at once: [0-9.]+x", out)
     with pytest.raises(SystemExit):
         study_speed.main(["--old", str(tmp_path)])  # not a checkout
+
+
+@pytest.mark.skipif(not coulomb_compiled.AVAILABLE, reason="needs numba")
+def test_coulomb_pass_time_times_the_pass_warm_and_cold(capsys):
+    assert coulomb_pass_time.main(["--states", "40", "--repeats", "2"]) == 0
+    out = capsys.readouterr().out
+    for start in ("cold, from MuJoCo's forces", "warm, as in the task"):
+        assert re.search(rf"\| {start} \| [0-9.]+ \| [0-9.]+ \| [0-9.]+ \| [0-9.]+ \| \d+ \|", out)
+    with pytest.raises(SystemExit):
+        coulomb_pass_time.main(["--states", "0"])

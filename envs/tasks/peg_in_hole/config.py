@@ -5,7 +5,6 @@ geometry they are checked against, read from the MJCF."""
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import numbers
 from collections.abc import Callable
@@ -16,7 +15,7 @@ import numpy as np
 
 from envs import mjcf
 from envs.tasks.base import Task
-from envs.tasks.peg_in_hole import episodes
+from envs.tasks.peg_in_hole import contact_memory, episodes
 from envs.tasks.peg_in_hole.contact import add_friction
 from human_prior._validation import check_config_ranges
 from human_prior.strategy import StrategyConfig
@@ -187,17 +186,20 @@ class TaskConfig(Task):
         MuJoCo's no-slip pass off, which ``coulomb_pass`` replaces); v3: none."""
         if self.friction is None:
             return None
-        return (
-            functools.partial(add_friction, noslip_iterations=0)
-            if self.coulomb_stop
-            else add_friction
-        )
+        return _coulomb_contact if self.coulomb_stop else add_friction
 
     def sample_episodes(
         self, rng: np.random.Generator, control_dt: float, n_steps: int, count: int
     ) -> list[Episode]:
         """``sample_episodes`` of this config: what the base draws episodes with (``Task``)."""
         return episodes.sample_episodes(rng, self, control_dt, n_steps, count)
+
+
+def _coulomb_contact(spec: mujoco.MjSpec) -> None:
+    """``coulomb_stop``'s model: the frictional pairs with MuJoCo's no-slip pass off, which
+    ``coulomb_pass`` replaces, and room for its warm start (``contact_memory``)."""
+    add_friction(spec, noslip_iterations=0)
+    contact_memory.reserve(spec)
 
 
 FRICTION_RANGE = (0.1, 0.6)  # lubricated to dry steel on steel (TaskConfig.friction's source)

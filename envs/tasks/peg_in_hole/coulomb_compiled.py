@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from envs import mujoco_layout, physics_loop
-from envs.tasks.peg_in_hole import coulomb_pass, integrator_matrix
+from envs.tasks.peg_in_hole import contact_memory, coulomb_pass, integrator_matrix
 
 try:
     import numba
@@ -84,6 +84,11 @@ try:  # a field type mujoco_layout does not know (a later MuJoCo): the task runs
     CONTACT_DIM = mujoco_layout.offset("mjContact", "dim")
     CONTACT_EFC = mujoco_layout.offset("mjContact", "efc_address")
     CONTACT_FRICTION = mujoco_layout.offset("mjContact", "friction")
+    CONTACT_GEOM1, CONTACT_GEOM2 = (
+        mujoco_layout.offset("mjContact", f) for f in ("geom1", "geom2")
+    )
+    CONTACT_POS, CONTACT_FRAME = (mujoco_layout.offset("mjContact", f) for f in ("pos", "frame"))
+    USERDATA, NUSERDATA = _data("userdata"), _model("nuserdata")
     LAYOUT_ERROR = None
 except ValueError as error:
     AVAILABLE, LAYOUT_ERROR = False, error
@@ -177,16 +182,20 @@ if numba is not None:
 
     @numba.njit
     def contact_pass_at(m, d):
-        """``coulomb_pass.contact_pass`` on the model and data at addresses ``m`` and ``d``."""
+        """``coulomb_pass.contact_pass`` on the model and data at addresses ``m`` and ``d``, its
+        warm start (``contact_memory``) in the data's ``userdata`` as there."""
         ncon, contact = _int(d + NCON), _word(d + CONTACT)
         count = 0
         for i in range(ncon):
             address = contact + i * CONTACT_SIZE
             if _int(address + CONTACT_DIM) == 3 and _int(address + CONTACT_EFC) >= 0:
                 count += 1
-        if count == 0:
-            return 0
         normal_rows, mu = np.empty(count, np.int64), np.empty((count, 2))
+        geoms, positions, frames = (
+            np.empty((count, 2), np.int64),
+            np.empty((count, 3)),
+            np.empty((count, 9)),
+        )
         k = 0
         for i in range(ncon):
             address = contact + i * CONTACT_SIZE
@@ -194,8 +203,22 @@ if numba is not None:
                 normal_rows[k] = _int(address + CONTACT_EFC)
                 friction = numba.carray(_doubles_at(address + CONTACT_FRICTION), 2)
                 mu[k, 0], mu[k, 1] = friction[0], friction[1]
+                geoms[k, 0], geoms[k, 1] = (
+                    _int(address + CONTACT_GEOM1),
+                    _int(address + CONTACT_GEOM2),
+                )
+                positions[k] = numba.carray(_doubles_at(address + CONTACT_POS), 3)
+                frames[k] = numba.carray(_doubles_at(address + CONTACT_FRAME), 9)
                 k += 1
-        nefc, nv, nu = _int(d + NEFC), _word(m + NV), _word(m + NU)
+        kept = contact_memory.SIZE if _word(m + NUSERDATA) >= contact_memory.SIZE else 0
+        memory = _doubles(d + USERDATA, kept)  # contact_memory.memory_of
+        nefc = _int(d + NEFC)
+        if count == 0:
+            contact_memory.remember(
+                _doubles(d + EFC_FORCE, nefc), normal_rows, geoms, positions, frames, memory
+            )
+            return 0
+        nv, nu = _word(m + NV), _word(m + NU)
         timestep = numba.carray(_doubles_at(m + TIMESTEP), 1)[0]
         jacobian = _doubles(d + EFC_J, (nefc, nv))
         full_mass, inverse_mass_jt = np.empty((nv, nv)), np.empty((nefc, nv))
@@ -219,6 +242,7 @@ if numba is not None:
         )
         efc_force = _doubles(d + EFC_FORCE, nefc)
         force = efc_force.copy()
+        contact_memory.recall(force, normal_rows, geoms, positions, frames, memory)
         qacc_smooth = _doubles(d + QACC_SMOOTH, nv)
         sweeps = coulomb_pass.solve_rows(
             matrix,
@@ -234,6 +258,7 @@ if numba is not None:
             mu,
             timestep,
         )
+        contact_memory.remember(force, normal_rows, geoms, positions, frames, memory)
         efc_force[:] = force
         qfrc_constraint = _doubles(d + QFRC_CONSTRAINT, nv)
         _MUL_JAC_T_VEC(m, d, qfrc_constraint.ctypes.data, efc_force.ctypes.data)

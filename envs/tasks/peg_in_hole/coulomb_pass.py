@@ -16,12 +16,13 @@ Why. MuJoCo's contact is a convex soft model, and it departs from Coulomb's fric
   overshoots its press in single steps.
 
 What this does instead. Gauss-Seidel sweeps over the contacts (like MuJoCo's no-slip pass),
-starting from the solver's forces. A contact's normal row is solved as MuJoCo's own frictionless
-soft constraint (its impedance, reference and regulariser ``efc_R``, with ``J M^-1 J'`` as the
-solver has it), at least 0; its two friction rows against the others' forces inside the cone of
-that normal force, ``|f_t| <= mu f_n`` (an exact solve of the 2x2 problem on the disk), against
-zero slip after the step, the step's velocity predicted as the integrator will make it
-(``step_matrix``: ``M - h D`` for implicitfast). That is Signorini's condition with Coulomb's
+starting from the forces a contact ended the last step with where it was there (its warm start,
+``contact_memory``), else from the solver's. A contact's normal row is solved as MuJoCo's own
+frictionless soft constraint (its impedance, reference and regulariser ``efc_R``, with ``J M^-1
+J'`` as the solver has it), at least 0; its two friction rows against the others' forces inside
+the cone of that normal force, ``|f_t| <= mu f_n`` (an exact solve of the 2x2 problem on the
+disk), against zero slip after the step, the step's velocity predicted as the integrator will make
+it (``step_matrix``: ``M - h D`` for implicitfast). That is Signorini's condition with Coulomb's
 friction, the non-convex contact of the projected Gauss-Seidel engines: a contact whose slip the
 cone can stop sticks, one it cannot slides with ``mu f_n`` against its slip, and the friction no
 longer pushes the normal. The sweeps end when no normal row departs from its soft constraint and
@@ -42,6 +43,7 @@ import math
 import mujoco
 import numpy as np
 
+from envs.tasks.peg_in_hole import contact_memory
 from envs.tasks.peg_in_hole.integrator_matrix import (
     IMPLICIT_INTEGRATORS,
     integrator_kind,
@@ -287,18 +289,27 @@ def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     and regulariser, with ``M``), each pair of friction rows so that its slip after the step (the
     integrator's, ``step_matrix``) is zero where the cone of that normal force allows it; write
     the forces, the constraint's joint forces and the acceleration (``M``'s, as MuJoCo's forward
-    pass has it) back. The other rows keep the solver's forces. Returns the sweeps taken (0: no
-    contact with sliding friction). ``coulomb_compiled`` runs the same through MuJoCo's C API."""
+    pass has it) back, and keep the forces for the next step's warm start (``contact_memory``,
+    where the model has room for it). The other rows keep the solver's forces. Returns the sweeps
+    taken (0: no contact with sliding friction). ``coulomb_compiled`` runs the same through
+    MuJoCo's C API."""
     nefc, ncon = data.nefc, data.ncon
     contacts = data.contact
     sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
+    memory = contact_memory.memory_of(model, data)
+    normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
+    geoms = np.stack((contacts.geom1[:ncon], contacts.geom2[:ncon]), 1)[sliding].astype(np.int64)
+    positions = np.ascontiguousarray(contacts.pos[:ncon][sliding])
+    frames = np.ascontiguousarray(contacts.frame[:ncon][sliding])
     if not sliding.any():
+        contact_memory.remember(data.efc_force, normal_rows, geoms, positions, frames, memory)
         return 0
     check_model(model)
     jacobian = data.efc_J.reshape(nefc, model.nv)
     inverse_mass_jt = np.empty((nefc, model.nv))
     mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
     force = data.efc_force.copy()
+    contact_memory.recall(force, normal_rows, geoms, positions, frames, memory)
     sweeps = solve_rows(
         step_matrix(model, data),
         jacobian,
@@ -309,10 +320,11 @@ def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
         data.efc_aref,
         data.efc_R,
         force,
-        contacts.efc_address[:ncon][sliding].astype(np.int64),
+        normal_rows,
         np.ascontiguousarray(contacts.friction[:ncon, :2][sliding]),
         model.opt.timestep,
     )
+    contact_memory.remember(force, normal_rows, geoms, positions, frames, memory)
     data.efc_force[:] = force
     mujoco.mj_mulJacTVec(model, data, data.qfrc_constraint, force)
     correction = np.empty((1, model.nv))
