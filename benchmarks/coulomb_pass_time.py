@@ -1,9 +1,10 @@
-"""Where Coulomb's contact's time goes (docs/friction.md, "Its cost, compiled"): the physics states
-of a few episodes under it are recorded, then ``mj_forward`` and the compiled pass
-(``coulomb_compiled.contact_pass_at``) are timed on copies of them, side by side in one run, the
-pass started two ways: warm, from the forces its memory kept at that state in the episode
-(``contact_memory``, as the task runs it), and cold, its memory cleared, from MuJoCo's solver's
-forces (the pass before the warm start). The sweeps it takes are counted both ways.
+"""Where Coulomb's contact's time goes (docs/friction.md, "Its cost, compiled"): episodes under it,
+each physics step taken as ``coulomb_pass.coulomb_step`` takes it but with the compiled pass
+(``coulomb_compiled.contact_pass_at``), and ``mj_forward`` and the pass timed apart at every step
+with contacts, the sweeps counted. Two ways, on the same seeds, each on its own episodes: warm, as
+the task runs it (the pass starts from the forces its memory kept, ``contact_memory``), and cold,
+the memory cleared before every pass, so that it starts from MuJoCo's solver's forces (the pass
+before its warm start, bit for bit).
 
     python benchmarks/coulomb_pass_time.py
     python benchmarks/coulomb_pass_time.py --robot arm
@@ -13,7 +14,6 @@ forces (the pass before the warm start). The sweeps it takes are counted both wa
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 
@@ -24,88 +24,81 @@ import numpy as np
 import envs
 from benchmarks.env_speed import make_policy
 from envs.robots import ROBOTS
-from envs.tasks.peg_in_hole import coulomb_compiled, coulomb_pass
+from envs.tasks.peg_in_hole import coulomb_compiled, integrator_matrix
 from train.stored import DEFAULT_ROBOT
 
 FIRST_SEED = 20_000  # the episodes' seeds from here on (none that a choice of the task used)
 
 
-def record_states(robot: str, policy_name: str, count: int) -> tuple[mujoco.MjModel, list]:
-    """The first ``count`` physics states with a contact, as the step found them (before its
-    ``mj_forward``), from episodes of ``policy_name`` under Coulomb's contact."""
+def timed_episodes(
+    robot: str, policy_name: str, episodes: int, warm: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``mj_forward``'s and the pass's times (us) and the pass's sweeps at each physics step with
+    sliding contacts, over ``episodes`` episodes of ``policy_name``; ``warm``: with the memory."""
     mode = "scratch" if policy_name == "expert" else "residual"  # random: residual actions
     env = gym.make(envs.env_id("v4", robot), mode=mode, overrides={"task.coulomb_stop": True})
     unwrapped = env.unwrapped
-    model, states = unwrapped.model, []
+    clock, rows = time.perf_counter, []
 
     def step(model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if len(states) < count and data.ncon:
-            state = mujoco.MjData(model)
-            mujoco.mj_copyData(state, model, data)
-            states.append(state)
-        coulomb_pass.coulomb_step(model, data)
+        mujoco.mj_checkPos(model, data)
+        mujoco.mj_checkVel(model, data)
+        start = clock()
+        mujoco.mj_forward(model, data)
+        forward = clock() - start
+        if not warm:
+            data.userdata[:] = 0.0
+        start = clock()
+        sweeps = coulomb_compiled.contact_pass_at(model._address, data._address)
+        if sweeps:
+            rows.append((forward, clock() - start, sweeps))
+            data.flg_rnepost = 0
+        mujoco.mj_sensorAcc(model, data)
+        mujoco.mj_checkAcc(model, data)
+        data.qacc_warmstart[:] = data.qacc
+        if model.opt.integrator in integrator_matrix.IMPLICIT_INTEGRATORS:
+            mujoco.mj_implicit(model, data)
+        else:
+            mujoco.mj_Euler(model, data)
 
-    unwrapped.task.step_in_python(step)  # the same episodes as the compiled step (tested)
-    policy, rng, seed = make_policy(policy_name, env), np.random.default_rng(0), FIRST_SEED
-    while len(states) < count:
+    unwrapped.task.step_in_python(step)
+    policy, rng = make_policy(policy_name, env), np.random.default_rng(0)
+    for seed in range(FIRST_SEED, FIRST_SEED + episodes):
         obs, _ = env.reset(seed=seed)
-        seed, done = seed + 1, False
+        done = False
         while not done:
             obs, _, terminated, truncated, _ = env.step(policy(obs, rng))
             done = terminated or truncated
-    return model, states
-
-
-def time_states(model: mujoco.MjModel, states: list, warm: bool) -> tuple[float, float, np.ndarray]:
-    """``mj_forward`` and the pass on copies of ``states`` (us a state, each) and the sweeps of
-    each state that has sliding contacts; ``warm``: the pass's memory as the episode left it."""
-    copies = [mujoco.MjData(model) for _ in states]
-    for copy, state in zip(copies, states, strict=True):
-        mujoco.mj_copyData(copy, model, state)
-        if not warm:
-            copy.userdata[:] = 0.0
-    start = time.perf_counter()
-    for copy in copies:
-        mujoco.mj_forward(model, copy)
-    forward = time.perf_counter() - start
-    start = time.perf_counter()
-    sweeps = [coulomb_compiled.contact_pass_at(model._address, copy._address) for copy in copies]
-    passes = time.perf_counter() - start
-    sweeps = np.array(sweeps)
-    return 1e6 * forward / len(states), 1e6 * passes / len(states), sweeps[sweeps > 0]
+    forward, passes, sweeps = (np.array(column) for column in zip(*rows, strict=True))
+    return 1e6 * forward, 1e6 * passes, sweeps
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robot", default=DEFAULT_ROBOT, choices=sorted(ROBOTS))
     parser.add_argument("--policy", default="expert", choices=("expert", "prior", "random"))
-    parser.add_argument("--states", type=int, default=3000, help="physics states with contacts")
-    parser.add_argument("--repeats", type=int, default=3, help="alternating passes (medians)")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes each way")
     args = parser.parse_args(argv)
-    if args.states < 1 or args.repeats < 1:
-        parser.error(f"--states and --repeats must be positive, got {args.states}, {args.repeats}")
+    if args.episodes < 1:
+        parser.error(f"--episodes must be positive, got {args.episodes}")
     if not coulomb_compiled.AVAILABLE:
         print("the compiled pass needs numba and MuJoCo's library", file=sys.stderr)
         return 1
-    model, states = record_states(args.robot, args.policy, args.states)
-    time_states(model, states[:10], True)  # compiled before the clock starts
-    rows: dict[str, list] = {"warm": [], "cold": []}
-    for repeat in range(args.repeats):
-        for start in ("warm", "cold") if repeat % 2 == 0 else ("cold", "warm"):
-            rows[start].append(time_states(model, states, start == "warm"))
+    timed_episodes(args.robot, args.policy, 1, True)  # compiled before the clock starts
     print(
-        f"{args.robot}, {args.policy} policy, {len(states)} physics states with contacts "
-        f"({args.repeats} passes, medians)\n"
+        f"{args.robot}, {args.policy} policy, {args.episodes} episodes each way (seeds from "
+        f"{FIRST_SEED}); per physics step with sliding contacts\n"
     )
-    print("| the pass starts | mj_forward (us) | the pass (us) | sweeps: median | mean | max |")
-    print("|---|---|---|---|---|---|")
-    for start, label in (("cold", "cold, from MuJoCo's forces"), ("warm", "warm, as in the task")):
-        forward = statistics.median(row[0] for row in rows[start])
-        passes = statistics.median(row[1] for row in rows[start])
-        sweeps = rows[start][0][2]
+    print(
+        "| the pass starts | steps | mj_forward (us, mean) | the pass (us, mean) "
+        "| sweeps: median | mean | max |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for warm, label in ((False, "cold, from MuJoCo's forces"), (True, "warm, as in the task")):
+        forward, passes, sweeps = timed_episodes(args.robot, args.policy, args.episodes, warm)
         print(
-            f"| {label} | {forward:.1f} | {passes:.1f} | {np.median(sweeps):g} | "
-            f"{sweeps.mean():.1f} | {sweeps.max()} |"
+            f"| {label} | {sweeps.size} | {forward.mean():.1f} | {passes.mean():.1f} | "
+            f"{np.median(sweeps):g} | {sweeps.mean():.1f} | {sweeps.max()} |"
         )
     return 0
 

@@ -163,9 +163,10 @@ def test_study_speed_times_runs_alone_and_in_pairs_against_another_checkout(caps
 
 @pytest.mark.skipif(not coulomb_compiled.AVAILABLE, reason="needs numba")
 def test_coulomb_pass_time_times_the_pass_warm_and_cold(capsys):
-    assert coulomb_pass_time.main(["--states", "40", "--repeats", "2"]) == 0
+    assert coulomb_pass_time.main(["--episodes", "1"]) == 0
     out = capsys.readouterr().out
     for start in ("cold, from MuJoCo's forces", "warm, as in the task"):
-        assert re.search(rf"\| {start} \| [0-9.]+ \| [0-9.]+ \| [0-9.]+ \| [0-9.]+ \| \d+ \|", out)
+        number = r" [0-9.]+ \|"
+        assert re.search(rf"\| {start} \| \d+ \|" + 4 * number + r" \d+ \|", out)
     with pytest.raises(SystemExit):
-        coulomb_pass_time.main(["--states", "0"])
+        coulomb_pass_time.main(["--episodes", "0"])

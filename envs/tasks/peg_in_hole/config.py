@@ -86,7 +86,7 @@ class TaskConfig(Task):
     # solver (its normal row on its own, its friction on that normal's cone) so that a slip stops
     # as Coulomb's friction stops it, instead of MuJoCo's no-slip pass, which brakes it at the
     # rows' damping, and a slide does not push the contact open (coulomb_pass.py; docs/friction.md
-    # "Coulomb's contact"); compiled (coulomb_compiled.py), 1.3-1.6x v4's time
+    # "Coulomb's contact"); compiled (coulomb_compiled.py), 1.2-1.3x v4's time
     coulomb_stop: bool = False
 
     def __post_init__(self) -> None:

@@ -3,10 +3,11 @@
 
 Why. The pass's Gauss-Seidel sweeps started from MuJoCo's solver's forces, which differ from
 Coulomb's by what the pass corrects (the friction's damper below the cone, the slip pushing the
-normal on it), so every step swept the same correction again: a mean of 15 sweeps a step on the
+normal on it), so every step swept the same correction again: a mean of 16 sweeps a step on the
 floating peg's expert episodes and 84 on the arm's. Started from the forces the same contact ended
-the last step with, they take 7 and 15 (docs/friction.md, "Its cost, compiled"). Every physics
-engine with a projected Gauss-Seidel contact keeps this warm start; MuJoCo's own solver has one
+the last step with, they take 6.5 and 18 (``benchmarks/coulomb_pass_time.py``; docs/friction.md,
+"A warm start"). Projected Gauss-Seidel contact solvers commonly start from the last step's
+impulses (Box2D, Bullet); MuJoCo's own solver starts from the last acceleration
 (``qacc_warmstart``).
 
 What is kept: each contact of the step with sliding friction (``condim`` 3; the first
