@@ -32,10 +32,11 @@ slide's first 30 ms 13 of the rig's 18 slides overshot, against none with the no
 re-solved (7 of 18 from the start, on the entry's fillet; docs/friction.md, "Coulomb's contact").
 
 The step is MuJoCo's own ``mj_step`` taken apart (its checks, ``mj_forward``, the pass,
-``mj_sensorAcc``, the warm start, the integrator), bit for bit ``mj_step`` without the pass
-(tested). The task runs it compiled (``coulomb_compiled``: the same kernels below, through MuJoCo's
-C API, warm-started from the last step's forces by ``contact_memory``; 1.2-1.3x ``v4``'s time,
-against 5.3-6.1x in Python); it is a diagnostic, off in ``v4``."""
+``mj_sensorAcc``, MuJoCo's own warm start ``qacc_warmstart``, the integrator), bit for bit
+``mj_step`` without the pass (tested). The task runs it compiled (``coulomb_compiled``: the same
+kernels below, through MuJoCo's C API, warm-started from the last step's forces by
+``contact_memory``; 1.2-1.3x ``v4``'s time, against 5.3-6.1x in Python); it is a diagnostic, off
+in ``v4``."""
 
 from __future__ import annotations
 
