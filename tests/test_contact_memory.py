@@ -99,10 +99,21 @@ def test_the_nearest_contact_of_the_same_geoms_is_taken_and_no_more_than_the_mem
     assert again[0] == 3.0
 
 
+def test_a_step_without_contacts_forgets_the_last_ones():
+    memory = np.zeros(contact_memory.SIZE)
+    frame = frame_of(np.array([0.0, 0.0, 1.0]), 0.0)
+    contact_memory.remember(*one_contact([0.0, 0.0, 0.0], frame, (5.0, 0.0, 0.0)), memory)
+    contact_memory.forget(memory)
+    force, *rest = one_contact([0.0, 0.0, 0.0], frame, (1.0, 0.0, 0.0))
+    assert contact_memory.recall(force, *rest, memory) == 0
+    assert force[0] == 1.0
+
+
 def test_with_no_room_in_the_model_nothing_is_kept_or_recalled():
     memory = np.empty(0)
     frame = frame_of(np.array([0.0, 0.0, 1.0]), 0.0)
     contact_memory.remember(*one_contact([0.0, 0.0, 0.0], frame, (5.0, 0.0, 0.0)), memory)
+    contact_memory.forget(memory)
     force, *rest = one_contact([0.0, 0.0, 0.0], frame, (1.0, 0.0, 0.0))
     assert contact_memory.recall(force, *rest, memory) == 0
     model = mujoco.MjModel.from_xml_string("<mujoco/>")

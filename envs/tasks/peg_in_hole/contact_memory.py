@@ -82,8 +82,14 @@ def recall(force, normal_rows, geoms, positions, frames, memory):
     return started
 
 
+def forget(memory):
+    """Keep no contact for the next step (a step with no sliding contact)."""
+    if memory.shape[0] >= SIZE:
+        memory[0] = 0.0
+
+
 def remember(force, normal_rows, geoms, positions, frames, memory):
-    """Keep this step's contacts' forces for the next step (``recall``); with no contact, none."""
+    """Keep this step's contacts' forces for the next step (``recall``)."""
     if memory.shape[0] < SIZE:
         return
     kept = min(normal_rows.shape[0], CONTACTS)
@@ -100,5 +106,6 @@ def remember(force, normal_rows, geoms, positions, frames, memory):
 
 
 if numba is not None:
+    forget = numba.njit(cache=True)(forget)
     recall = numba.njit(cache=True)(recall)
     remember = numba.njit(cache=True)(remember)

@@ -190,6 +190,11 @@ if numba is not None:
             address = contact + i * CONTACT_SIZE
             if _int(address + CONTACT_DIM) == 3 and _int(address + CONTACT_EFC) >= 0:
                 count += 1
+        kept = contact_memory.SIZE if _word(m + NUSERDATA) >= contact_memory.SIZE else 0
+        memory = _doubles(d + USERDATA, kept)  # contact_memory.memory_of
+        if count == 0:
+            contact_memory.forget(memory)
+            return 0
         normal_rows, mu = np.empty(count, np.int64), np.empty((count, 2))
         geoms, positions, frames = (
             np.empty((count, 2), np.int64),
@@ -210,15 +215,7 @@ if numba is not None:
                 positions[k] = numba.carray(_doubles_at(address + CONTACT_POS), 3)
                 frames[k] = numba.carray(_doubles_at(address + CONTACT_FRAME), 9)
                 k += 1
-        kept = contact_memory.SIZE if _word(m + NUSERDATA) >= contact_memory.SIZE else 0
-        memory = _doubles(d + USERDATA, kept)  # contact_memory.memory_of
-        nefc = _int(d + NEFC)
-        if count == 0:
-            contact_memory.remember(
-                _doubles(d + EFC_FORCE, nefc), normal_rows, geoms, positions, frames, memory
-            )
-            return 0
-        nv, nu = _word(m + NV), _word(m + NU)
+        nefc, nv, nu = _int(d + NEFC), _word(m + NV), _word(m + NU)
         timestep = numba.carray(_doubles_at(m + TIMESTEP), 1)[0]
         jacobian = _doubles(d + EFC_J, (nefc, nv))
         full_mass, inverse_mass_jt = np.empty((nv, nv)), np.empty((nefc, nv))

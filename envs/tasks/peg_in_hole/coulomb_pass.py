@@ -299,14 +299,14 @@ def contact_pass(model: mujoco.MjModel, data: mujoco.MjData) -> int:
     contacts = data.contact
     sliding = (contacts.dim[:ncon] == 3) & (contacts.efc_address[:ncon] >= 0)
     memory = contact_memory.memory_of(model, data)
+    if not sliding.any():
+        contact_memory.forget(memory)
+        return 0
+    check_model(model)
     normal_rows = contacts.efc_address[:ncon][sliding].astype(np.int64)
     geoms = np.stack((contacts.geom1[:ncon], contacts.geom2[:ncon]), 1)[sliding].astype(np.int64)
     positions = np.ascontiguousarray(contacts.pos[:ncon][sliding])
     frames = np.ascontiguousarray(contacts.frame[:ncon][sliding])
-    if not sliding.any():
-        contact_memory.remember(data.efc_force, normal_rows, geoms, positions, frames, memory)
-        return 0
-    check_model(model)
     jacobian = data.efc_J.reshape(nefc, model.nv)
     inverse_mass_jt = np.empty((nefc, model.nv))
     mujoco.mj_solveM(model, data, inverse_mass_jt, jacobian)
